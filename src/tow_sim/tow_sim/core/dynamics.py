@@ -756,3 +756,105 @@ def integrate(t0, y, n, seglen, nsteps, h, method, do_project, r_lo, r_hi,
         if rtop < r_lo or rtop > r_hi:
             return k + 1, worst
     return nsteps, worst
+
+
+# ---------------------------------------------------------------------------- outputs
+#: Layout of the flat buffer ``outputs`` fills (length O_FIXED + 8 n); Plant.outputs' fields
+#: are views of it and the fast recorder reads it directly.
+O_TUG = 0          # 31  tug_kinematics output (pos, vel, acc, euler, omega, ..., P pos/vel/acc, quat)
+O_AUX = 31         # AUX_FIXED  deriv's diagnostics (X_* offsets)
+O_SF = 71          # 3   specific force at the c.g., body FRD: R^T (a - g)
+O_EUL = 74         # 3   vehicle Euler angles (phi, theta, psi)
+O_PHIT = 77        # cable azimuth Phi_T at the vehicle
+O_THT = 78         # cable elevation Theta_T
+O_L = 79           # reel length L(t)
+O_LD = 80          # reel rate dL/dt
+O_FTUGN = 81       # |cable force on the tug|
+O_TMIN = 82        # smallest segment tension
+O_Q = 83           # 4   attitude quaternion as in the state (w, x, y, z)
+O_OM = 87          # 3   body rates
+O_CMD = 90         # 3   surface command held by the actuators
+O_N = 93           # number of masses (as a float)
+O_FIXED = 94       # then X (3n), V (3n), T (n), segment lengths (n)
+
+
+@njit(cache=True)
+def outputs(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cablep, envp, actp,
+            extm, cmd, ob):
+    """Everything Plant.outputs reports at (t, y), into the flat buffer ``ob`` (layout O_*).
+
+    Arithmetic written out in a fixed order (the pure-Python twins are
+    ``types.cable_angles_from_direction`` and ``types.specific_force``): sequential sums, libm
+    atan2/asin/sqrt, no BLAS."""
+    m = y.shape[0]
+    dy = np.empty(m)
+    wk = np.empty((n, 24))
+    aux = ob[O_AUX:O_AUX + AUX_FIXED]
+    xo = O_FIXED
+    vo = O_FIXED + 3 * n
+    to = O_FIXED + 6 * n
+    so = O_FIXED + 7 * n
+    T = ob[to:to + n]
+    deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cablep, envp, actp,
+          extm, cmd, dy, aux, T, wk)
+    tug_kinematics(tugpieces, tugscal, t, glx, glw, ob[O_TUG:O_TUG + 31])
+    i6 = 6 * n
+    q0 = y[i6]
+    q1 = y[i6 + 1]
+    q2 = y[i6 + 2]
+    q3 = y[i6 + 3]
+    R00, R01, R02, R10, R11, R12, R20, R21, R22 = _quat_R(q0, q1, q2, q3)
+    a0 = aux[X_ACC0] - 0.0
+    a1 = aux[X_ACC0 + 1] - 0.0
+    a2 = aux[X_ACC0 + 2] - envp[E_G]
+    ob[O_SF] = (R00 * a0 + R10 * a1) + R20 * a2
+    ob[O_SF + 1] = (R01 * a0 + R11 * a1) + R21 * a2
+    ob[O_SF + 2] = (R02 * a0 + R12 * a1) + R22 * a2
+    # cable direction at the vehicle (next mass up -> attachment point), in tug heading axes
+    if n > 1:
+        ux, uy, uz = y[3], y[4], y[5]
+    else:
+        ux, uy, uz = ob[O_TUG + 18], ob[O_TUG + 19], ob[O_TUG + 20]
+    d0 = aux[X_ATT] - ux
+    d1 = aux[X_ATT + 1] - uy
+    d2 = aux[X_ATT + 2] - uz
+    dn = math.sqrt((d0 * d0 + d1 * d1) + d2 * d2)
+    d0 /= dn
+    d1 /= dn
+    d2 /= dn
+    psi = ob[O_TUG + 11]
+    c = math.cos(psi)
+    s = math.sin(psi)
+    dhx = c * d0 + s * d1
+    dhy = -s * d0 + c * d1
+    ob[O_PHIT] = math.atan2(-dhy, d2)
+    ob[O_THT] = math.atan2(math.sqrt(dhy * dhy + d2 * d2), -dhx)
+    L, Ld, Ldd = reel_eval(reelp, t)
+    ob[O_L] = L
+    ob[O_LD] = Ld
+    ob[O_EUL] = math.atan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
+    ob[O_EUL + 1] = math.asin(max(-1.0, min(1.0, 2.0 * (q0 * q2 - q3 * q1))))
+    ob[O_EUL + 2] = math.atan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
+    f0 = aux[X_FTUG]
+    f1 = aux[X_FTUG + 1]
+    f2 = aux[X_FTUG + 2]
+    ob[O_FTUGN] = math.sqrt((f0 * f0 + f1 * f1) + f2 * f2)
+    tmin = T[0]
+    for j in range(1, n):
+        if T[j] < tmin:
+            tmin = T[j]
+    ob[O_TMIN] = tmin
+    for i in range(4):
+        ob[O_Q + i] = y[i6 + i]
+    for i in range(3):
+        ob[O_OM + i] = y[i6 + 4 + i]
+        ob[O_CMD + i] = cmd[i]
+    ob[O_N] = n
+    for i in range(3 * n):
+        ob[xo + i] = y[i]
+        ob[vo + i] = y[3 * n + i]
+    inner = 0.0
+    for j in range(n - 1):
+        ob[so + j] = seglen[j]
+        inner += seglen[j]
+    ob[so + n - 1] = L - inner

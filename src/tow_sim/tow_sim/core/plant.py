@@ -312,61 +312,44 @@ class Plant:
 
     # ------------------------------------------------------------------ outputs
     def outputs(self) -> PlantOutputs:
-        aux = self._aux
+        """The plant's outputs at the current state: one kernel call (``dynamics.outputs``) fills
+        a flat buffer (``PlantOutputs.flat``, layout ``dynamics.O_*``); every array field is a
+        view of it."""
         n = self.n
-        y = self.y
         t = self.t
-        dy, T = self.evaluate(t, y, None, aux)
-        tug = self._tug_state(t)
-        i6 = 6 * n
-        q = y[i6:i6 + 4].copy()
-        q0, q1, q2, q3 = q.tolist()
-        R = np.empty((3, 3))
-        dyn.quat_to_R(q0, q1, q2, q3, R)
-        ax = aux.copy()                 # one copy of the diagnostics; the fields are views of it
-        acc0 = ax[dyn.X_ACC0:dyn.X_ACC0 + 3]
-        sf = R.T @ (acc0 - self._gvec)
-        # cable direction at the vehicle, pointing down-cable towards the vehicle, in tug heading axes
-        upper = y[3:6] if n > 1 else tug.p_pos_ned
-        att = ax[dyn.X_ATT:dyn.X_ATT + 3]
-        d = att - upper
-        d /= math.sqrt(d.dot(d))        # = np.linalg.norm(d)
-        d0, d1, d2 = d.tolist()
-        psi = tug.euler[2]
-        c, s = math.cos(psi), math.sin(psi)
-        # cable_angles_from_direction(d_h), d_h = (c d0 + s d1, -s d0 + c d1, d2)
-        dhx, dhy = c * d0 + s * d1, -s * d0 + c * d1
-        phi_t = float(np.arctan2(-dhy, d2))
-        theta_t = float(np.arctan2(np.hypot(dhy, d2), -dhx))
-        L, Ld, _ = self.reel(t)
-        L = float(L)
-        seg = np.empty(n)                # = np.append(seglen[: n - 1], r_top())
-        seg[:n - 1] = self.seglen[:n - 1]
-        seg[n - 1] = L - float(self.seglen[: n - 1].sum())
-        a = ax.tolist()
-        # quat_to_euler(q)
-        phi = math.atan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
-        th = math.asin(max(-1.0, min(1.0, 2.0 * (q0 * q2 - q3 * q1))))
-        ps = math.atan2(2.0 * (q0 * q3 + q1 * q2), 1.0 - 2.0 * (q2 * q2 + q3 * q3))
-        X = y[:3 * n].reshape(n, 3).copy()
-        V = y[3 * n:i6].reshape(n, 3).copy()
+        tg = self.tug
+        ob = np.zeros(dyn.O_FIXED + 8 * n)
+        dyn.outputs(t, self.y, n, self.seglen, tg.pieces, tg.scal, tg.glx, tg.glw, self.reel.params,
+                    self.flowp, self.vehp, self.cablep, self.envp, self.actp, self.extm, self.cmd, ob)
+        a = ob[dyn.O_AUX:dyn.O_AUX + dyn.AUX_FIXED].tolist()
+        X = ob[dyn.O_FIXED:dyn.O_FIXED + 3 * n].reshape(n, 3)
+        V = ob[dyn.O_FIXED + 3 * n:dyn.O_FIXED + 6 * n].reshape(n, 3)
+        tug = TugState(t=float(t), pos_ned=ob[0:3], vel_ned=ob[3:6], acc_ned=ob[6:9],
+                       quat=ob[27:31], euler=ob[9:12], omega_body=ob[12:15],
+                       p_pos_ned=ob[18:21], p_vel_ned=ob[21:24], p_acc_ned=ob[24:27])
+        L = float(ob[dyn.O_L])
+        o = dyn.O_AUX
         return PlantOutputs(
             t=t, tug=tug,
-            veh_pos_ned=X[0].copy(), veh_vel_ned=V[0].copy(), veh_acc_ned=acc0,
-            veh_quat=q, veh_euler=np.array([phi, th, ps]), veh_omega_body=y[i6 + 4:i6 + 7].copy(),
-            veh_omega_dot_body=ax[dyn.X_WDOT:dyn.X_WDOT + 3], specific_force_body=sf,
+            veh_pos_ned=X[0], veh_vel_ned=V[0], veh_acc_ned=ob[o + dyn.X_ACC0:o + dyn.X_ACC0 + 3],
+            veh_quat=ob[dyn.O_Q:dyn.O_Q + 4], veh_euler=ob[dyn.O_EUL:dyn.O_EUL + 3],
+            veh_omega_body=ob[dyn.O_OM:dyn.O_OM + 3],
+            veh_omega_dot_body=ob[o + dyn.X_WDOT:o + dyn.X_WDOT + 3],
+            specific_force_body=ob[dyn.O_SF:dyn.O_SF + 3],
             alpha=a[dyn.X_ALPHA], beta=a[dyn.X_BETA], airspeed=a[dyn.X_VA],
-            air_vel_ned=ax[dyn.X_AIR:dyn.X_AIR + 3],
-            aero_force_body=ax[dyn.X_FAERO:dyn.X_FAERO + 3],
-            aero_moment_body=ax[dyn.X_MAERO:dyn.X_MAERO + 3],
-            node_pos_ned=X, node_vel_ned=V, attach_pos_ned=att,
-            tensions=T, force_on_tug_ned=ax[dyn.X_FTUG:dyn.X_FTUG + 3],
-            force_on_vehicle_ned=ax[dyn.X_FVEH:dyn.X_FVEH + 3],
-            reel_length=L, reel_rate=float(Ld),
-            surfaces=ax[dyn.X_DEFL:dyn.X_DEFL + 3], surfaces_cmd=self.cmd.copy(),
-            cable_phi_t=phi_t, cable_theta_t=theta_t, n_masses=n,
+            air_vel_ned=ob[o + dyn.X_AIR:o + dyn.X_AIR + 3],
+            aero_force_body=ob[o + dyn.X_FAERO:o + dyn.X_FAERO + 3],
+            aero_moment_body=ob[o + dyn.X_MAERO:o + dyn.X_MAERO + 3],
+            node_pos_ned=X, node_vel_ned=V, attach_pos_ned=ob[o + dyn.X_ATT:o + dyn.X_ATT + 3],
+            tensions=ob[dyn.O_FIXED + 6 * n:dyn.O_FIXED + 7 * n],
+            force_on_tug_ned=ob[o + dyn.X_FTUG:o + dyn.X_FTUG + 3],
+            force_on_vehicle_ned=ob[o + dyn.X_FVEH:o + dyn.X_FVEH + 3],
+            reel_length=L, reel_rate=float(ob[dyn.O_LD]),
+            surfaces=ob[o + dyn.X_DEFL:o + dyn.X_DEFL + 3], surfaces_cmd=ob[dyn.O_CMD:dyn.O_CMD + 3],
+            cable_phi_t=float(ob[dyn.O_PHIT]), cable_theta_t=float(ob[dyn.O_THT]), n_masses=n,
             mass_in_air_kg=self.mu * L, mass_reeled_kg=self.mu * (self.L0 - L),
-            extra={"segment_lengths": seg},
+            extra={"segment_lengths": ob[dyn.O_FIXED + 7 * n:dyn.O_FIXED + 8 * n]},
+            flat=ob,
         )
 
     def _tug_state(self, t: float) -> TugState:

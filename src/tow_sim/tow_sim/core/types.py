@@ -7,6 +7,7 @@ Conversions to the wire (ENU ``map``, FLU bodies) live only in ``tow_msgs_py``.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -66,6 +67,9 @@ class PlantOutputs:
     mass_in_air_kg: float = 0.0      # cable mass deployed (kg)
     mass_reeled_kg: float = 0.0      # cable mass reeled in since t=0 (kg, negative when paid out)
     extra: dict = field(default_factory=dict)
+    #: the flat buffer the fields are views of (layout ``tow_sim.core.dynamics.O_*``), or None
+    #: for outputs not made by Plant.outputs (e.g. rebuilt from wire messages)
+    flat: np.ndarray | None = None
 
 
 def cable_angles_from_direction(d_tug: np.ndarray) -> tuple[float, float]:
@@ -77,11 +81,24 @@ def cable_angles_from_direction(d_tug: np.ndarray) -> tuple[float, float]:
     -x_A (0 = trailing straight back, 90 deg = hanging in the plane normal to x_A).  Phi_T is
     the right-handed rotation about x_A of the plane holding x_A and the cable, 0 with the vehicle
     straight below-behind P, positive clockwise as seen from behind the tug (towards -y_A).
+
+    Arithmetic as in ``tow_sim.core.dynamics.outputs`` (libm atan2, sqrt of the sum of squares),
+    so that a truth rebuilt from wire messages gives the plant's angles bit for bit.
     """
     dx, dy, dz = float(d_tug[0]), float(d_tug[1]), float(d_tug[2])
-    phi = float(np.arctan2(-dy, dz))
-    theta = float(np.arctan2(np.hypot(dy, dz), -dx))
+    phi = math.atan2(-dy, dz)
+    theta = math.atan2(math.sqrt(dy * dy + dz * dz), -dx)
     return phi, theta
+
+
+def specific_force(R, acc_ned, g: float) -> np.ndarray:
+    """R^T (a - (0, 0, g)): the specific force in body axes, with the sequential sums of
+    ``tow_sim.core.dynamics.outputs`` (not a BLAS matrix-vector product, whose rounding differs)."""
+    a0, a1, a2 = float(acc_ned[0]) - 0.0, float(acc_ned[1]) - 0.0, float(acc_ned[2]) - g
+    r = np.asarray(R, dtype=float).tolist()
+    return np.array([(r[0][0] * a0 + r[1][0] * a1) + r[2][0] * a2,
+                     (r[0][1] * a0 + r[1][1] * a1) + r[2][1] * a2,
+                     (r[0][2] * a0 + r[1][2] * a1) + r[2][2] * a2])
 
 
 def direction_from_cable_angles(phi_t: float, theta_t: float) -> np.ndarray:
