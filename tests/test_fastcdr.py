@@ -253,7 +253,7 @@ def test_odometry_values_bit_identical_to_frames():
         qn = F.quat_normalize(q)
         o = F.quat_ned_frd_to_enu_flu(qn)
         ref = np.concatenate([F.ned_to_enu(p), o[[1, 2, 3, 0]],
-                              F.frd_to_flu(F.quat_to_rotmat(qn).T @ v), F.frd_to_flu(w)])
+                              F.frd_to_flu(F.rotmat_T_apply(F.quat_to_rotmat(qn), v)), F.frd_to_flu(w)])
         assert np.array(X.odometry_values(p, v, q, w)).tobytes() == ref.tobytes()
 
 

@@ -170,3 +170,16 @@ def test_euler_relation_core_vs_rep103():
 def test_quat_normalize_rejects_zero():
     with pytest.raises(ValueError):
         F.quat_normalize([0, 0, 0, 0])
+
+
+def test_rotmat_T_apply_is_the_transpose_product():
+    """The written-out R^T v equals numpy's product to round-off, and inverts R v."""
+    import numpy as np
+    from tow_msgs_py import frames as F
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        R = F.quat_to_rotmat(rng.normal(size=4))
+        v = rng.normal(size=3) * 10.0 ** rng.uniform(-3, 4)
+        got = F.rotmat_T_apply(R, v)
+        np.testing.assert_allclose(got, R.T @ v, rtol=0, atol=4e-16 * np.abs(v).sum())
+        np.testing.assert_allclose(R @ got, v, rtol=0, atol=1e-15 * np.abs(v).sum())

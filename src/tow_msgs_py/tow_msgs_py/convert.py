@@ -186,7 +186,7 @@ def odometry_msg(t_ns: int, pos_ned, vel_ned, quat_ned_frd, omega_frd,
     p = F.ned_to_enu(_v3(pos_ned))
     m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z = map(float, p)
     m.pose.pose.orientation = _quat_msg(F.quat_ned_frd_to_enu_flu(q))
-    v_frd = F.quat_to_rotmat(q).T @ _v3(vel_ned)
+    v_frd = F.rotmat_T_apply(F.quat_to_rotmat(q), _v3(vel_ned))
     m.twist.twist.linear = _vector3(F.frd_to_flu(v_frd))
     m.twist.twist.angular = _vector3(F.frd_to_flu(_v3(omega_frd)))
     if pose_cov is not None:

@@ -13,7 +13,7 @@ Values are bit-identical to the builders': the frame maps are signed permutation
 quaternion steps replicate :mod:`tow_msgs_py.frames` operation by operation in IEEE double
 (``quat_normalize``: ``sqrt(((w*w + x*x) + y*y) + z*z)``, numpy's order for a 4-element
 ``add.reduce``; ``quat_mul`` written out with the same constants and evaluation order;
-``quat_to_rotmat``'s entries); the one BLAS call (``R.T @ v`` of ``odometry_msg``) and the
+``quat_to_rotmat``'s entries, ``rotmat_T_apply``'s written-out sums); the
 ``np.cos`` / ``np.sin`` of ``quat_from_euler`` are made through numpy exactly as frames.py makes
 them.  Strings: ``str()``-ed like the builders, UTF-8, cut at the first NUL (as rclpy does).
 
@@ -184,7 +184,7 @@ def odometry_values(pos_ned, vel_ned, quat_ned_frd, omega_frd) -> tuple:
     """The 13 wire doubles of ``odometry_msg``: position (ENU), orientation (x, y, z, w),
     twist linear (FLU), twist angular (FLU).  The steps of odometry_msg, inlined:
     q = quat_normalize(quat); orientation = quat_ned_frd_to_enu_flu(q) (= quat_mul(quat_mul(
-    _Q_M, q), _Q_B)); v_frd = quat_to_rotmat(q).T @ vel (quat_to_rotmat normalises q again)."""
+    _Q_M, q), _Q_B)); v_frd = rotmat_T_apply(quat_to_rotmat(q), vel) (quat_to_rotmat normalises q again)."""
     w, x, y, z = _f4(quat_ned_frd)
     n = math.sqrt(((w * w + x * x) + y * y) + z * z)
     if n == 0 or not math.isfinite(n):
@@ -200,17 +200,13 @@ def odometry_values(pos_ned, vel_ned, quat_ned_frd, omega_frd) -> tuple:
     oz = mw * _BZ + mx * _BY - my * _BX + mz * _BW
     n = math.sqrt(((w * w + x * x) + y * y) + z * z)
     w, x, y, z = w / n, x / n, y / n, z / n
-    r = np.frombuffer(_S9.pack(
-        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))).reshape(3, 3)
-    if vel_ned.__class__ is np.ndarray and vel_ned.dtype is _F8 and vel_ned.shape == (3,):
-        v = vel_ned
-    else:
-        v = np.asarray(vel_ned, dtype=float).reshape(-1)
-        if v.shape != (3,):
-            raise ValueError(f"expected a 3-vector, got shape {np.shape(vel_ned)}")
-    vf = (r.T @ v).tolist()           # the same matmul (BLAS gemv, F-ordered 3x3) as there
+    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    r10, r11, r12 = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    r20, r21, r22 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    v0, v1, v2 = _f3(vel_ned)
+    vf = ((r00 * v0 + r10 * v1) + r20 * v2,          # frames.rotmat_T_apply
+          (r01 * v0 + r11 * v1) + r21 * v2,
+          (r02 * v0 + r12 * v1) + r22 * v2)
     p = _f3(pos_ned)
     om = _f3(omega_frd)
     return (p[1], p[0], -p[2], ox, oy, oz, ow,

@@ -158,6 +158,17 @@ def quat_rotate(q, v) -> np.ndarray:
     return np.einsum("...ij,...j->...i", quat_to_rotmat(q), np.asarray(v, dtype=float))
 
 
+def rotmat_T_apply(r, v) -> np.ndarray:
+    """R^T v for one 3x3 matrix and 3-vector, with the sums written out in a fixed order
+    ((r0i v0 + r1i v1) + r2i v2): unlike a BLAS gemv (whose kernel and rounding depend on the
+    build), every encoder of the project (convert, fastcdr, fastcdr_block) gives the same bits."""
+    a = np.asarray(r, dtype=float).tolist()
+    v0, v1, v2 = np.asarray(v, dtype=float).reshape(3).tolist()
+    return np.array([(a[0][0] * v0 + a[1][0] * v1) + a[2][0] * v2,
+                     (a[0][1] * v0 + a[1][1] * v1) + a[2][1] * v2,
+                     (a[0][2] * v0 + a[1][2] * v1) + a[2][2] * v2])
+
+
 def quat_ned_frd_to_enu_flu(q) -> np.ndarray:
     """Orientation quaternion (FRD body -> NED) to (FLU body -> ENU), scalar first."""
     return quat_mul(quat_mul(_Q_M, q), _Q_B)
