@@ -2,7 +2,27 @@
 two step sizes)."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+
+
+@dataclass
+class Series:
+    """A trajectory-like pair (t, rel): what :func:`response_error` needs."""
+    t: np.ndarray
+    rel: np.ndarray
+
+
+def richardson(coarse, fine, order: int = 2) -> Series:
+    """Richardson extrapolation of two runs of one code at n and 2 n (same samples): the
+    estimate (2^p fine - coarse) / (2^p - 1) of the code's n -> infinity solution, on the
+    displacement from the pre-step equilibrium (the initial offset is kept from ``fine``)."""
+    if coarse.t.shape != fine.t.shape or np.abs(coarse.t - fine.t).max() > 1e-9:
+        raise ValueError("trajectories are not sampled at the same instants")
+    k = 2.0 ** order
+    resp = (k * response(fine) - response(coarse)) / (k - 1.0)
+    return Series(fine.t.copy(), resp + fine.rel[0])
 
 
 def shape_deviation(nodes_a: np.ndarray, nodes_b: np.ndarray) -> float:

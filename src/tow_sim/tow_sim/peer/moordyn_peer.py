@@ -19,9 +19,16 @@ M (1 - g / g') / rho that cancels the extra weight of the point mass (Point.cpp
 ``Fnet = ... g * (pointV * rho_w - pointM)``).  Added mass: Ca = CaAx = 0 and point Ca = 0.
 
 Drag.  ``Cd = C_n`` (on d l) and ``CdAx = piCf / pi`` (on pi d l).  MoorDyn lumps the drag
-at the nodes with the node's own velocity and a node tangent (central difference), over half
-the adjacent segments; tow_sim per segment with the segment's direction and mean velocity,
-half to each end.  Both converge with n to the same continuum.
+at the nodes with the node's own velocity and a node tangent (central difference
+r[i+1] - r[i-1]; the end nodes: their segment), over half the adjacent segments (Line.cpp
+``getStateDeriv``); tow_sim per segment with the segment's direction and mean velocity, half
+to each end.  This is the only difference between the two discrete problems: masses (half
+segments at the nodes, the end mass plus half a segment at the end node), weights, the
+constraint/stiff-spring chain and P's path are the same, which the drag-free control run
+shows (the codes then agree to 1e-4 of the excursion, MoorDyn's stretch).  Both lumpings are
+second order and converge to the same continuum; MoorDyn's node quadrature across the kinks of
+the polygon has the larger error constant (steady shape at n = 20: 0.34 m from its n = 160
+shape, tow_sim 0.09 m), and at n = 20 it dominates the cross-code difference (docs/performance.md).
 
 Axial stiffness.  MoorDyn's cable is elastic; ``EA`` is chosen so that the strain stays below
 about 1e-4 (the default 2e7 N: ~2e-5 at the ~400 N of this problem), with internal damping
@@ -85,17 +92,18 @@ def input_text(problem: TowProblem, n: int, dt: float, st: MoorDynSettings = Moo
         vol = (m_end - p.gravity_mps2 * p.end_mass_kg / g2) / p.air_density
     L = p.length_m
     P_M = np.array([0.0, 0.0, -P_DEPTH_M])
-    if end_guess_M is None:   # a straight guess, trailing 20 deg below P
-        a = math.radians(20.0)
+    if end_guess_M is None:   # a straight guess, trailing 20 deg below P (without drag: straight below)
+        a = math.radians(20.0 if p.cable_drag else 90.0)
         end_guess_M = P_M + L * np.array([-math.cos(a), 0.0, -math.sin(a)])
     x, y, z = (float(v) for v in end_guess_M)
-    cdt = p.tangential_picf / math.pi
+    cdn = p.normal_cd if p.cable_drag else 0.0
+    cdt = p.tangential_picf / math.pi if p.cable_drag else 0.0
     return f"""--------------------- MoorDyn Input File ------------------------------------
 tow-sil peer problem (tow_sim.peer): towed cable in air, end point mass, P coupled
 ----------------------- LINE TYPES ------------------------------------------
 TypeName   Diam    Mass/m     EA         BA/-zeta    EI         Cd     Ca     CdAx    CaAx
 (name)     (m)     (kg/m)     (N)        (N-s/-)     (N-m^2)    (-)    (-)    (-)     (-)
-cable  {p.diameter_m!r}  {p.mass_per_length_kg_m!r}  {st.EA_N!r}  {-st.damping_ratio!r}  0.0  {p.normal_cd!r}  0.0  {cdt!r}  0.0
+cable  {p.diameter_m!r}  {p.mass_per_length_kg_m!r}  {st.EA_N!r}  {-st.damping_ratio!r}  0.0  {cdn!r}  0.0  {cdt!r}  0.0
 ---------------------- POINTS --------------------------------
 ID    Attachment  X       Y       Z       Mass   Volume  CdA    Ca
 (#)   (-)         (m)     (m)     (m)     (kg)   (m^3)   (m^2)  (-)

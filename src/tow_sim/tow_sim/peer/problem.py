@@ -30,6 +30,13 @@ Gauss-Legendre quadrature of the velocity for the position), so the translation 
 into the tug's maneuver table can be checked against it (tests/test_moordyn_peer.py).
 
 Axes: NED, origin below P at t = 0, P at altitude ``altitude_m``, initial heading north.
+
+``cable_drag=False`` switches the cable's aerodynamics off in both codes (tow_sim
+``cable.aerodynamics=false``, MoorDyn ``Cd = CdAx = 0``): the control run of
+tests/test_moordyn_peer.py.  Without drag the cable hangs straight below P, and what is left of
+the two discrete problems (half-segment mass lumping, the end mass, weights, the tow point's
+path) is the same in both codes, so they must agree to the level of MoorDyn's axial strain;
+with drag they differ only in where along the polygon the drag is evaluated.
 """
 from __future__ import annotations
 
@@ -174,6 +181,7 @@ class TowProblem:
     altitude_m: float = 0.0           # ISA: sets the air density of both codes
     gravity_mps2: float = G0
     motion: TowPointMotion = field(default_factory=TowPointMotion)
+    cable_drag: bool = True           # False: no cable aerodynamics in either code (control run)
     duration_s: float = 11.0          # start_s + 10 s of response by default
 
     @property
