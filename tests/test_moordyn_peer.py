@@ -2,25 +2,35 @@
 
 The problem (tow_sim.peer.problem): 50 m of the Sec. IV cable with constant drag coefficients,
 a 30.91 kg point mass at the free end, towed at 100 m/s at sea level; then the tow point's
-velocity turns by 5 deg in 0.4 s (a cosine transition), in the vertical or the lateral plane.
-MoorDyn is an elastic lumped-mass code (axial springs, node-lumped drag with node tangents);
-tow_sim is inextensible (constraint tensions, segment-lumped drag); both converge with n.
+velocity turns by 5 deg in 0.4 s (a cosine transition), in the vertical or the lateral plane,
+or it oscillates: heading or flight-path angle +-1 deg with a 3 s period (1.75 m/s amplitude
+of the lateral or vertical velocity), three periods.  MoorDyn is an elastic lumped-mass code
+(axial springs, node-lumped drag with node tangents); tow_sim is inextensible (constraint
+tensions, segment-lumped drag); both converge with n.
 
-Findings that set what is asserted here (figures in docs/performance.md):
-* steady shape, n = 20: 0.26 m = 0.53 % of L apart (node 1, where the cable bends sharply
-  near the end mass); 0.65 m at n = 10, 0.080 m at n = 40, 0.022 m at n = 80 (2nd order);
-* vertical step, n = 20: 1.5 % of the 12 m excursion; 0.5 % at n = 40;
-* lateral step, n = 20: 2.3 % of the 13.7 m excursion, above the 2 % goal; 6.7 % at n = 10,
-  0.66 % at n = 40, 0.17 % at n = 80.  Neither MoorDyn's step (5e-5 vs 1e-4 s), its axial
-  stiffness (2e6..2e8 N), its axial damping (zeta 0.1..0.5), nor tow_sim's step (1..5 ms)
-  or its projection moves the figure in the 4th digit: the difference is the spatial
-  discretisation of the two lumpings, whose phase error of the lightly damped lateral
-  pendulum mode (period ~7 s) accumulates over 10 s.  Most of it is MoorDyn's: against each
-  code's own n = 80 run, tow_sim at n = 20 is 0.76 % off and MoorDyn 2.75 % (node lumping with
-  node tangents, and its end node carrying half a segment with the end mass's velocity).
-  So the lateral step is asserted at n = 40, together with the convergence from n = 20 to 40.
-Cost of this module: ~6 s CPU, ~9 s wall on one core (MoorDyn is the cost: 8e3 steps per
-simulated second at n = 20, 1.6e4 at n = 40; its RK2 gives the same figures as RK4 to 4 digits).
+Findings that set what is asserted here (figures in docs/performance.md; each code against
+its own n = 160 run and against the Richardson extrapolation of its n = 80/160 runs):
+* the two discrete problems differ only in the drag lumping: with the cable drag switched off
+  in both codes (the control) they agree to 1e-4 of the lateral-step excursion (MoorDyn's
+  stretch), so masses, end mass, weights, P's path and both solvers are the same;
+* both converge (2nd order) to the same continuum: the n -> infinity extrapolations agree to
+  0.003 % (lateral step), 0.012 % (vertical step), 0.001 % (lateral sine), 0.03 % (vertical
+  sine) of the excursion;
+* at n = 20, MoorDyn's node lumping is the larger error: against the continuum tow_sim is
+  0.81 % off (lateral step), 0.79 % (vertical step), 0.47 % (lateral sine), MoorDyn 2.97 %,
+  2.15 %, 2.26 %; steady end-mass position 0.07 m vs 0.33 m from each code's n = 160 shape.
+  Time steps, MoorDyn's scheme, stiffness, axial damping and coupling interval move the
+  figures in the 4th digit or less.
+* cross-code agreement at n = 10/20/40/80 (% of the excursion): vertical step 7.6/1.5/0.51/
+  0.14; lateral step 6.7/2.3/0.66/0.17; lateral sine 4.8/1.8/0.53/0.14; vertical sine
+  28/3.7/1.4/0.40 (the response peaks near this period: each code's own n = 20 error is
+  6.4 % and 9.1 % there).
+So: steady shapes and the vertical step and the lateral sine are asserted at n = 20; the
+lateral step (2.3 % at n = 20, MoorDyn alone being 2.97 % from the continuum) and the vertical
+sine at n = 40, each with its convergence from n = 20 to 40 and the agreement of the two codes'
+extrapolations; and tow_sim's n = 20 lateral step against MoorDyn's extrapolated solution.
+Cost of this module: ~15 s CPU on one core (MoorDyn is the cost: 8e3 steps per simulated
+second at n = 20, 1.6e4 at n = 40; its RK2 gives the same figures as RK4 to 4 digits).
 """
 from __future__ import annotations
 
@@ -37,6 +47,9 @@ from tow_sim.peer import moordyn_peer as mp  # noqa: E402
 
 STEP_V = TowProblem(motion=TowPointMotion(kind="step", plane="vertical"))
 STEP_L = TowProblem(motion=TowPointMotion(kind="step", plane="lateral"))
+SINE_L = TowProblem(motion=TowPointMotion(kind="sine", plane="lateral", angle_deg=1.0, period_s=3.0, cycles=3))
+SINE_V = TowProblem(motion=TowPointMotion(kind="sine", plane="vertical", angle_deg=1.0, period_s=3.0, cycles=3))
+STEP_L_NODRAG = TowProblem(cable_drag=False, motion=TowPointMotion(kind="step", plane="lateral"))
 L = STEP_V.length_m
 T_STEP = STEP_V.motion.start_s
 DT_TS = 0.002                      # tow_sim RK4 step (s)
@@ -128,15 +141,49 @@ def test_steady_towed_shapes_agree(md_steady):
     assert dev[10] / dev[20] > 2.0, dev
 
 
-def _step_error(prob, n, md_steady):
-    a = towsim.run(prob, n, DT_TS)
-    b = mp.run(prob, n, MD_DT[n], st=MD, state=md_steady(n)[0])
-    err, rel = compare.response_error(a, b, T_STEP)
-    return rel, compare.excursion(a, T_STEP), a, b
+@pytest.fixture(scope="module")
+def runs(md_steady):
+    """(tow_sim, MoorDyn) trajectories of a problem at n, each run once per module."""
+    cache = {}
+
+    def get(prob, n):
+        key = (prob, n)
+        if key not in cache:
+            a = towsim.run(prob, n, DT_TS)
+            state = md_steady(n)[0] if prob.cable_drag else mp.relax(prob, n, MD_DT[n], MD)[0]
+            b = mp.run(prob, n, MD_DT[n], st=MD, state=state)
+            cache[key] = (a, b)
+        return cache[key]
+    return get
 
 
-def test_vertical_step_response_agrees_n20(md_steady):
-    rel, exc, a, b = _step_error(STEP_V, 20, md_steady)
+def _agreement(prob, n, runs):
+    a, b = runs(prob, n)
+    t0 = prob.motion.start_s
+    return compare.response_error(a, b, t0)[1], compare.excursion(a, t0), a, b
+
+
+def _extrapolated(prob, runs):
+    """Each code's Richardson extrapolation from n = 20 and 40 (second order)."""
+    (a20, b20), (a40, b40) = runs(prob, 20), runs(prob, 40)
+    return compare.richardson(a20, a40), compare.richardson(b20, b40)
+
+
+def test_without_drag_the_two_discrete_problems_are_the_same(runs):
+    """Control: the cable drag off in both codes.  The lateral step swings the end mass like a
+    pendulum (~20 m); everything but the drag lumping (half-segment masses, the end mass,
+    weights with MoorDyn's buoyancy compensated, P's path, constraints vs stiff springs) is the
+    same discrete problem, so the codes agree to MoorDyn's stretch (strain ~2e-5, ~1 mm)."""
+    rel, exc, a, b = _agreement(STEP_L_NODRAG, 20, runs)
+    assert exc > 10.0, exc
+    assert rel < 5e-4, rel            # 0.009 %; with drag the same case differs by 2.3 %
+    assert compare.shape_deviation(a.nodes0, b.nodes0) < 3e-3
+    # the shape is the drag-free one: straight below P
+    assert np.abs(a.nodes0[0] - [0.0, 0.0, L]).max() < 1e-9
+
+
+def test_vertical_step_response_agrees_n20(runs):
+    rel, exc, a, b = _agreement(STEP_V, 20, runs)
     assert exc > 5.0, exc                 # a real response (the climb swings the mass ~12 m)
     assert abs(compare.excursion(b, T_STEP) - exc) < 0.02 * exc
     assert rel < 0.02, rel
@@ -145,10 +192,43 @@ def test_vertical_step_response_agrees_n20(md_steady):
     assert np.abs(compare.response(a)[pre]).max() < 1e-6 and np.abs(compare.response(b)[pre]).max() < 1e-4
 
 
-def test_lateral_step_response_agrees_and_converges(md_steady):
-    rel20, exc20, _a, _b = _step_error(STEP_L, 20, md_steady)
-    rel40, exc40, _a, _b = _step_error(STEP_L, 40, md_steady)
+def test_lateral_step_response_agrees_and_converges(runs):
+    rel20, exc20, a20, b20 = _agreement(STEP_L, 20, runs)
+    rel40, exc40, _a, _b = _agreement(STEP_L, 40, runs)
     assert exc40 > 5.0
     assert rel40 < 0.02, (rel20, rel40)
-    # the n = 20 difference (2.3 %) is discretisation: it falls like ~n^-2
+    # the n = 20 difference (2.3 %) is discretisation: it falls like ~n^-2 ...
     assert rel20 / rel40 > 2.5, (rel20, rel40)
+    # ... towards one continuum: the codes' extrapolations agree (0.16 %)
+    ts_x, md_x = _extrapolated(STEP_L, runs)
+    assert compare.response_error(ts_x, md_x, T_STEP)[1] < 0.005
+    # and most of it is MoorDyn's: against the other code's extrapolation, tow_sim at n = 20
+    # is 0.66 % off, MoorDyn 2.97 %
+    e_ts = compare.response_error(md_x, a20, T_STEP)[1]
+    e_md = compare.response_error(ts_x, b20, T_STEP)[1]
+    assert e_ts < 0.02 and e_md > 2.0 * e_ts, (e_ts, e_md)
+
+
+def test_lateral_sine_response_agrees_n20_and_converges(runs):
+    """Heading +-1 deg at 3 s (lateral velocity amplitude 1.75 m/s)."""
+    rel20, exc20, a, b = _agreement(SINE_L, 20, runs)
+    rel40, _exc, _a, _b = _agreement(SINE_L, 40, runs)
+    assert exc20 > 2.0, exc20             # the end mass moves ~3.5 m relative to P
+    assert abs(compare.excursion(b, SINE_L.motion.start_s) - exc20) < 0.02 * exc20
+    assert rel20 < 0.02, (rel20, rel40)   # 1.8 %
+    assert rel20 / rel40 > 2.5, (rel20, rel40)
+    ts_x, md_x = _extrapolated(SINE_L, runs)
+    assert compare.response_error(ts_x, md_x, SINE_L.motion.start_s)[1] < 0.005
+
+
+def test_vertical_sine_response_agrees_n40_and_converges(runs):
+    """Flight-path angle +-1 deg at 3 s (vertical velocity amplitude 1.75 m/s): the response
+    peaks near this period and both codes' n = 20 errors are large (tow_sim 6.4 %, MoorDyn 9.1 %
+    from the continuum; 3.7 % apart), so the agreement is asserted at n = 40 (1.4 %)."""
+    rel20, _exc, _a, _b = _agreement(SINE_V, 20, runs)
+    rel40, exc40, _a, b = _agreement(SINE_V, 40, runs)
+    assert exc40 > 2.0, exc40
+    assert rel40 < 0.02, (rel20, rel40)
+    assert rel20 / rel40 > 2.0, (rel20, rel40)
+    ts_x, md_x = _extrapolated(SINE_V, runs)
+    assert compare.response_error(ts_x, md_x, SINE_V.motion.start_s)[1] < 0.02   # 1.2 %
