@@ -607,3 +607,63 @@ def status_cdr(t_ns: int, status_items: dict, name: str = "tow_autopilot", level
     nb = (ord(last[0]) | ord(last[1]) << 8 | ord(last[2]) << 16 | ord(last[3]) << 24) - 1
     # the last string ends the message: keep its NUL, drop the padding after it
     return st.pack(ENCAPSULATION, sec, nsec, blk, len(ks)) + body[:len(body) - (3 - (nb & 3))]
+
+
+
+# --------------------------------------------------------------------------- tow point trajectory
+def _tpt_prefix(frame_id: str) -> bytes:
+    """header.frame_id .. joint_names ['tow_point'], padded to 4 (the points count follows);
+    without the 8 stamp bytes."""
+    from .topics import TOW_POINT_JOINT
+    w = _Buf(8)
+    w.string(frame_id)
+    w.u32(1)
+    w.string(TOW_POINT_JOINT)
+    w.pad(4)
+    return bytes(w.b[8:])
+
+
+_TPT_CACHE: dict = {}
+# One MultiDOFJointTrajectoryPoint with one transform (translation, rotation (0, 0, 0, 1)), one
+# velocity and one acceleration twist (angular 0) and time_from_start (sec, nanosec).  After
+# each uint32 count the doubles need 4 pad bytes when the count sits at 0 (mod 8): a point that
+# starts at 0 (mod 8) has three such pads, one starting at 4 (mod 8) (only possible for the
+# first) two; both end at 0 (mod 8).
+_TPT_P0 = struct.Struct("<I4x7dI4x6dI4x6diI")
+_TPT_P4 = struct.Struct("<I7dI4x6dI4x6diI")
+
+
+def tow_point_trajectory_cdr(t_ns: int, samples, frame_id: str = MAP) -> bytes:
+    """trajectory_msgs/MultiDOFJointTrajectory of /tug/tow_point_trajectory, as
+    ``convert.tow_point_trajectory_msg`` (same arguments, checks and values)."""
+    sec, nsec = stamp_parts(t_ns)
+    t0 = int(t_ns)
+    pre = _TPT_CACHE.get(frame_id)
+    if pre is None:
+        blk = _tpt_prefix(frame_id)
+        first = _TPT_P4 if (8 + len(blk) + 4) % 8 == 4 else _TPT_P0
+        pre = (struct.Struct(f"<4siI{len(blk)}sI"), blk, first)
+        _TPT_CACHE[frame_id] = pre
+    st, blk, pt = pre
+    parts = []
+    last = None
+    for ts, pos, vel, acc in samples:
+        if ts.__class__ is not int:
+            if isinstance(ts, bool) or not isinstance(ts, Integral):
+                raise TypeError(f"stamps are integer nanoseconds (got {ts!r}); use time_ns(t_s)")
+            ts = int(ts)
+        if ts < t0 or (last is not None and ts < last):
+            raise ValueError("trajectory sample times must be >= the stamp and non-decreasing")
+        last = ts
+        p, v, a = _f3(pos), _f3(vel), _f3(acc)
+        dsec, dnsec = divmod(ts - t0, _NS)
+        if dsec > _I32_MAX:
+            raise ValueError(f"time_from_start {ts - t0} ns: seconds out of int32 range")
+        parts.append(pt.pack(1, p[1], p[0], -p[2], 0.0, 0.0, 0.0, 1.0,
+                             1, v[1], v[0], -v[2], 0.0, 0.0, 0.0,
+                             1, a[1], a[0], -a[2], 0.0, 0.0, 0.0, dsec, dnsec))
+        pt = _TPT_P0
+    return st.pack(ENCAPSULATION, sec, nsec, blk, len(parts)) + b"".join(parts)
+
+
+__all__ += ["tow_point_trajectory_cdr"]
