@@ -2,7 +2,7 @@
 """tow_sim against MoorDyn v2 on the peer problem (tow_sim.peer), side by side in one run:
 wall time per simulated second of each code at matched accuracy, for n = 10, 20, 50, 100.
 
-    python bench/bench_moordyn.py [--ns 10,20,50,100] [--schemes RK2,RK4] [--quick] [--json FILE]
+    python bench/bench_moordyn.py [--ns 10,20,50,100] [--schemes RK2,RK4] [--quick] [--no-agreement] [--json FILE]
 
 Problem: 50 m Sec. IV cable, 30.91 kg end mass, 100 m/s, then the tow point's velocity turns
 5 deg upwards in 0.4 s (the vertical step of tests/test_moordyn_peer.py); 11 s simulated.
@@ -18,6 +18,14 @@ admissible step.  tow_sim: RK4 (its only higher-order scheme), one ``Plant.step`
 state is relaxed once per (n, scheme) and not timed; tow_sim's is its trim (not timed).
 Both: time of the stepping only, process CPU time and wall time (the machine is shared;
 CPU time is the robust figure).  Pinned to one CPU.  Prints figures, asserts nothing.
+
+Agreement on every motion of the test.  After the speed ladders, each code is run at its
+chosen (largest admissible) step, MoorDyn with its cheaper scheme, on the four motions of
+tests/test_moordyn_peer.py: vertical step, lateral step, lateral sine (heading +-1 deg at 3 s:
+1.75 m/s of lateral velocity), vertical sine (flight-path angle +-1 deg at 3 s).  Printed per
+motion and n: the two codes against each other, each against its own largest n, each against
+the Richardson extrapolation of its own two largest n (when they are n and 2n), and the two
+extrapolations against each other (both codes' n -> infinity estimates).
 """
 from __future__ import annotations
 
@@ -95,7 +103,7 @@ def bench_n(prob, n, schemes, t_step, quick):
         for r in rows:
             r["factor"] = r["dt"] / mp.stable_dt(prob, n, st, 1.0)
         out["moordyn"][sch] = {"rows": rows, "best": best, "relax": info, "dt_ref": dt_ref,
-                               "max_strain": ref.max_strain}
+                               "max_strain": ref.max_strain, "_state": blob}
     # ---------------- cross-code agreement at the reference steps
     ref_md = md_refs[schemes[0]]
     out["agreement"] = {
@@ -105,6 +113,75 @@ def bench_n(prob, n, schemes, t_step, quick):
     return out
 
 
+def motions(duration_s: float) -> dict:
+    """The four motions of tests/test_moordyn_peer.py."""
+    def sine(plane):
+        return TowProblem(motion=TowPointMotion(kind="sine", plane=plane, angle_deg=1.0, period_s=3.0, cycles=3),
+                          duration_s=duration_s)
+    return {"vertical step": TowProblem(motion=TowPointMotion(kind="step", plane="vertical"), duration_s=duration_s),
+            "lateral step": TowProblem(motion=TowPointMotion(kind="step", plane="lateral"), duration_s=duration_s),
+            "lateral sine 3 s": sine("lateral"), "vertical sine 3 s": sine("vertical")}
+
+
+def agreement_runs(r, schemes, duration_s):
+    """Both codes at their chosen steps on every motion: {motion: (tow_sim, MoorDyn)}."""
+    n = r["n"]
+    tb = r["tow_sim"]["best"]
+    mds = [(s, r["moordyn"][s]["best"]) for s in schemes if r["moordyn"][s]["best"] is not None]
+    if tb is None or not mds:
+        return None
+    sch, mb = min(mds, key=lambda sm: sm[1]["cpu_per_sim_s"])
+    st = mp.MoorDynSettings(scheme=sch)
+    blob = r["moordyn"][sch]["_state"]
+    out = {}
+    for name, prob in motions(duration_s).items():
+        out[name] = (towsim.run(prob, n, tb["dt"], sample_dt=SAMPLE),
+                     mp.run(prob, n, mb["dt"], sample_dt=SAMPLE, st=st, state=blob))
+    r["agreement_steps"] = {"tow_sim_dt": tb["dt"], "moordyn_scheme": sch, "moordyn_dt": mb["dt"]}
+    return out
+
+
+def agreement_table(runs_by_n, duration_s):
+    """Print and return the agreement figures (fractions of the excursion, over the response)."""
+    ns = sorted(n for n in runs_by_n if runs_by_n[n] is not None)
+    table = {}
+    if not ns:
+        return table
+    t0 = next(iter(motions(duration_s).values())).motion.start_s
+    nmax = ns[-1]
+    rich = len(ns) >= 2 and ns[-1] == 2 * ns[-2]
+    print("\nagreement of the end-mass response (% of the excursion, max over the response; each code at its chosen step)")
+    hdr = "     n   TS vs MD   TS vs own n=%d  MD vs own n=%d" % (nmax, nmax)
+    if rich:
+        hdr += "  TS vs own extrap.  MD vs own extrap."
+    for name in motions(duration_s):
+        ts = {n: runs_by_n[n][name][0] for n in ns}
+        md = {n: runs_by_n[n][name][1] for n in ns}
+        exc = compare.excursion(ts[nmax], t0)
+        line = f"  {name}: excursion {exc:.2f} m"
+        if rich:
+            ts_x = compare.richardson(ts[ns[-2]], ts[nmax])
+            md_x = compare.richardson(md[ns[-2]], md[nmax])
+            line += (f"; extrapolations from n = {ns[-2]}, {nmax} agree to "
+                     f"{compare.response_error(ts_x, md_x, t0)[1]:.3%}")
+        print(line)
+        print(hdr)
+        rows = []
+        for n in ns:
+            row = {"n": n, "ts_vs_md": compare.response_error(ts[n], md[n], t0)[1],
+                   "ts_vs_own_max": compare.response_error(ts[nmax], ts[n], t0)[1],
+                   "md_vs_own_max": compare.response_error(md[nmax], md[n], t0)[1]}
+            txt = f"  {n:4d}   {row['ts_vs_md']:7.3%}   {row['ts_vs_own_max']:13.3%}  {row['md_vs_own_max']:13.3%}"
+            if rich:
+                row["ts_vs_own_extrap"] = compare.response_error(ts_x, ts[n], t0)[1]
+                row["md_vs_own_extrap"] = compare.response_error(md_x, md[n], t0)[1]
+                txt += f"  {row['ts_vs_own_extrap']:17.3%}  {row['md_vs_own_extrap']:17.3%}"
+            rows.append(row)
+            print(txt)
+        table[name] = {"excursion_m": exc, "rows": rows}
+    return table
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--ns", default="10,20,50,100")
@@ -112,6 +189,7 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="4 s instead of 11 s, shorter ladders")
     ap.add_argument("--json")
     ap.add_argument("--cpu", type=int, default=None)
+    ap.add_argument("--no-agreement", action="store_true", help="speed ladders only (no four-motion agreement table)")
     args = ap.parse_args()
     cpu = args.cpu if args.cpu is not None else sorted(os.sched_getaffinity(0))[-1]
     os.sched_setaffinity(0, {cpu})
@@ -176,18 +254,22 @@ def main() -> int:
     print("  goal tow_sim >= MoorDyn at n = 20 and 100: "
           + (", ".join(f"n={k}: {'met' if v else 'NOT met'}" for k, v in goal.items() if k in (20, 100))
              or "(n = 20, 100 not run)"))
+    agreement = {}
+    if not args.no_agreement:
+        agreement = agreement_table({r["n"]: agreement_runs(r, schemes, prob.duration_s) for r in results},
+                                    prob.duration_s)
     print(f"\nbench wall time {time.perf_counter() - t0:.0f} s")
     if args.json:
         def clean(o):
             if isinstance(o, dict):
-                return {k: clean(v) for k, v in o.items()}
+                return {k: clean(v) for k, v in o.items() if not str(k).startswith("_")}
             if isinstance(o, list):
                 return [clean(v) for v in o]
             if isinstance(o, (np.floating, np.integer)):
                 return o.item()
             return o
         with open(args.json, "w") as fh:
-            json.dump(clean({"cpu": cpu, "results": results, "summary": summary}), fh, indent=2)
+            json.dump(clean({"cpu": cpu, "results": results, "summary": summary, "agreement": agreement}), fh, indent=2)
     return 0
 
 
