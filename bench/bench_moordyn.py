@@ -3,6 +3,7 @@
 wall time per simulated second of each code at matched accuracy, for n = 10, 20, 50, 100.
 
     python bench/bench_moordyn.py [--ns 10,20,50,100] [--schemes RK2,RK4] [--quick] [--no-agreement] [--json FILE]
+    python bench/bench_moordyn.py --convergence [--ns 10,20,40,80,160] [--quick] [--json FILE]
 
 Problem: 50 m Sec. IV cable, 30.91 kg end mass, 100 m/s, then the tow point's velocity turns
 5 deg upwards in 0.4 s (the vertical step of tests/test_moordyn_peer.py); 11 s simulated.
@@ -141,20 +142,22 @@ def agreement_runs(r, schemes, duration_s):
     return out
 
 
-def agreement_table(runs_by_n, duration_s):
-    """Print and return the agreement figures (fractions of the excursion, over the response)."""
+def agreement_table(runs_by_n, mots: dict, title: str):
+    """Print and return the agreement figures (fractions of the excursion, max over the
+    response); ``runs_by_n[n][motion] = (tow_sim, MoorDyn)``.  'extrap.' is a code's
+    Richardson extrapolation from its two largest n (when they are n and 2n)."""
     ns = sorted(n for n in runs_by_n if runs_by_n[n] is not None)
     table = {}
     if not ns:
         return table
-    t0 = next(iter(motions(duration_s).values())).motion.start_s
     nmax = ns[-1]
     rich = len(ns) >= 2 and ns[-1] == 2 * ns[-2]
-    print("\nagreement of the end-mass response (% of the excursion, max over the response; each code at its chosen step)")
+    print(f"\n{title}")
     hdr = "     n   TS vs MD   TS vs own n=%d  MD vs own n=%d" % (nmax, nmax)
     if rich:
-        hdr += "  TS vs own extrap.  MD vs own extrap."
-    for name in motions(duration_s):
+        hdr += "  TS vs own extrap.  MD vs own extrap.  TS vs MD extrap.  MD vs TS extrap."
+    for name, prob in mots.items():
+        t0 = prob.motion.start_s
         ts = {n: runs_by_n[n][name][0] for n in ns}
         md = {n: runs_by_n[n][name][1] for n in ns}
         exc = compare.excursion(ts[nmax], t0)
@@ -162,8 +165,8 @@ def agreement_table(runs_by_n, duration_s):
         if rich:
             ts_x = compare.richardson(ts[ns[-2]], ts[nmax])
             md_x = compare.richardson(md[ns[-2]], md[nmax])
-            line += (f"; extrapolations from n = {ns[-2]}, {nmax} agree to "
-                     f"{compare.response_error(ts_x, md_x, t0)[1]:.3%}")
+            cont = compare.response_error(ts_x, md_x, t0)[1]
+            line += f"; the codes' extrapolations from n = {ns[-2]}, {nmax} agree to {cont:.4%}"
         print(line)
         print(hdr)
         rows = []
@@ -175,11 +178,60 @@ def agreement_table(runs_by_n, duration_s):
             if rich:
                 row["ts_vs_own_extrap"] = compare.response_error(ts_x, ts[n], t0)[1]
                 row["md_vs_own_extrap"] = compare.response_error(md_x, md[n], t0)[1]
-                txt += f"  {row['ts_vs_own_extrap']:17.3%}  {row['md_vs_own_extrap']:17.3%}"
+                row["ts_vs_md_extrap"] = compare.response_error(md_x, ts[n], t0)[1]
+                row["md_vs_ts_extrap"] = compare.response_error(ts_x, md[n], t0)[1]
+                txt += (f"  {row['ts_vs_own_extrap']:17.3%}  {row['md_vs_own_extrap']:17.3%}"
+                        f"  {row['ts_vs_md_extrap']:16.3%}  {row['md_vs_ts_extrap']:16.3%}")
             rows.append(row)
             print(txt)
         table[name] = {"excursion_m": exc, "rows": rows}
+        if rich:
+            table[name]["extrapolations_agree"] = cont
     return table
+
+
+def convergence(ns, duration_s, factor=0.9):
+    """The study behind tests/test_moordyn_peer.py, with the test's settings (tow_sim RK4 at
+    2 ms, MoorDyn RK2 at ``factor`` l sqrt(mu/EA), 10 ms samples): the four motions and the
+    drag-free control at every n; the steady shapes.  Prints the tables, returns them."""
+    st = mp.MoorDynSettings(scheme="RK2")
+    mots = motions(duration_s)
+    mots["lateral step, no cable drag (control)"] = TowProblem(
+        cable_drag=False, motion=TowPointMotion(kind="step", plane="lateral"), duration_s=duration_s)
+    runs = {}
+    steady = {}
+    for n in ns:
+        w0 = time.perf_counter()
+        dt = mp.stable_dt(next(iter(mots.values())), n, st, factor)
+        blobs = {}
+        runs[n] = {}
+        for name, prob in mots.items():
+            if prob.cable_drag not in blobs:
+                blobs[prob.cable_drag] = mp.relax(prob, n, dt, st)[0]
+            runs[n][name] = (towsim.run(prob, n, 0.002), mp.run(prob, n, dt, st=st, state=blobs[prob.cable_drag]))
+        a, b = runs[n]["vertical step"]
+        steady[n] = (a.nodes0, b.nodes0)
+        print(f"  n = {n}: {time.perf_counter() - w0:.0f} s wall", flush=True)
+    nmax = max(ns)
+    L = next(iter(mots.values())).length_m
+    print("\nsteady towed shapes: largest node distance (m); own n=%d compared on the common nodes" % nmax)
+    print("     n   TS vs MD          TS vs own n=%d   MD vs own n=%d   end mass: TS    MD" % (nmax, nmax))
+    srows = []
+    for n in sorted(ns):
+        ts, md = steady[n]
+        k = nmax // n if nmax % n == 0 else None
+        row = {"n": n, "ts_vs_md_m": compare.shape_deviation(ts, md)}
+        txt = f"  {n:4d}   {row['ts_vs_md_m']:.4f} ({row['ts_vs_md_m'] / L:.2%} L)"
+        if k is not None:
+            tf, mf = steady[nmax][0][::k], steady[nmax][1][::k]
+            row.update(ts_vs_own_max_m=compare.shape_deviation(ts, tf), md_vs_own_max_m=compare.shape_deviation(md, mf),
+                       ts_end_m=float(np.linalg.norm(ts[0] - tf[0])), md_end_m=float(np.linalg.norm(md[0] - mf[0])))
+            txt += (f"   {row['ts_vs_own_max_m']:13.4f}   {row['md_vs_own_max_m']:13.4f}"
+                    f"   {row['ts_end_m']:10.4f}  {row['md_end_m']:.4f}")
+        srows.append(row)
+        print(txt)
+    table = agreement_table(runs, mots, "end-mass response after the motion starts: % of the excursion (max over the response)")
+    return {"steady": srows, "response": table}
 
 
 def main() -> int:
@@ -190,6 +242,8 @@ def main() -> int:
     ap.add_argument("--json")
     ap.add_argument("--cpu", type=int, default=None)
     ap.add_argument("--no-agreement", action="store_true", help="speed ladders only (no four-motion agreement table)")
+    ap.add_argument("--convergence", action="store_true",
+                    help="no speed ladders: the convergence study of the test (its settings) at --ns, e.g. 10,20,40,80,160")
     args = ap.parse_args()
     cpu = args.cpu if args.cpu is not None else sorted(os.sched_getaffinity(0))[-1]
     os.sched_setaffinity(0, {cpu})
@@ -206,6 +260,17 @@ def main() -> int:
     sys.stdout, sys.stderr = real_out, real_err
     ns = [int(v) for v in args.ns.split(",")]
     schemes = [v.strip() for v in args.schemes.split(",")]
+    if args.convergence:
+        t0 = time.perf_counter()
+        dur = 4.0 if args.quick else 11.0
+        print(f"bench_moordyn --convergence: pinned to CPU {cpu}; n = {ns}; {dur} s simulated; tow_sim RK4 2 ms, "
+              f"MoorDyn RK2 at 0.9 l sqrt(mu/EA), EA = {mp.MoorDynSettings().EA_N:.0e} N")
+        res = convergence(ns, dur)
+        print(f"\nbench wall time {time.perf_counter() - t0:.0f} s")
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump(res, fh, indent=2)
+        return 0
     prob = TowProblem(motion=TowPointMotion(kind="step", plane="vertical"), duration_s=4.0 if args.quick else 11.0)
     t_step = prob.motion.start_s
     print(f"bench_moordyn: pinned to CPU {cpu}; problem: {prob.length_m} m cable, end mass {prob.end_mass_kg} kg, "
@@ -257,7 +322,8 @@ def main() -> int:
     agreement = {}
     if not args.no_agreement:
         agreement = agreement_table({r["n"]: agreement_runs(r, schemes, prob.duration_s) for r in results},
-                                    prob.duration_s)
+                                    motions(prob.duration_s), "agreement of the end-mass response (% of the excursion, "
+                                    "max over the response; each code at its chosen step)")
     print(f"\nbench wall time {time.perf_counter() - t0:.0f} s")
     if args.json:
         def clean(o):
