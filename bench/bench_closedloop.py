@@ -6,7 +6,8 @@ scenario and times each stage with perf_counter:
   observe  ClosedLoop.observe()        (scenario schedule + Plant.outputs())
   sense    ClosedLoop.sense(out)       (Sensors.sample)
   control  ClosedLoop.control(meas)    (Autopilot.step + status when due)
-  record   Recorder: truth, sensors, surface_cmd, status at 10 Hz
+  record   Recorder.tick (truth, sensors, surface_cmd: compiled, buffered), status at 10 Hz,
+           the final flush and close
   advance  ClosedLoop.advance(cmd)     (plant integration, numba)
   runner   the rest of headless.py's loop body (alpha/beta range, peak tension, tick_ns)
 
@@ -40,6 +41,7 @@ def staged(cfg, bag_path: str) -> tuple[dict, int]:
     from tow_msgs_py.bag import BagWriter
     from tow_msgs_py.convert import tick_ns
     from tow_sim.closedloop import ClosedLoop
+    from tow_sim.core.dynamics import O_FTUGN
     from tow_sim.recording import Recorder
     pc = time.perf_counter
     loop = ClosedLoop(cfg, None)
@@ -60,37 +62,37 @@ def staged(cfg, bag_path: str) -> tuple[dict, int]:
         t1 = pc()
         out = loop.observe()
         t2 = pc()
-        rec.truth(out, t_ns, clock=k % d_clock == 0, state=k % d_state == 0, cable=k % d_cable == 0)
-        t3 = pc()
-        min_ab[0] = min(min_ab[0], out.alpha)
-        min_ab[1] = max(min_ab[1], out.alpha)
-        min_ab[2] = min(min_ab[2], out.beta)
-        min_ab[3] = max(min_ab[3], out.beta)
-        peak_T = max(peak_T, float(np.linalg.norm(out.force_on_tug_ned)))
+        clk, sta, cab = k % d_clock == 0, k % d_state == 0, k % d_cable == 0
+        a_, b_ = out.alpha, out.beta
+        min_ab[0] = min(min_ab[0], a_)
+        min_ab[1] = max(min_ab[1], a_)
+        min_ab[2] = min(min_ab[2], b_)
+        min_ab[3] = max(min_ab[3], b_)
+        peak_T = max(peak_T, float(out.flat[O_FTUGN]))
         if loop.done():
+            rec.truth(out, t_ns, clock=clk, state=sta, cable=cab)
             break
         t4 = pc()
         meas = loop.sense(out)
         t5 = pc()
-        if meas is not None:
-            rec.sensors(meas, t_ns)
-        t6 = pc()
         cmd, status = loop.control(meas)
         t7 = pc()
-        rec.surface_cmd(cmd, t_ns)
+        rec.tick(out, meas, cmd, t_ns, clock=clk, state=sta, cable=cab)
         if status is not None and k % d_status == 0:
             rec.status(status, t_ns)
         t8 = pc()
         loop.advance(cmd)
         t9 = pc()
-        acc["runner"] += (t1 - t0) + (t4 - t3)
+        acc["runner"] += (t1 - t0) + (t4 - t2)
         acc["observe"] += t2 - t1
-        acc["record"] += (t3 - t2) + (t6 - t5) + (t8 - t7)
+        acc["record"] += t8 - t7
         acc["sense"] += t5 - t4
-        acc["control"] += t7 - t6
+        acc["control"] += t7 - t5
         acc["advance"] += t9 - t8
         ticks += 1
-    writer.close()
+    t0 = pc()
+    rec.close()
+    acc["record"] += pc() - t0
     return acc, ticks
 
 

@@ -314,3 +314,21 @@ def test_time_based_chunk_flush(tmp_path):
     assert len(list(B.read_messages(str(p)))) == 2
     w.close()
     assert len(list(B.read_messages(str(p)))) == 2
+
+
+def test_fast_message_index_bytes_equal_mcap():
+    """The one-pack MessageIndex.write gives mcap's bytes."""
+    import random
+
+    from mcap.data_stream import RecordBuilder
+    from mcap.records import MessageIndex
+
+    from tow_msgs_py.bag import _FastMessageIndex
+    rnd = random.Random(5)
+    for k in (0, 1, 7, 300):
+        recs = [(rnd.randrange(2**63), rnd.randrange(2**40)) for _ in range(k)]
+        cid = rnd.randrange(2**16)
+        a, b = RecordBuilder(), RecordBuilder()
+        MessageIndex(channel_id=cid, records=recs).write(a)
+        _FastMessageIndex(channel_id=cid, records=recs).write(b)
+        assert a.end() == b.end()

@@ -231,6 +231,18 @@ class _FdStream:
             self._fd = -1
 
 
+class _FastMessageIndex(MessageIndex):
+    """mcap's MessageIndex with a one-pack ``write`` (same bytes: tests/test_bag.py).  mcap's
+    writes each (timestamp, offset) with two 8-byte struct calls, which at ~13 messages per
+    control tick was a large part of a headless run's recording cost."""
+
+    def write(self, stream) -> None:
+        recs = self.records
+        k = len(recs)
+        stream.write(struct.pack(f"<BQHI{2 * k}Q", 0x07, 6 + 16 * k, self.channel_id, 16 * k,
+                                 *[v for r in recs for v in r]))
+
+
 class BagWriter:
     """Write a rosbag2-compatible MCAP file.
 
@@ -353,14 +365,7 @@ class BagWriter:
             raise ValueError("log time must be >= 0 ns")
         if not items:
             return
-        fast = getattr(self, "_raw_fast", None)
-        if fast is None:
-            w = self._w
-            names = ("_Writer__chunk_builder", "_Writer__statistics", "_Writer__finalize_chunk",
-                     "_Writer__chunk_size")
-            fast = self._raw_fast = (tuple(getattr(w, a) for a in names)
-                                     if all(hasattr(w, a) for a in names)
-                                     and w._Writer__chunk_builder is not None else False)
+        fast = self._fast_path()
         chans, topics = self._channels, self._topics
         if fast:
             cb, st, finalize, chunk_size = fast
@@ -384,7 +389,7 @@ class BagWriter:
                     cb.message_end_time = t
                 idx = mi.get(cid)
                 if not idx:
-                    idx = mi[cid] = MessageIndex(channel_id=cid, records=[])
+                    idx = mi[cid] = _FastMessageIndex(channel_id=cid, records=[])
                 idx.records.append((t, pos))
                 cb.num_messages += 1
                 buf.write(pack(0x05, 22 + len(data), cid, 0, t, t))
@@ -405,6 +410,82 @@ class BagWriter:
             self._count += 1
         self._start = t if self._start is None else min(self._start, t)
         self._end = t if self._end is None else max(self._end, t)
+        self._maybe_flush_by_time()
+
+    def _fast_path(self):
+        """(chunk builder, statistics, finalize, chunk size) of the pinned mcap Writer, whose
+        internals the raw paths append to directly; False if they differ (then add_message)."""
+        fast = getattr(self, "_raw_fast", None)
+        if fast is None:
+            w = self._w
+            names = ("_Writer__chunk_builder", "_Writer__statistics", "_Writer__finalize_chunk",
+                     "_Writer__chunk_size")
+            fast = self._raw_fast = (tuple(getattr(w, a) for a in names)
+                                     if all(hasattr(w, a) for a in names)
+                                     and w._Writer__chunk_builder is not None else False)
+        return fast
+
+    def channel_id(self, topic: str) -> int:
+        """The channel id of ``topic``, registering a contract topic on first use."""
+        cid = self._channels.get(topic)
+        if cid is None:
+            if topic not in _TABLE:
+                raise KeyError(f"{topic}: not a contract topic; call add_topic() first")
+            cid = self.add_topic(topic, _TABLE[topic].type)
+        return cid
+
+    def write_block(self, block, index: dict, count: int, t_lo: int, t_hi: int) -> None:
+        """Append pre-built MCAP Message records (``tow_msgs_py.fastcdr_block``) to the open
+        chunk.  ``block``: bytes-like, the records back to back; ``index``: ``{channel_id:
+        [(log_time_ns, offset of the record in block), ...]}`` (offsets ascending), channels
+        registered (:meth:`channel_id`); ``count`` records in all, log times in [t_lo, t_hi].
+        Same file as writing the messages one by one with :meth:`write_raw` (the records land in
+        one chunk, which may therefore exceed ``chunk_size`` by up to one block)."""
+        if self._closed:
+            raise ValueError("BagWriter is closed")
+        if not count:
+            return
+        if t_lo < 0:
+            raise ValueError("log time must be >= 0 ns")
+        topic_of = {c: n for n, c in self._channels.items()}
+        topics = self._topics
+        fast = self._fast_path()
+        if fast:
+            cb, st, finalize, chunk_size = fast
+            buf = cb.record_writer._buffer
+            base = buf.tell()
+            buf.write(block)
+            mi = cb.message_indices
+            counts = st.channel_message_counts
+            for cid, recs in index.items():
+                idx = mi.get(cid)
+                if not idx:
+                    idx = mi[cid] = _FastMessageIndex(channel_id=cid, records=[])
+                idx.records.extend([(t, base + o) for t, o in recs])
+                counts[cid] += len(recs)
+                topics[topic_of[cid]]["count"] += len(recs)
+            if cb.num_messages == 0 or t_lo < cb.message_start_time:
+                cb.message_start_time = t_lo
+            if t_hi > cb.message_end_time:
+                cb.message_end_time = t_hi
+            cb.num_messages += count
+            if st.message_count == 0 or t_lo < st.message_start_time:
+                st.message_start_time = t_lo
+            if t_hi > st.message_end_time:
+                st.message_end_time = t_hi
+            st.message_count += count
+            if buf.tell() > chunk_size:
+                finalize()
+        else:
+            mv = memoryview(block)
+            for o, t, cid in sorted((o, t, cid) for cid, recs in index.items() for t, o in recs):
+                n = int.from_bytes(mv[o + 1:o + 9], "little") - 22
+                self._w.add_message(channel_id=cid, log_time=t, publish_time=t, sequence=0,
+                                    data=bytes(mv[o + 31:o + 31 + n]))
+                topics[topic_of[cid]]["count"] += 1
+        self._count += count
+        self._start = t_lo if self._start is None else min(self._start, t_lo)
+        self._end = t_hi if self._end is None else max(self._end, t_hi)
         self._maybe_flush_by_time()
 
     def _maybe_flush_by_time(self) -> None:

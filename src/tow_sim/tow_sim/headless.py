@@ -13,6 +13,7 @@ from tow_msgs_py.bag import BagWriter
 from tow_msgs_py.convert import tick_ns
 
 from .closedloop import ClosedLoop
+from .core.dynamics import O_FTUGN, O_TMIN
 from .recording import Recorder
 
 
@@ -57,23 +58,37 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
             k = loop.k
             t_ns = tick_ns(k, rate)
             out = loop.observe()
-            record_truth(k, out, t_ns)
-            min_ab[0] = min(min_ab[0], out.alpha)
-            min_ab[1] = max(min_ab[1], out.alpha)
-            min_ab[2] = min(min_ab[2], out.beta)
-            min_ab[3] = max(min_ab[3], out.beta)
-            peak_T = max(peak_T, float(np.linalg.norm(out.force_on_tug_ned)))
-            tmin = float(out.tensions.min())
-            min_T = min(min_T, tmin)
+            a, b = out.alpha, out.beta
+            if a < min_ab[0]:
+                min_ab[0] = a
+            if a > min_ab[1]:
+                min_ab[1] = a
+            if b < min_ab[2]:
+                min_ab[2] = b
+            if b > min_ab[3]:
+                min_ab[3] = b
+            ob = out.flat
+            if ob is not None:
+                ftug, tmin = float(ob[O_FTUGN]), float(ob[O_TMIN])
+            else:
+                ftug, tmin = float(np.linalg.norm(out.force_on_tug_ned)), float(out.tensions.min())
+            if ftug > peak_T:
+                peak_T = ftug
+            if tmin < min_T:
+                min_T = tmin
             if tmin < 0.0:
                 slack_ticks += 1
             if loop.done():
+                record_truth(k, out, t_ns)
                 break
-            meas = loop.sense(out)
-            if meas is not None:
-                rec.sensors(meas, t_ns)
-            cmd, status = loop.control(meas)
-            rec.surface_cmd(cmd, t_ns)
+            try:
+                meas = loop.sense(out)
+                cmd, status = loop.control(meas)
+            except BaseException:
+                record_truth(k, out, t_ns)      # the truth of this tick is kept
+                raise
+            rec.tick(out, meas, cmd, t_ns, clock=every_clock(k), state=every_state(k),
+                     cable=every_cable(k))
             if status is not None and every_status(k):
                 rec.status(status, t_ns)
             loop.advance(cmd)
@@ -85,7 +100,7 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
     except Exception as exc:  # keep the bag readable and report
         error = f"{type(exc).__name__}: {exc}"
     finally:
-        writer.close()
+        rec.close()          # buffered ticks, then the bag's summary and footer
         os.replace(tmp_path, bag_path)
     if progress and sys.stderr.isatty():
         print("", file=sys.stderr)

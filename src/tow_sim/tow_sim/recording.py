@@ -9,11 +9,24 @@ registered on first use like ``BagWriter.write`` registers contract topics).  No
     rec.truth(out, t_ns, clock=..., state=..., cable=...)   # = headless record_truth
     rec.sensors(meas, t_ns); rec.surface_cmd(cmd, t_ns); rec.status(status, t_ns)
     rec.counts                                              # {topic: messages written}
+
+``rec.tick(out, meas, cmd, t_ns, clock=..., state=..., cable=...)`` writes the same messages as
+``truth(...)``, ``sensors(meas)`` and ``surface_cmd(cmd)`` in that order, but through the compiled
+encoder :mod:`tow_msgs_py.fastcdr_block` (same bytes), which needs the flat buffer of
+``Plant.outputs`` (``out.flat``; without it the per-message path is used).  Ticks are buffered and
+appended to the bag every ``BLOCK_TICKS`` ticks, before any per-message write (so the file keeps
+the order of the calls) and on ``flush()``/``close()``: call ``flush()`` before closing the
+BagWriter (``close()`` does both).
 """
 from __future__ import annotations
 
+import numpy as np
+
 from tow_msgs_py import fastcdr as X
+from tow_msgs_py import fastcdr_block as B
 from tow_msgs_py import topics as TP
+
+from .core import dynamics as dyn
 
 __all__ = ["Recorder"]
 
@@ -30,13 +43,36 @@ class Recorder:
     ``counts``: dict topic -> messages written by this recorder (first-write order, like
     headless.py's ``counts``)."""
 
+    BLOCK_TICKS = 50
+
     def __init__(self, bag_writer):
         self.writer = bag_writer
         self._put = bag_writer.write_raw_many
         self._groups: dict[tuple, int] = {}     # topics of one write -> times written
+        self._enc = None                         # fastcdr_block.TickEncoder, on first tick()
+        self._imap = None
+        self._imap_n = -1
+        self._combos: dict = {}
+        self._pending: list = []                 # (t_ns, record offsets) of buffered ticks
+        self._raw: list = []                     # (channel, t_ns, offset) of buffered others
+        self._no_meas = np.zeros(len(B.MEAS))
 
     def _write(self, items, t_ns: int) -> None:
-        self._put(items, t_ns)
+        enc = self._enc
+        if enc is None:
+            self._put(items, t_ns)
+        else:                       # buffered mode: keep the order of the calls in the file
+            t = t_ns if t_ns.__class__ is int else int(t_ns)
+            if t < 0:
+                raise ValueError("log time must be >= 0 ns")
+            for topic, data in items:
+                cid = self.writer.channel_id(topic)
+                if not enc.room(len(data)):
+                    self.flush()
+                    if not enc.room(len(data)):          # larger than the whole buffer
+                        self._put(((topic, data),), t)
+                        continue
+                self._raw.append((cid, t, enc.append_raw(cid, t, data)))
         key = tuple([topic for topic, _ in items]) if len(items) > 1 else (items[0][0],)
         g = self._groups
         g[key] = g.get(key, 0) + 1
@@ -129,6 +165,111 @@ class Recorder:
         if items:
             self._write(items, t_ns)
 
+    # -- the compiled path
+    def tick(self, out, meas, cmd3, t_ns: int, clock: bool = True, state: bool = True,
+             cable: bool = True) -> None:
+        """``truth(out, t_ns, clock, state, cable)``, then ``sensors(meas, t_ns)`` (if meas is not
+        None), then ``surface_cmd(cmd3, t_ns)``: the same messages, encoded in one compiled call."""
+        ob = getattr(out, "flat", None)
+        if ob is None:
+            self.truth(out, t_ns, clock=clock, state=state, cable=cable)
+            if meas is not None:
+                self.sensors(meas, t_ns)
+            self.surface_cmd(cmd3, t_ns)
+            return
+        n = out.n_masses
+        if n != self._imap_n:
+            self._imap = _flat_imap(n)
+            self._imap_n = n
+        enc = self._enc
+        if enc is None:
+            enc = self._enc = B.TickEncoder(self.writer.channel_id, n)
+        key = (bool(clock), bool(state), bool(cable), meas is not None)
+        combo = self._combos.get(key)
+        if combo is None:
+            combo = self._combos[key] = _combo(*key)
+        flags, topics = combo
+        if meas is None:
+            ms = self._no_meas
+        else:
+            tb = meas.tension_body_N
+            ms = np.array([meas.p, meas.q, meas.r, meas.fx, meas.fy, meas.fz, meas.phi, meas.theta,
+                           tb[0], tb[1], tb[2], meas.phi_t, meas.theta_t], dtype=float)
+        c = cmd3 if (cmd3.__class__ is np.ndarray and cmd3.dtype == np.float64
+                     and cmd3.shape == (3,)) else np.asarray(cmd3, dtype=float).reshape(3)
+        if not enc.room():
+            self.flush()
+        offs = enc.encode(flags, t_ns, ob, self._imap, n, ms, c)
+        self._pending.append((t_ns, offs.tolist()))
+        g = self._groups
+        g[topics] = g.get(topics, 0) + 1
+        if len(self._pending) >= self.BLOCK_TICKS:
+            self.flush()
+
+    def flush(self) -> None:
+        """Append the buffered records to the bag."""
+        enc = self._enc
+        if enc is None or not (self._pending or self._raw):
+            return
+        ticks, raw = self._pending, self._raw
+        self._pending, self._raw = [], []
+        cids = enc.lay[:, 2].tolist()
+        index: dict = {}
+        count = 0
+        times = []
+        if ticks:
+            times += (ticks[0][0], ticks[-1][0])
+            for s in range(B.NSLOT):
+                recs = [(t, offs[s]) for t, offs in ticks if offs[s] >= 0]
+                if recs:
+                    index[cids[s]] = recs
+                    count += len(recs)
+        if raw:
+            mixed = set()
+            for cid, t, o in raw:
+                lst = index.get(cid)
+                if lst is None:
+                    lst = index[cid] = []
+                elif cid not in mixed and ticks and lst and lst[-1][1] > o:
+                    mixed.add(cid)
+                lst.append((t, o))
+                times.append(t)
+            for cid in mixed:
+                index[cid].sort(key=lambda r: r[1])
+            count += len(raw)
+        self.writer.write_block(enc.take(), index, count, min(times), max(times))
+
+    def close(self) -> None:
+        """flush(), then close the BagWriter."""
+        try:
+            self.flush()
+        finally:
+            self.writer.close()
+
     @property
     def message_count(self) -> int:
         return sum(len(k) * n for k, n in self._groups.items())
+
+
+def _flat_imap(n: int) -> np.ndarray:
+    """fastcdr_block's input map of Plant.outputs' flat buffer (tow_sim.core.dynamics.O_*)."""
+    o = dyn.O_AUX
+    return B.imap_layout(
+        tug_pos=0, tug_vel=3, tug_quat=27, tug_omega=12,
+        veh_pos=dyn.O_FIXED, veh_vel=dyn.O_FIXED + 3 * n, veh_quat=dyn.O_Q, veh_omega=dyn.O_OM,
+        veh_acc=o + dyn.X_ACC0, veh_omega_dot=o + dyn.X_WDOT, force_on_tug=o + dyn.X_FTUG,
+        reel_length=dyn.O_L, reel_rate=dyn.O_LD, surfaces=o + dyn.X_DEFL, p_pos=18,
+        nodes=dyn.O_FIXED)
+
+
+def _combo(clock: bool, state: bool, cable: bool, sensors: bool):
+    """(slot flags, topics written in slot order) of one tick."""
+    f = np.zeros(B.NSLOT, np.uint8)
+    f[B.S_CLOCK] = clock
+    for s in B.TRUTH_SLOTS:
+        f[s] = state
+    f[B.S_PTS] = cable
+    for s in B.SENSOR_SLOTS:
+        f[s] = sensors
+    f[B.S_CMD] = 1
+    return f, tuple(B.SLOT_TOPICS[s] for s in range(B.NSLOT) if f[s])

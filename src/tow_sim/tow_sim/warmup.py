@@ -23,6 +23,13 @@ def main() -> int:
         loop = ClosedLoop(load_scenario(path, ov))
         while not loop.done():
             loop.tick()
+    # the compiled recorder (tow_msgs_py.fastcdr_block), into a throw-away buffer
+    from tow_msgs_py import fastcdr_block as B
+    from tow_sim.recording import _combo, _flat_imap
+    out = loop.plant.outputs()
+    enc = B.TickEncoder(lambda topic: 1, out.n_masses)
+    enc.encode(_combo(True, True, True, True)[0], 0, out.flat, _flat_imap(out.n_masses),
+               out.n_masses, B.np.zeros(len(B.MEAS)), B.np.zeros(3))
     print(f"tow_sim.warmup: numba kernels ready in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     return 0
 
