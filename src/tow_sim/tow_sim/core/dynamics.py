@@ -858,3 +858,12 @@ def outputs(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, c
         ob[so + j] = seglen[j]
         inner += seglen[j]
     ob[so + n - 1] = L - inner
+
+
+@njit(cache=True)
+def all_finite(y):
+    """True if no entry of y is NaN or infinite."""
+    for i in range(y.shape[0]):
+        if not math.isfinite(y[i]):
+            return False
+    return True

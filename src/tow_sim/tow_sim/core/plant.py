@@ -225,6 +225,11 @@ class Plant:
         return self.evaluate(self.t if t is None else t, self.y if y is None else y)[1]
 
     def set_command(self, cmd) -> None:
+        if cmd.__class__ is np.ndarray and cmd.dtype == np.float64 and cmd.shape == (3,):
+            a, b, d = cmd.tolist()
+            if math.isfinite(a) and math.isfinite(b) and math.isfinite(d):
+                self.cmd = cmd.copy()
+                return
         c = np.asarray(cmd, dtype=float)
         if c.shape != (3,) or not np.all(np.isfinite(c)):
             raise ValueError(f"surface command must be 3 finite numbers, got {cmd!r}")
@@ -254,7 +259,7 @@ class Plant:
             self._handle_events()
 
     def _check_finite(self, where: str) -> None:
-        if not np.all(np.isfinite(self.y)):
+        if not dyn.all_finite(self.y):
             raise FloatingPointError(f"plant state became non-finite during {where} at t={self.t:.6f} s")
 
     def _project(self) -> float:
@@ -270,7 +275,7 @@ class Plant:
         if not self.attached:
             return
         for _ in range(10000):
-            rt = self.r_top()
+            rt = dyn.top_segment(self.reel.params, self.seglen, self.n, self.t)[0]
             if rt > self.cfg.cable.split_fraction * self.l_nom:
                 self._split()
             elif self.n > 1 and rt < self.cfg.cable.merge_fraction * self.l_nom:

@@ -230,15 +230,27 @@ class Sensors:
 
     @staticmethod
     def _tension(par, out):
+        """Load cell at P: the cable force on the tug in tug body axes, R(q_tug)^T F, with
+        (1 + scale) F + bias along F + noise; also its magnitude.  Sums written out in a fixed
+        order (sequential, no BLAS): the same bits on every build."""
         k, bN, std, rng = par
-        R = _dcm(*_unit_quat(out.tug.quat))
-        Fa = R.T @ np.asarray(out.force_on_tug_ned, float)
-        mag = math.sqrt(Fa.dot(Fa))                       # = float(np.linalg.norm(F))
-        F = Fa.tolist()
-        u = (F[0] / mag, F[1] / mag, F[2] / mag) if mag > 0 else (0.0, 0.0, 0.0)
+        w, x, y, z = _floats(out.tug.quat)
+        qn = math.sqrt(((w * w + x * x) + y * y) + z * z)
+        w, x, y, z = w / qn, x / qn, y / qn, z / qn
+        r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+        r10, r11, r12 = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+        r20, r21, r22 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+        f0, f1, f2 = _floats(out.force_on_tug_ned)
+        F0 = (r00 * f0 + r10 * f1) + r20 * f2
+        F1 = (r01 * f0 + r11 * f1) + r21 * f2
+        F2 = (r02 * f0 + r12 * f1) + r22 * f2
+        mag = math.sqrt((F0 * F0 + F1 * F1) + F2 * F2)
+        u0, u1, u2 = (F0 / mag, F1 / mag, F2 / mag) if mag > 0 else (0.0, 0.0, 0.0)
         n = rng.normal(0.0, std, 3).tolist() if std > 0 else (0.0, 0.0, 0.0)
-        Fm = np.array([k * F[0] + bN * u[0] + n[0], k * F[1] + bN * u[1] + n[1], k * F[2] + bN * u[2] + n[2]])
-        return (*Fm.tolist(), math.sqrt(Fm.dot(Fm)))      # + np.linalg.norm(Fm)
+        m0 = k * F0 + bN * u0 + n[0]
+        m1 = k * F1 + bN * u1 + n[1]
+        m2 = k * F2 + bN * u2 + n[2]
+        return (m0, m1, m2, math.sqrt((m0 * m0 + m1 * m1) + m2 * m2))
 
     @staticmethod
     def _cable(par, out):
