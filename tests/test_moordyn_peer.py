@@ -13,6 +13,9 @@ its own n = 160 run and against the Richardson extrapolation of its n = 80/160 r
 * the two discrete problems differ only in the drag lumping: with the cable drag switched off
   in both codes (the control) they agree to 1e-4 of the lateral-step excursion (MoorDyn's
   stretch), so masses, end mass, weights, P's path and both solvers are the same;
+* conversely, MoorDyn made to use tow_sim's segment-lumped drag (moordyn_peer.SegmentDragRun,
+  a diagnostic) agrees with tow_sim to 0.02-0.04 % at n = 10 and 20, where the codes' own
+  lumpings are 6.7 % and 2.3 % apart: the whole difference is the drag lumping;
 * both converge (2nd order) to the same continuum: the n -> infinity extrapolations agree to
   0.003 % (lateral step), 0.012 % (vertical step), 0.001 % (lateral sine), 0.03 % (vertical
   sine) of the excursion;
@@ -29,7 +32,7 @@ So: steady shapes and the vertical step and the lateral sine are asserted at n =
 lateral step (2.3 % at n = 20, MoorDyn alone being 2.97 % from the continuum) and the vertical
 sine at n = 40, each with its convergence from n = 20 to 40 and the agreement of the two codes'
 extrapolations; and tow_sim's n = 20 lateral step against MoorDyn's extrapolated solution.
-Cost of this module: ~15 s CPU on one core (MoorDyn is the cost: 8e3 steps per simulated
+Cost of this module: ~16 s CPU on one core (MoorDyn is the cost: 8e3 steps per simulated
 second at n = 20, 1.6e4 at n = 40; its RK2 gives the same figures as RK4 to 4 digits).
 """
 from __future__ import annotations
@@ -180,6 +183,31 @@ def test_without_drag_the_two_discrete_problems_are_the_same(runs):
     assert compare.shape_deviation(a.nodes0, b.nodes0) < 3e-3
     # the shape is the drag-free one: straight below P
     assert np.abs(a.nodes0[0] - [0.0, 0.0, L]).max() < 1e-9
+
+
+def test_given_tow_sims_drag_lumping_moordyn_agrees_with_it(md_steady):
+    """The converse control: MoorDyn made to solve tow_sim's discrete problem
+    (:class:`moordyn_peer.SegmentDragRun` sets each node's air velocity so that MoorDyn's node
+    drag is tow_sim's segment-lumped drag, written independently of tow_sim.core).  At n = 10,
+    where the two lumpings are 4.7 % apart over the first 5 s of the lateral step (6.7 % over
+    10 s), the codes then agree to 0.02 % (0.04 % over 10 s; the 1 ms hold of the flow
+    correction is most of it): the whole cross-code difference is the drag lumping, and
+    tow_sim's solver with drag matches MoorDyn's.  5 s of response keep it cheap."""
+    n = 10
+    t_end = T_STEP + 5.0
+    blob, _info = mp.relax_segment_drag(STEP_L, n, MD_DT[n], MD, state=md_steady(n)[0])
+    b = mp.run(STEP_L, n, MD_DT[n], st=MD, state=blob, segment_drag=True, t_end=t_end)
+    a = towsim.run(STEP_L, n, DT_TS, t_end=t_end)
+    with mp.SegmentDragRun(STEP_L, n, MD_DT[n], MD) as r:
+        r.deserialize(blob)
+        want = r.set_flow()
+        r.hold(1e-3)
+        got = np.array([moordyn.GetLineNodeDrag(r.line, i) for i in range(n + 1)])
+    assert np.abs(got - want)[:-1].max() < 1e-5 * np.abs(want).max()   # MoorDyn applies tow_sim's drag
+    assert compare.shape_deviation(a.nodes0, b.nodes0) < 5e-3            # own lumping: 0.65 m
+    rel = compare.response_error(a, b, T_STEP)[1]
+    assert compare.excursion(a, T_STEP) > 5.0
+    assert rel < 1e-3, rel                                                # own lumping: 4.7 %
 
 
 def test_vertical_step_response_agrees_n20(runs):

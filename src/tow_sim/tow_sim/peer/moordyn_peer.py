@@ -35,6 +35,10 @@ about 1e-4 (the default 2e7 N: ~2e-5 at the ~400 N of this problem), with intern
 given as a fraction of critical (``BA = -zeta``).  The stiff axial mode sets MoorDyn's stable
 time step (~ l sqrt(mu / EA)); tow_sim's constraints have no such mode.
 
+Diagnostic.  :class:`SegmentDragRun` makes MoorDyn solve tow_sim's discrete problem (its
+drag lumping fed through MoorDyn's external flow input): the codes then agree to 2e-4..4e-4
+of the excursion at n = 10 and 20.  It is not the peer comparison.
+
 Driving P.  MoorDyn moves a coupled point linearly within a coupling step from the position
 and velocity passed to ``Step`` (Point::updateFairlead, r = r0 + v tau); the velocity passed is
 the chord (x(t+h) - x(t)) / h of the exact path, so P is exact at every coupling instant.
@@ -80,9 +84,12 @@ def weight_compensation(problem: TowProblem) -> tuple[float, float]:
 
 
 def input_text(problem: TowProblem, n: int, dt: float, st: MoorDynSettings = MoorDynSettings(),
-               end_guess_M: np.ndarray | None = None, end_mass_kg: float | None = None) -> str:
+               end_guess_M: np.ndarray | None = None, end_mass_kg: float | None = None,
+               external_flow: bool = False) -> str:
     """MoorDyn v2 input.  ``end_mass_kg`` replaces the end point's *mass* only (its weight is
-    kept at M g through the displacement volume): the light-mass relaxation run."""
+    kept at M g through the displacement volume): the light-mass relaxation run.
+    ``external_flow``: the air velocity at every node is set from Python (``WaveKin 1``, no
+    current file): :class:`SegmentDragRun`."""
     p = problem
     g2, vol = weight_compensation(p)
     m_end = p.end_mass_kg
@@ -120,7 +127,7 @@ ID   LineType   AttachA  AttachB  UnstrLen  NumSegs  LineOutputs
 {g2!r}        g
 {float(p.air_density)!r}  rho
 {WATER_DEPTH_M!r}  WtrDpth
-1             Currents
+{"1             WaveKin" + chr(10) + "0             Currents" if external_flow else "1             Currents"}
 {st.dtIC!r}   dtIC
 {st.TmaxIC!r} TmaxIC
 {st.threshIC!r}  threshIC
@@ -182,6 +189,8 @@ class MoorDynRun:
     (``Init_NoIC``: MoorDyn 2.7's IC generation runs without currents, i.e. without the air
     stream, so it cannot find a towed shape).  P rests at P_M0 until :meth:`advance`."""
 
+    external_flow = False
+
     def __init__(self, problem: TowProblem, n: int, dt: float, st: MoorDynSettings = MoorDynSettings(),
                  end_mass_kg: float | None = None, quiet: bool = True):
         import moordyn
@@ -193,7 +202,7 @@ class MoorDynRun:
         d = self._tmp.name
         self.path = os.path.join(d, "towed.txt")
         with open(self.path, "w") as fh:
-            fh.write(input_text(problem, n, dt, st, end_mass_kg=end_mass_kg))
+            fh.write(input_text(problem, n, dt, st, end_mass_kg=end_mass_kg, external_flow=self.external_flow))
         with open(os.path.join(d, "current_profile.txt"), "w") as fh:
             fh.write(current_text(problem))
         self.U0 = problem.motion.velocity(0.0)
@@ -263,6 +272,110 @@ class MoorDynRun:
         self.close()
 
 
+class SegmentDragRun(MoorDynRun):
+    """A diagnostic, not the peer: MoorDyn made to solve *tow_sim's* discrete problem.
+
+    The two discrete problems differ only in the drag lumping (module docstring).  Here MoorDyn
+    gets the air velocity of every node from Python (``WaveKin 1``), chosen every ``flow_dt``
+    so that MoorDyn's own node drag (its node tangent and velocity, ``Cd``, ``CdAx``) equals
+    tow_sim's lumped drag at that node: half of each adjacent segment's Eq. (10) drag, with the
+    segment's direction and the mean velocity of its ends -- written here independently of
+    ``tow_sim.core``.  Between updates the node's own velocity still enters MoorDyn's drag
+    (only the correction is held), so the drag damping stays implicit in MoorDyn's scheme.
+    What is left between the two codes is then the solver: constraint tensions and RK4 vs
+    stiff springs and MoorDyn's scheme.  Not an independent check of the drag lumping."""
+
+    external_flow = True
+    # update interval of the flow (s).  The held correction is a first-order error: lateral
+    # step at n = 10, 0.5/1/2/5 ms: 0.022/0.037/0.072/0.18 % of the excursion from tow_sim
+    FLOW_DT = 1e-3
+
+    def __init__(self, problem: TowProblem, n: int, dt: float, st: MoorDynSettings = MoorDynSettings(),
+                 end_mass_kg: float | None = None, quiet: bool = True, flow_dt: float | None = None):
+        super().__init__(problem, n, dt, st, end_mass_kg, quiet)
+        p = problem
+        self.flow_dt = self.FLOW_DT if flow_dt is None else flow_dt
+        self.U_air = R_NED_TO_M @ (-p.motion.velocity(0.0))   # the air in the frame M
+        self.k = 0.5 * p.air_density * p.diameter_m * p.length_m / n
+        self.kk = np.full(n + 1, self.k)
+        self.kk[0] = self.kk[-1] = 0.5 * self.k                 # MoorDyn's end nodes: half a segment
+        self._init_flow()
+
+    def _init_flow(self) -> None:
+        self.md.ExternalWaveKinInit(self.sys)
+        self.nk = len(self.md.ExternalWaveKinGetCoordinates(self.sys))   # line nodes, then points
+
+    def deserialize(self, blob: bytes) -> None:
+        super().deserialize(blob)
+        self._init_flow()
+
+    def segment_lumped_drag(self, r: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """tow_sim's node drag (n+1, 3) for node positions r and velocities v (frame M)."""
+        p = self.p
+        d = np.diff(r, axis=0)
+        e = d / np.linalg.norm(d, axis=1)[:, None]
+        rv = 0.5 * (v[1:] + v[:-1]) - self.U_air
+        vt = np.sum(rv * e, axis=1)
+        vc = rv - vt[:, None] * e
+        f = -self.k * (p.normal_cd * np.linalg.norm(vc, axis=1)[:, None] * vc
+                       + p.tangential_picf * (np.abs(vt) * vt)[:, None] * e)
+        F = np.zeros((self.n + 1, 3))
+        F[:-1] += 0.5 * f
+        F[1:] += 0.5 * f
+        return F
+
+    def set_flow(self) -> np.ndarray:
+        """Set every node's air velocity so that MoorDyn's node drag is tow_sim's; returns it."""
+        p = self.p
+        r, v = self.positions_M(), self.velocities_M()
+        F = self.segment_lumped_drag(r, v)
+        q = np.empty_like(r)                      # MoorDyn's node tangents (Line.cpp)
+        q[1:-1] = r[2:] - r[:-2]
+        q[0] = r[1] - r[0]
+        q[-1] = r[-1] - r[-2]
+        q /= np.linalg.norm(q, axis=1)[:, None]
+        # invert  F = kk (C_n |w_p| w_p + piCf |w_q| w_q),  w = U - v
+        Fq = np.sum(F * q, axis=1)
+        Fp = F - Fq[:, None] * q
+        Fpm = np.maximum(np.linalg.norm(Fp, axis=1), 1e-300)
+        wq = np.sign(Fq) * np.sqrt(np.abs(Fq) / (self.kk * p.tangential_picf))
+        wp = Fp / np.sqrt(self.kk * p.normal_cd * Fpm)[:, None]
+        U = v + wq[:, None] * q + wp
+        rows = [[float(c) for c in u] for u in U] + [[float(c) for c in self.U_air]] * (self.nk - self.n - 1)
+        self.md.ExternalWaveKinSet(self.sys, rows, [[0.0, 0.0, 0.0]] * self.nk, self.t)
+        return F
+
+    def _sub(self, h: float):
+        m = max(1, int(math.ceil(h / self.flow_dt - 1e-9)))
+        return m, h / m
+
+    def hold(self, h: float) -> None:
+        m, hs = self._sub(h)
+        for _ in range(m):
+            self.set_flow()
+            super().hold(hs)
+
+    def advance(self, h: float) -> None:
+        m, hs = self._sub(h)
+        for _ in range(m):
+            self.set_flow()
+            super().advance(hs)
+
+
+def relax_segment_drag(problem: TowProblem, n: int, dt: float, st: MoorDynSettings = MoorDynSettings(),
+                       state: bytes | None = None, light_mass_kg: float = 3.0, hold_s: float = 8.0) -> tuple[bytes, dict]:
+    """:class:`SegmentDragRun`'s steady state: from MoorDyn's own (``state`` or :func:`relax`),
+    ``hold_s`` of relaxation with a light end mass of the same weight.  (The held flow correction
+    keeps a residual node speed of ~1e-3 m/s, so this one stops on time, not on a tolerance.)"""
+    if state is None:
+        state, _info = relax(problem, n, dt, st)
+    with SegmentDragRun(problem, n, dt, st, end_mass_kg=light_mass_kg) as r:
+        r.deserialize(state)
+        r.hold(hold_s)
+        vmax = float(np.abs(r.velocities_M()).max())
+        return r.serialize(), {"relax_time_s": hold_s, "max_node_speed_mps": vmax}
+
+
 def relax(problem: TowProblem, n: int, dt: float, st: MoorDynSettings = MoorDynSettings(),
           light_mass_kg: float = 0.5, chunk_s: float = 0.5, tol_mps: float = 1e-5,
           max_s: float = 120.0) -> tuple[bytes, dict]:
@@ -290,18 +403,19 @@ def relax(problem: TowProblem, n: int, dt: float, st: MoorDynSettings = MoorDynS
 
 def run(problem: TowProblem, n: int, dt: float, sample_dt: float = 0.01, t_end: float | None = None,
         st: MoorDynSettings = MoorDynSettings(), state: bytes | None = None,
-        coupling_dt: float = 0.01) -> Trajectory:
+        coupling_dt: float = 0.01, segment_drag: bool = False) -> Trajectory:
     """Run the problem from MoorDyn's relaxed state (``state`` from :func:`relax` with the same
     n and scheme, or relaxed here).  P is passed to MoorDyn every ``coupling_dt`` (<= sample_dt,
-    dividing it); ``wall_s``/``cpu_s`` time the stepping only."""
+    dividing it); ``wall_s``/``cpu_s`` time the stepping only.  ``segment_drag``: the
+    diagnostic :class:`SegmentDragRun` (``state`` from :func:`relax_segment_drag`)."""
     t_end = problem.duration_s if t_end is None else t_end
     ns = int(round(t_end / sample_dt))
     nc = max(1, int(round(sample_dt / min(coupling_dt, sample_dt))))
     hc = sample_dt / nc
     info = None
     if state is None:
-        state, info = relax(problem, n, dt, st)
-    with MoorDynRun(problem, n, dt, st) as r:
+        state, info = (relax_segment_drag if segment_drag else relax)(problem, n, dt, st)
+    with (SegmentDragRun if segment_drag else MoorDynRun)(problem, n, dt, st) as r:
         r.deserialize(state)
         nodes0 = r.nodes_rel_ned()
         strain0 = float(np.abs(r.strain()).max())
