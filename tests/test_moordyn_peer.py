@@ -28,11 +28,12 @@ its own n = 160 run and against the Richardson extrapolation of its n = 80/160 r
   0.14; lateral step 6.7/2.3/0.66/0.17; lateral sine 4.8/1.8/0.53/0.14; vertical sine
   28/3.7/1.4/0.40 (the response peaks near this period: each code's own n = 20 error is
   6.4 % and 9.1 % there).
-So: steady shapes and the vertical step and the lateral sine are asserted at n = 20; the
-lateral step (2.3 % at n = 20, MoorDyn alone being 2.97 % from the continuum) and the vertical
-sine at n = 40, each with its convergence from n = 20 to 40 and the agreement of the two codes'
-extrapolations; and tow_sim's n = 20 lateral step against MoorDyn's extrapolated solution.
-Cost of this module: ~16 s CPU on one core (MoorDyn is the cost: 8e3 steps per simulated
+So: steady shapes, the vertical step and the lateral sine are asserted at n = 20 (the sine with
+its convergence from n = 10); the lateral step (2.3 % at n = 20, MoorDyn alone being 2.97 % from
+the continuum) and the vertical sine at n = 40, each with its convergence from n = 20 to 40
+and the agreement of the two codes' extrapolations; tow_sim's n = 20 lateral step against
+MoorDyn's extrapolated solution; and both controls.
+Cost of this module: ~14 s CPU on one core (MoorDyn is the cost: 8e3 steps per simulated
 second at n = 20, 1.6e4 at n = 40; its RK2 gives the same figures as RK4 to 4 digits).
 """
 from __future__ import annotations
@@ -166,10 +167,10 @@ def _agreement(prob, n, runs):
     return compare.response_error(a, b, t0)[1], compare.excursion(a, t0), a, b
 
 
-def _extrapolated(prob, runs):
-    """Each code's Richardson extrapolation from n = 20 and 40 (second order)."""
-    (a20, b20), (a40, b40) = runs(prob, 20), runs(prob, 40)
-    return compare.richardson(a20, a40), compare.richardson(b20, b40)
+def _extrapolated(prob, runs, n=20):
+    """Each code's Richardson extrapolation from n and 2 n (second order)."""
+    (a1, b1), (a2, b2) = runs(prob, n), runs(prob, 2 * n)
+    return compare.richardson(a1, a2), compare.richardson(b1, b2)
 
 
 def test_without_drag_the_two_discrete_problems_are_the_same(runs):
@@ -240,13 +241,15 @@ def test_lateral_step_response_agrees_and_converges(runs):
 def test_lateral_sine_response_agrees_n20_and_converges(runs):
     """Heading +-1 deg at 3 s (lateral velocity amplitude 1.75 m/s)."""
     rel20, exc20, a, b = _agreement(SINE_L, 20, runs)
-    rel40, _exc, _a, _b = _agreement(SINE_L, 40, runs)
+    rel10, _exc, _a, _b = _agreement(SINE_L, 10, runs)
     assert exc20 > 2.0, exc20             # the end mass moves ~3.5 m relative to P
     assert abs(compare.excursion(b, SINE_L.motion.start_s) - exc20) < 0.02 * exc20
-    assert rel20 < 0.02, (rel20, rel40)   # 1.8 %
-    assert rel20 / rel40 > 2.5, (rel20, rel40)
-    ts_x, md_x = _extrapolated(SINE_L, runs)
-    assert compare.response_error(ts_x, md_x, SINE_L.motion.start_s)[1] < 0.005
+    assert rel20 < 0.02, (rel10, rel20)   # 1.8 %
+    # convergence (from n = 10: cheaper than 40; 4.8 % -> 1.8 %, and 0.53 % at n = 40) ...
+    assert rel10 / rel20 > 2.0, (rel10, rel20)
+    # ... to one continuum: the extrapolations from n = 10, 20 agree to 0.84 % (from 20, 40: 0.12 %)
+    ts_x, md_x = _extrapolated(SINE_L, runs, 10)
+    assert compare.response_error(ts_x, md_x, SINE_L.motion.start_s)[1] < 0.015
 
 
 def test_vertical_sine_response_agrees_n40_and_converges(runs):
