@@ -3,7 +3,7 @@
 wall time per simulated second of each code at matched accuracy, for n = 10, 20, 50, 100.
 
     python bench/bench_moordyn.py [--ns 10,20,50,100] [--schemes RK2,RK4] [--quick] [--no-agreement] [--json FILE]
-    python bench/bench_moordyn.py --convergence [--ns 10,20,40,80,160] [--quick] [--json FILE]
+    python bench/bench_moordyn.py --convergence [--ns 10,20,40,80,160] [--segment-drag 10,20,40] [--quick] [--json FILE]
 
 Problem: 50 m Sec. IV cable, 30.91 kg end mass, 100 m/s, then the tow point's velocity turns
 5 deg upwards in 0.4 s (the vertical step of tests/test_moordyn_peer.py); 11 s simulated.
@@ -27,6 +27,10 @@ tests/test_moordyn_peer.py: vertical step, lateral step, lateral sine (heading +
 motion and n: the two codes against each other, each against its own largest n, each against
 the Richardson extrapolation of its own two largest n (when they are n and 2n), and the two
 extrapolations against each other (both codes' n -> infinity estimates).
+
+``--convergence``: no speed ladders; the study behind the test with the test's settings, at
+--ns: the four motions and the drag-free control, steady shapes; ``--segment-drag NS`` adds
+the diagnostic run of MoorDyn given tow_sim's drag lumping (moordyn_peer.SegmentDragRun).
 """
 from __future__ import annotations
 
@@ -190,6 +194,29 @@ def agreement_table(runs_by_n, mots: dict, title: str):
     return table
 
 
+def segment_drag_table(ns, duration_s, factor=0.9):
+    """Diagnostic: MoorDyn made to solve tow_sim's discrete problem (moordyn_peer.SegmentDragRun:
+    tow_sim's segment-lumped drag through MoorDyn's external flow input) against tow_sim."""
+    st = mp.MoorDynSettings(scheme="RK2")
+    mots = motions(duration_s)
+    print("\nMoorDyn given tow_sim's segment-lumped drag (diagnostic, flow correction held "
+          f"{mp.SegmentDragRun.FLOW_DT * 1e3:g} ms): against tow_sim, % of the excursion; steady shapes (m)")
+    print("     n   steady   " + "  ".join(f"{name:>17s}" for name in mots))
+    rows = []
+    for n in ns:
+        dt = mp.stable_dt(next(iter(mots.values())), n, st, factor)
+        blob, info = mp.relax_segment_drag(next(iter(mots.values())), n, dt, st)
+        row = {"n": n, "relax_max_node_speed_mps": info["max_node_speed_mps"]}
+        for name, prob in mots.items():
+            a = towsim.run(prob, n, 0.002)
+            b = mp.run(prob, n, dt, st=st, state=blob, segment_drag=True)
+            row[name] = compare.response_error(a, b, prob.motion.start_s)[1]
+            row["steady_m"] = compare.shape_deviation(a.nodes0, b.nodes0)
+        rows.append(row)
+        print(f"  {n:4d}   {row['steady_m']:.4f}   " + "  ".join(f"{row[name]:17.4%}" for name in mots), flush=True)
+    return rows
+
+
 def convergence(ns, duration_s, factor=0.9):
     """The study behind tests/test_moordyn_peer.py, with the test's settings (tow_sim RK4 at
     2 ms, MoorDyn RK2 at ``factor`` l sqrt(mu/EA), 10 ms samples): the four motions and the
@@ -244,6 +271,8 @@ def main() -> int:
     ap.add_argument("--no-agreement", action="store_true", help="speed ladders only (no four-motion agreement table)")
     ap.add_argument("--convergence", action="store_true",
                     help="no speed ladders: the convergence study of the test (its settings) at --ns, e.g. 10,20,40,80,160")
+    ap.add_argument("--segment-drag", default="",
+                    help="with --convergence: also MoorDyn given tow_sim's drag lumping (diagnostic) at these n, e.g. 10,20,40")
     args = ap.parse_args()
     cpu = args.cpu if args.cpu is not None else sorted(os.sched_getaffinity(0))[-1]
     os.sched_setaffinity(0, {cpu})
@@ -266,6 +295,8 @@ def main() -> int:
         print(f"bench_moordyn --convergence: pinned to CPU {cpu}; n = {ns}; {dur} s simulated; tow_sim RK4 2 ms, "
               f"MoorDyn RK2 at 0.9 l sqrt(mu/EA), EA = {mp.MoorDynSettings().EA_N:.0e} N")
         res = convergence(ns, dur)
+        if args.segment_drag:
+            res["segment_drag"] = segment_drag_table([int(v) for v in args.segment_drag.split(",")], dur)
         print(f"\nbench wall time {time.perf_counter() - t0:.0f} s")
         if args.json:
             with open(args.json, "w") as fh:
