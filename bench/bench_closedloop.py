@@ -127,9 +127,12 @@ def main(argv=None) -> int:
                 if not s["ok"]:
                     print("headless run failed:", s["error"])
                     return 1
-                rtf.append(s["real_time_factor"])
-            print(f"  run_headless real_time_factor: best {max(rtf):.1f}x, median {sorted(rtf)[len(rtf) // 2]:.1f}x "
-                  f"(sim {s['sim_time_s']:.1f} s)")
+                rtf.append((s["real_time_factor"], s["real_time_factor_cpu"]))
+            w = sorted(r[0] for r in rtf)
+            c = sorted(r[1] for r in rtf)
+            print(f"  run_headless real_time_factor: best {w[-1]:.1f}x, median {w[len(w) // 2]:.1f}x "
+                  f"(wall); on CPU time best {c[-1]:.1f}x, median {c[len(c) // 2]:.1f}x "
+                  f"(sim {s['sim_time_s']:.1f} s; load average {os.getloadavg()[0]:.2f})")
     return 0
 
 

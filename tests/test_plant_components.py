@@ -124,3 +124,58 @@ def test_euler_is_first_order_and_rk4_fourth_order():
     r1 = np.linalg.norm(run("rk4", 0.004) - ref)
     r2 = np.linalg.norm(run("rk4", 0.002) - ref)
     assert r1 / r2 > 8.0, (r1, r2)
+
+
+def test_plant_outputs_fields_match_the_state_and_the_python_formulas():
+    """Plant.outputs (one kernel, lazily made views) against the plant's state and the
+    pure-Python twins of its formulas, for every PlantOutputs field."""
+    import dataclasses
+    import math as _m
+
+    import numpy as np
+
+    from tow_sim.closedloop import ClosedLoop
+    from tow_sim.core.config import load_scenario
+    from tow_sim.core.plant import quat_to_euler, quat_to_matrix
+    from tow_sim.core.types import PlantOutputs, cable_angles_from_direction, specific_force
+
+    cfg = load_scenario(os.path.join(ROOT, "config", "scenarios", "case2_retrieval.yaml"),
+                        ["sim.duration_s=3.0"])
+    loop = ClosedLoop(cfg, None)
+    for _ in range(250):                       # into the retrieval: masses merged
+        loop.tick()
+    p = loop.plant
+    out = p.outputs()
+    n = p.n
+    assert n < cfg.cable.n_segments
+    names = [f.name for f in dataclasses.fields(PlantOutputs)]
+    vals = {k: getattr(out, k) for k in names}     # every field readable
+    assert out == out and vals["n_masses"] == n
+    np.testing.assert_array_equal(vals["node_pos_ned"], p.X)
+    np.testing.assert_array_equal(vals["node_vel_ned"], p.V)
+    np.testing.assert_array_equal(vals["veh_pos_ned"], p.X[0])
+    np.testing.assert_array_equal(vals["veh_vel_ned"], p.V[0])
+    np.testing.assert_array_equal(vals["veh_quat"], p.quat)
+    np.testing.assert_array_equal(vals["veh_omega_body"], p.omega)
+    np.testing.assert_array_equal(vals["surfaces_cmd"], p.cmd)
+    np.testing.assert_allclose(vals["tensions"], p.tensions(), rtol=1e-13)
+    ts = p.tug.state(p.t)
+    for f in ("pos_ned", "vel_ned", "acc_ned", "quat", "euler", "omega_body", "p_pos_ned", "p_vel_ned", "p_acc_ned"):
+        np.testing.assert_array_equal(getattr(out.tug, f), getattr(ts, f))
+    np.testing.assert_array_equal(vals["veh_euler"], quat_to_euler(p.quat))
+    R = quat_to_matrix(p.quat)
+    np.testing.assert_array_equal(vals["specific_force_body"], specific_force(R, vals["veh_acc_ned"], p.g))
+    d = vals["attach_pos_ned"] - p.X[1]
+    d = d / _m.sqrt(float(d @ d))
+    psi = ts.euler[2]
+    c, s = _m.cos(psi), _m.sin(psi)
+    phi_t, theta_t = cable_angles_from_direction([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
+    assert abs(vals["cable_phi_t"] - phi_t) < 1e-14 and abs(vals["cable_theta_t"] - theta_t) < 1e-14
+    L = p.reel(p.t)[0]
+    assert vals["reel_length"] == L
+    np.testing.assert_allclose(vals["extra"]["segment_lengths"].sum(), L, rtol=1e-14)
+    from tow_sim.core import dynamics as dyn
+    assert abs(out.flat[dyn.O_FTUGN] - np.linalg.norm(vals["force_on_tug_ned"])) <= 1e-12 * out.flat[dyn.O_FTUGN]
+    assert out.flat[dyn.O_TMIN] == vals["tensions"].min()
+    with pytest.raises(AttributeError):
+        out.no_such_field

@@ -31,8 +31,10 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
                  scenario_path: str | None = None, overrides: list[str] | None = None) -> dict:
     os.makedirs(out_dir, exist_ok=True)
     t_wall0 = time.perf_counter()
+    t_cpu0 = time.process_time()
     loop = ClosedLoop(cfg, seed)
     t_setup = time.perf_counter() - t_wall0
+    cpu_setup = time.process_time() - t_cpu0
     rate = loop.rate
     rec = cfg.record
     every_state = _Every(rec.state_rate_hz, rate)
@@ -105,6 +107,7 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
     if progress and sys.stderr.isatty():
         print("", file=sys.stderr)
     wall = time.perf_counter() - t_wall0
+    cpu = time.process_time() - t_cpu0
     try:
         o = loop.plant.outputs()
     except Exception as exc:  # a state that cannot even be evaluated: report, keep the bag
@@ -116,6 +119,9 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
         "ok": error is None, "error": error,
         "sim_time_s": loop.t, "wall_time_s": wall, "setup_time_s": t_setup,
         "real_time_factor": loop.t / max(wall - t_setup, 1e-9),
+        # the same on this process's CPU time: what the code costs when other processes
+        # share the cores (wall time then includes waiting for a core)
+        "cpu_time_s": cpu, "real_time_factor_cpu": loop.t / max(cpu - cpu_setup, 1e-9),
         "control_rate_hz": rate, "plant_dt_s": cfg.sim.plant_dt_s, "integrator": cfg.sim.integrator,
         "n_masses_final": loop.plant.n, "reel_length_final_m": o.reel_length,
         "events": [{"t": e.t, "kind": e.kind, "n_after": e.n_after, "momentum_change_Ns": e.momentum_change_Ns}

@@ -106,6 +106,69 @@ def quat_to_matrix(q) -> np.ndarray:
     return R
 
 
+_O = dyn.O_AUX
+#: PlantOutputs array fields of fixed place in the flat buffer: name -> (start, length)
+_FLAT_FIXED = {
+    "veh_acc_ned": (_O + dyn.X_ACC0, 3), "veh_quat": (dyn.O_Q, 4), "veh_euler": (dyn.O_EUL, 3),
+    "veh_omega_body": (dyn.O_OM, 3), "veh_omega_dot_body": (_O + dyn.X_WDOT, 3),
+    "specific_force_body": (dyn.O_SF, 3), "air_vel_ned": (_O + dyn.X_AIR, 3),
+    "aero_force_body": (_O + dyn.X_FAERO, 3), "aero_moment_body": (_O + dyn.X_MAERO, 3),
+    "attach_pos_ned": (_O + dyn.X_ATT, 3), "force_on_tug_ned": (_O + dyn.X_FTUG, 3),
+    "force_on_vehicle_ned": (_O + dyn.X_FVEH, 3), "surfaces": (_O + dyn.X_DEFL, 3),
+    "surfaces_cmd": (dyn.O_CMD, 3),
+}
+
+
+class FlatPlantOutputs(PlantOutputs):
+    """:class:`PlantOutputs` over the flat buffer of ``dynamics.outputs``.
+
+    The scalar fields are set at construction; each array field (and ``tug``, ``extra``) is a
+    view of ``flat`` made on its first access and then kept, so a consumer pays only for the
+    fields it reads.  Same fields, same values as a PlantOutputs built eagerly (tests)."""
+
+    def __init__(self, t: float, n: int, ob: np.ndarray, mu: float, L0: float):
+        a = ob[dyn.O_AUX:dyn.O_AUX + 3].tolist()
+        L, Ld, phi_t, theta_t = ob[dyn.O_L], ob[dyn.O_LD], ob[dyn.O_PHIT], ob[dyn.O_THT]
+        L = float(L)
+        d = self.__dict__
+        d["t"] = t
+        d["alpha"], d["beta"], d["airspeed"] = a[dyn.X_ALPHA], a[dyn.X_BETA], a[dyn.X_VA]
+        d["reel_length"], d["reel_rate"] = L, float(Ld)
+        d["cable_phi_t"], d["cable_theta_t"] = float(phi_t), float(theta_t)
+        d["n_masses"] = n
+        d["mass_in_air_kg"], d["mass_reeled_kg"] = mu * L, mu * (L0 - L)
+        d["flat"] = ob
+
+    def __getattr__(self, name):
+        ob = self.__dict__.get("flat")
+        if ob is None:
+            raise AttributeError(name)
+        fx = _FLAT_FIXED.get(name)
+        n = self.__dict__["n_masses"]
+        if fx is not None:
+            v = ob[fx[0]:fx[0] + fx[1]]
+        elif name == "tug":
+            v = TugState(t=float(self.__dict__["t"]), pos_ned=ob[0:3], vel_ned=ob[3:6],
+                         acc_ned=ob[6:9], quat=ob[27:31], euler=ob[9:12], omega_body=ob[12:15],
+                         p_pos_ned=ob[18:21], p_vel_ned=ob[21:24], p_acc_ned=ob[24:27])
+        elif name == "veh_pos_ned":
+            v = ob[dyn.O_FIXED:dyn.O_FIXED + 3]
+        elif name == "veh_vel_ned":
+            v = ob[dyn.O_FIXED + 3 * n:dyn.O_FIXED + 3 * n + 3]
+        elif name == "node_pos_ned":
+            v = ob[dyn.O_FIXED:dyn.O_FIXED + 3 * n].reshape(n, 3)
+        elif name == "node_vel_ned":
+            v = ob[dyn.O_FIXED + 3 * n:dyn.O_FIXED + 6 * n].reshape(n, 3)
+        elif name == "tensions":
+            v = ob[dyn.O_FIXED + 6 * n:dyn.O_FIXED + 7 * n]
+        elif name == "extra":
+            v = {"segment_lengths": ob[dyn.O_FIXED + 7 * n:dyn.O_FIXED + 8 * n]}
+        else:
+            raise AttributeError(name)
+        self.__dict__[name] = v
+        return v
+
+
 @dataclass
 class PlantEvent:
     t: float
@@ -318,44 +381,15 @@ class Plant:
     # ------------------------------------------------------------------ outputs
     def outputs(self) -> PlantOutputs:
         """The plant's outputs at the current state: one kernel call (``dynamics.outputs``) fills
-        a flat buffer (``PlantOutputs.flat``, layout ``dynamics.O_*``); every array field is a
-        view of it."""
+        a flat buffer (``PlantOutputs.flat``, layout ``dynamics.O_*``); the array fields are
+        views of it, made on first access (:class:`FlatPlantOutputs`)."""
         n = self.n
         t = self.t
         tg = self.tug
         ob = np.zeros(dyn.O_FIXED + 8 * n)
         dyn.outputs(t, self.y, n, self.seglen, tg.pieces, tg.scal, tg.glx, tg.glw, self.reel.params,
                     self.flowp, self.vehp, self.cablep, self.envp, self.actp, self.extm, self.cmd, ob)
-        a = ob[dyn.O_AUX:dyn.O_AUX + dyn.AUX_FIXED].tolist()
-        X = ob[dyn.O_FIXED:dyn.O_FIXED + 3 * n].reshape(n, 3)
-        V = ob[dyn.O_FIXED + 3 * n:dyn.O_FIXED + 6 * n].reshape(n, 3)
-        tug = TugState(t=float(t), pos_ned=ob[0:3], vel_ned=ob[3:6], acc_ned=ob[6:9],
-                       quat=ob[27:31], euler=ob[9:12], omega_body=ob[12:15],
-                       p_pos_ned=ob[18:21], p_vel_ned=ob[21:24], p_acc_ned=ob[24:27])
-        L = float(ob[dyn.O_L])
-        o = dyn.O_AUX
-        return PlantOutputs(
-            t=t, tug=tug,
-            veh_pos_ned=X[0], veh_vel_ned=V[0], veh_acc_ned=ob[o + dyn.X_ACC0:o + dyn.X_ACC0 + 3],
-            veh_quat=ob[dyn.O_Q:dyn.O_Q + 4], veh_euler=ob[dyn.O_EUL:dyn.O_EUL + 3],
-            veh_omega_body=ob[dyn.O_OM:dyn.O_OM + 3],
-            veh_omega_dot_body=ob[o + dyn.X_WDOT:o + dyn.X_WDOT + 3],
-            specific_force_body=ob[dyn.O_SF:dyn.O_SF + 3],
-            alpha=a[dyn.X_ALPHA], beta=a[dyn.X_BETA], airspeed=a[dyn.X_VA],
-            air_vel_ned=ob[o + dyn.X_AIR:o + dyn.X_AIR + 3],
-            aero_force_body=ob[o + dyn.X_FAERO:o + dyn.X_FAERO + 3],
-            aero_moment_body=ob[o + dyn.X_MAERO:o + dyn.X_MAERO + 3],
-            node_pos_ned=X, node_vel_ned=V, attach_pos_ned=ob[o + dyn.X_ATT:o + dyn.X_ATT + 3],
-            tensions=ob[dyn.O_FIXED + 6 * n:dyn.O_FIXED + 7 * n],
-            force_on_tug_ned=ob[o + dyn.X_FTUG:o + dyn.X_FTUG + 3],
-            force_on_vehicle_ned=ob[o + dyn.X_FVEH:o + dyn.X_FVEH + 3],
-            reel_length=L, reel_rate=float(ob[dyn.O_LD]),
-            surfaces=ob[o + dyn.X_DEFL:o + dyn.X_DEFL + 3], surfaces_cmd=ob[dyn.O_CMD:dyn.O_CMD + 3],
-            cable_phi_t=float(ob[dyn.O_PHIT]), cable_theta_t=float(ob[dyn.O_THT]), n_masses=n,
-            mass_in_air_kg=self.mu * L, mass_reeled_kg=self.mu * (self.L0 - L),
-            extra={"segment_lengths": ob[dyn.O_FIXED + 7 * n:dyn.O_FIXED + 8 * n]},
-            flat=ob,
-        )
+        return FlatPlantOutputs(t, n, ob, self.mu, self.L0)
 
     def _tug_state(self, t: float) -> TugState:
         """``self.tug.state(t)``: the fields are views of one fresh ``Tug.raw`` buffer."""
