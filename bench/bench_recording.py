@@ -77,6 +77,23 @@ def run_recorder(ticks, path):
     return dt
 
 
+def run_recorder_tick(ticks, path):
+    """Recorder.tick: the compiled per-tick encoder (tow_msgs_py.fastcdr_block), buffered."""
+    from tow_msgs_py.bag import BagWriter
+    from tow_sim.recording import Recorder
+    w = BagWriter(path, max_chunk_interval_s=1e9)
+    rec = Recorder(w)
+    t0 = _clock()
+    for k, t_ns, out, meas, cmd, status in ticks:
+        rec.tick(out, meas, cmd, t_ns, clock=True, state=True, cable=(k % 5 == 0))
+        if status is not None:
+            rec.status(status, t_ns)
+    rec.flush()
+    dt = _clock() - t0
+    w.close()
+    return dt
+
+
 def run_encode_only(ticks):
     """fastcdr encoding alone (no bag)."""
     from tow_msgs_py import fastcdr as X
@@ -116,6 +133,7 @@ def main(argv=None) -> int:
         for r in range(a.repeat):
             for name, fn in (("wire.py + BagWriter.write", lambda: run_wire(ticks, os.path.join(d, "w.mcap"))),
                              ("Recorder (fastcdr + write_raw_many)", lambda: run_recorder(ticks, os.path.join(d, "r.mcap"))),
+                             ("Recorder.tick (fastcdr_block)", lambda: run_recorder_tick(ticks, os.path.join(d, "t.mcap"))),
                              ("fastcdr encoding only", lambda: run_encode_only(ticks))):
                 dt = fn()
                 best[name] = min(best.get(name, float("inf")), dt)
