@@ -223,8 +223,13 @@ def convergence(ns, duration_s, factor=0.9):
     drag-free control at every n; the steady shapes.  Prints the tables, returns them."""
     st = mp.MoorDynSettings(scheme="RK2")
     mots = motions(duration_s)
-    mots["lateral step, no cable drag (control)"] = TowProblem(
-        cable_drag=False, motion=TowPointMotion(kind="step", plane="lateral"), duration_s=duration_s)
+    control = "lateral step, no cable drag (control)"
+    mots[control] = TowProblem(cable_drag=False, motion=TowPointMotion(kind="step", plane="lateral"),
+                               duration_s=duration_s)
+    # the drag-free control up to n = 80: at n = 160 MoorDyn's undamped drag-free chain, released
+    # straight and unstretched, grows a transverse oscillation from round-off (1e-3 m in 1.5 s,
+    # the axial ringing pumping it), so its relaxation does not converge
+    control_ns = [n for n in ns if n <= 80]
     runs = {}
     steady = {}
     for n in ns:
@@ -233,6 +238,8 @@ def convergence(ns, duration_s, factor=0.9):
         blobs = {}
         runs[n] = {}
         for name, prob in mots.items():
+            if name == control and n not in control_ns:
+                continue
             if prob.cable_drag not in blobs:
                 blobs[prob.cable_drag] = mp.relax(prob, n, dt, st)[0]
             runs[n][name] = (towsim.run(prob, n, 0.002), mp.run(prob, n, dt, st=st, state=blobs[prob.cable_drag]))
@@ -257,7 +264,10 @@ def convergence(ns, duration_s, factor=0.9):
                     f"   {row['ts_end_m']:10.4f}  {row['md_end_m']:.4f}")
         srows.append(row)
         print(txt)
-    table = agreement_table(runs, mots, "end-mass response after the motion starts: % of the excursion (max over the response)")
+    title = "end-mass response after the motion starts: % of the excursion (max over the response)"
+    table = agreement_table(runs, {k: v for k, v in mots.items() if k != control}, title)
+    table.update(agreement_table({n: runs[n] for n in control_ns}, {control: mots[control]},
+                                 "the drag-free control (same discrete problem in both codes)"))
     return {"steady": srows, "response": table}
 
 
