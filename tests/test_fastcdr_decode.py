@@ -340,3 +340,20 @@ def test_special_values_in_every_parsed_field():
         ]
         for msg, ref, fast in msgs:
             check_parse(ref, fast, type(msg), serialize_message(msg))
+
+
+def test_lean_variants():
+    """parse_imu(covariances=False) and tow_point_samples: the same values as the full parsers."""
+    rng = np.random.default_rng(21)
+    for args, kw in cases("imu", rng):
+        data = X.imu_cdr(*args, **kw)
+        full = D.parse_imu(data)
+        lean = D.parse_imu(data, covariances=False)
+        same({k: v for k, v in full.items() if not k.endswith("_cov_frd")}, lean)
+    for t, samples, fr in traj_cases(rng):
+        data = X.tow_point_trajectory_cdr(t, samples, fr)
+        t2, fr2, got = D.tow_point_samples(data)
+        ref = C.parse_tow_point_trajectory(deserialize_message(data, T.msg_class(
+            "trajectory_msgs/msg/MultiDOFJointTrajectory")))
+        assert (t2, fr2) == (ref["t_ns"], ref["frame_id"])
+        same([(ts, np.array(p), np.array(v), np.array(a)) for ts, p, v, a in got], ref["samples"])

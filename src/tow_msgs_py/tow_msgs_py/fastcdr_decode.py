@@ -36,7 +36,7 @@ from array import array
 import numpy as np
 
 from . import frames as F
-from .topics import MAP, TOW_POINT_JOINT
+from .topics import MAP, REEL_JOINT, SURFACE_NAMES, TOW_POINT_JOINT
 
 __all__ = [
     "View", "CdrDecodeError",
@@ -45,6 +45,7 @@ __all__ = [
     "parse_clock", "parse_odometry", "parse_accel", "parse_wrench", "parse_cable_points",
     "parse_joint_state", "parse_reel_state", "parse_surfaces", "parse_surface_cmd",
     "parse_imu", "parse_vertical_gyro", "parse_cable_angle", "parse_tow_point_trajectory",
+    "tow_point_samples",
     "parse_diagnostic_array", "parse_autopilot_command",
 ]
 
@@ -407,26 +408,48 @@ def parse_joint_state(data) -> dict:
 
 def parse_reel_state(data) -> dict:
     """= convert.parse_reel_state (ValueError on a bad reel state, as there)."""
+    v = decode_joint_state(data)
+    if v.name == _REEL_NAMES and len(v.position) == 1 and len(v.velocity) == 1:
+        t = v.header.stamp.sec * _NS + v.header.stamp.nanosec
+        return {"t_ns": t, "t": t / 1e9, "length_m": v.position[0], "rate_mps": v.velocity[0]}
     from .convert import parse_reel_state as p
-    return p(decode_joint_state(data))
+    return p(v)
 
 
 def parse_surfaces(data) -> dict:
     """= convert.parse_surfaces."""
+    v = decode_joint_state(data)
+    if v.name == _SURF_NAMES and len(v.position) == 3 and len(v.velocity) in (0, 3):
+        t = v.header.stamp.sec * _NS + v.header.stamp.nanosec
+        return {"t_ns": t, "t": t / 1e9, "defl": np.array(v.position),
+                "rate": np.array(v.velocity) if len(v.velocity) == 3 else None}
     from .convert import parse_surfaces as p
-    return p(decode_joint_state(data))
+    return p(v)
 
 
 def parse_surface_cmd(data, expected_t_ns: int | None = None) -> dict:
     """= convert.parse_surface_cmd (the same validation: convert.SurfaceCmdError with its
     ``reason``); a buffer that is not a JointState raises CdrDecodeError."""
-    from .convert import parse_surface_cmd as p
-    return p(decode_joint_state(data), expected_t_ns)
+    v = decode_joint_state(data)
+    pos = v.position
+    if v.name == _SURF_NAMES and len(pos) == 3 and len(v.velocity) in (0, 3) \
+            and len(v.effort) in (0, 3) and expected_t_ns is None \
+            and _isfinite(pos[0]) and _isfinite(pos[1]) and _isfinite(pos[2]):
+        t = v.header.stamp.sec * _NS + v.header.stamp.nanosec
+        return {"t_ns": t, "t": t / 1e9, "defl_cmd": np.array(pos)}
+    from .convert import parse_surface_cmd as p       # every other case, its checks
+    return p(v, expected_t_ns)
+
+
+_REEL_NAMES = [REEL_JOINT]
+_SURF_NAMES = list(SURFACE_NAMES)
+_isfinite = math.isfinite
 
 
 @_guard
-def parse_imu(data) -> dict:
-    """= convert.parse_imu (sensor_msgs/Imu of /tow/sensors/imu)."""
+def parse_imu(data, covariances: bool = True) -> dict:
+    """= convert.parse_imu (sensor_msgs/Imu of /tow/sensors/imu); ``covariances=False``
+    leaves out gyro_cov_frd / accel_cov_frd (the rest is the same)."""
     S = _structs(data)
     t, frame_id, pos = _header(S, data)
     pos = _al(pos, 8)
@@ -441,8 +464,9 @@ def parse_imu(data) -> dict:
     d = _hdr_dict(t, frame_id)
     d["gyro_frd"] = np.array([wx, -wy, -wz])
     d["specific_force_frd"] = np.array([fx, -fy, -fz])
-    d["gyro_cov_frd"] = _flu_to_frd_cov(gcov)
-    d["accel_cov_frd"] = _flu_to_frd_cov(acov)
+    if covariances:
+        d["gyro_cov_frd"] = _flu_to_frd_cov(gcov)
+        d["accel_cov_frd"] = _flu_to_frd_cov(acov)
     d["has_orientation"] = np.float64(oc0) != -1.0
     return d
 
@@ -474,22 +498,23 @@ def parse_vertical_gyro(data) -> dict:
 
 
 @_guard
-def parse_tow_point_trajectory(data) -> dict:
-    """= convert.parse_tow_point_trajectory (ValueError for joint names other than
-    ['tow_point'] or a point without a transform/velocity/acceleration)."""
+def tow_point_samples(data) -> tuple:
+    """(t_ns, frame_id, [(ts_ns, (n, e, d) position, velocity, acceleration), ...]) of a
+    /tug/tow_point_trajectory: the samples of parse_tow_point_trajectory as tuples of floats
+    (NED), without numpy; the same checks."""
     S = _structs(data)
     t, frame_id, pos = _header(S, data)
     names, pos = _strings(S, data, pos)
     if names != [TOW_POINT_JOINT]:
         raise ValueError(f"expected joint_names ['tow_point'], got {names}")
-    u32, d7, d6, ii = S["I"], S["7d"], S["6d"], S["iI"]
+    u32, d3, ii = S["I"], S["3d"], S["iI"]
     pos = _al(pos, 4)
     (n,) = u32.unpack_from(data, pos)
     pos += 4
     out = []
     for _ in range(n):
         firsts = []
-        for size, st in ((56, d7), (48, d6), (48, d6)):
+        for size in (56, 48, 48):
             pos = _al(pos, 4)
             (m,) = u32.unpack_from(data, pos)
             pos += 4
@@ -497,16 +522,24 @@ def parse_tow_point_trajectory(data) -> dict:
                 raise ValueError("tow point trajectory point without a transform, velocity "
                                  "or acceleration")
             pos = _al(pos, 8)
-            firsts.append(st.unpack_from(data, pos))
+            x, y, z = d3.unpack_from(data, pos)
+            firsts.append((y, x, -z))                # enu_to_ned
             pos += size * m
         pos = _al(pos, 4)
         sec, nsec = ii.unpack_from(data, pos)
         pos += 8
-        (px, py, pz), (vx, vy, vz), (ax, ay, az) = (f[:3] for f in firsts)
-        out.append((t + sec * _NS + nsec, np.array([py, px, -pz]), np.array([vy, vx, -vz]),
-                    np.array([ay, ax, -az])))
+        out.append((t + sec * _NS + nsec, firsts[0], firsts[1], firsts[2]))
+    if pos > len(data):
+        raise CdrDecodeError("trajectory: buffer too short")
+    return t, frame_id, out
+
+
+def parse_tow_point_trajectory(data) -> dict:
+    """= convert.parse_tow_point_trajectory (ValueError for joint names other than
+    ['tow_point'] or a point without a transform/velocity/acceleration)."""
+    t, frame_id, samples = tow_point_samples(data)
     d = _hdr_dict(t, frame_id)
-    d["samples"] = out
+    d["samples"] = [(ts, np.array(p), np.array(v), np.array(a)) for ts, p, v, a in samples]
     return d
 
 
