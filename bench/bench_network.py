@@ -7,7 +7,7 @@
      the ideal wall time of the tick), missed command deadlines, plant overruns.
 Goals (issue 4): lockstep >= 10x real time; real-time p99 < 2 ms with no missed deadline.
 
-    python bench/bench_network.py [--lockstep-s 10] [--realtime-s 60] [--executor events]
+    python bench/bench_network.py [--lockstep-s 10] [--realtime-s 60] [--executor waitset]
                                   [--json FILE]
 The machine's load average is printed with the figures: other processes on the same cores
 change every number here.
@@ -47,7 +47,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--lockstep-s", type=float, default=10.0, help="simulated s of the lockstep run")
     ap.add_argument("--realtime-s", type=float, default=60.0, help="simulated s of the realtime run")
-    ap.add_argument("--executor", default="events", choices=["events", "single_threaded"])
+    ap.add_argument("--executor", default="waitset", choices=["waitset", "events", "single_threaded"])
     ap.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = ap.parse_args()
     res = {"load_average_before": os.getloadavg(), "cpus": os.cpu_count(), "executor": args.executor}

@@ -19,7 +19,9 @@ from tow_msgs_py.bag import read_messages, recover
 
 
 def _run_with_fault(out_dir, fault, results):
-    duration = 4 if fault == "stall_recorder" else 60
+    # long enough that the run is still going when the fault comes (~1.5 s of wall time after
+    # the start; a lockstep run is ~5-10x real time)
+    duration = 30 if fault == "stall_recorder" else 60
     proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out_dir, "--quiet",
                          "--set", f"sim.duration_s={duration}")
     try:
@@ -125,4 +127,4 @@ def test_stalled_recorder_holds_the_plant_back_and_misses_nothing(faults):
     assert s["ok"] and s["recorder_complete"] is True
     assert s["timing"]["recorder_waits"] >= 1 and s["timing"]["recorder_gave_up"] == 0
     assert s["timing"]["recorder_wait_s"] > 1.0
-    assert s["messages"][TP.CLOCK] == 401 and s["messages"][TP.SURFACE_CMD] == 400
+    assert s["messages"][TP.CLOCK] == 3001 and s["messages"][TP.SURFACE_CMD] == 3000

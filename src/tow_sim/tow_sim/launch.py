@@ -79,7 +79,7 @@ def topology(sensors: bool, autopilot_internal: bool) -> dict:
 
 
 #: topics our nodes publish with rclpy-built messages (no tow_msgs_py.fastcdr encoder)
-RCLPY_BUILT = (TP.TUG_TRAJECTORY, TP.SCENE)
+RCLPY_BUILT = (TP.SCENE,)
 
 
 def canonical_topics(topo: dict) -> list:
@@ -322,7 +322,9 @@ def run_network(cfg, args) -> dict:
               "lockstep_timeout_s": net.lockstep_timeout_s,
               "startup_timeout_s": net.startup_timeout_s,
               "diagnostics_rate_hz": net.diagnostics_rate_hz,
-              "use_sim_time": True}
+              # the nodes use message stamps only; use_sim_time would add a /clock reader
+              # (and a wake-up per tick) to every node
+              "use_sim_time": False}
     extra = {
         "plant": {"tug_node": True, "truth_every_tick": sensors,
                   "recorder_lag_ticks": net.recorder_lag_ticks, "end_timeout_s": net.end_timeout_s},
@@ -506,6 +508,8 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
                     "sent": (p.done or {}).get("sent"), "cpu_s": (p.done or {}).get("cpu_s"),
                     "cpu_run_s": (p.done or {}).get("cpu_run_s"),
                     "error": p.error}
+        if (p.done or {}).get("profile"):
+            nodes[r]["profile"] = p.done["profile"]     # TOW_SIL_NODE_PROFILE=1
         if r == failed:
             nodes[r]["last_log_lines"] = p.tail()
     if failed:

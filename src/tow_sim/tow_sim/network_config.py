@@ -44,9 +44,10 @@ class NetworkConfig:
         doc="lockstep: the plant does not run more than this many ticks ahead of the recorder's "
             "progress reports (the writers keep 100 samples: a lag beyond that would lose "
             "messages)")
-    executor: Literal["single_threaded", "events"] = spec(
-        "events",
-        doc="rclpy executor of the nodes: the experimental EventsExecutor (default: 1.3-1.7x the "
-            "lockstep speed of the SingleThreadedExecutor here) or SingleThreadedExecutor")
+    executor: Literal["waitset", "events", "single_threaded"] = spec(
+        "waitset",
+        doc="how the nodes serve their subscriptions: waitset (default: one rcl wait set, every "
+            "message available taken after each wake-up), rclpy's experimental EventsExecutor "
+            "(one wake-up and dispatch per message) or SingleThreadedExecutor")
     realtime_speed: float = spec(
         1.0, gt=0.0, le=100.0, doc="realtime mode: simulated seconds per wall second")

@@ -20,6 +20,7 @@ Run alone:  tow_autopilot_node --ros-args --params-file DIR/params/autopilot.yam
 """
 from __future__ import annotations
 
+import gc
 import json
 import math
 import os
@@ -124,15 +125,17 @@ class Runtime:
         self.node = Node(NAMES.get(role, role), start_parameter_services=False,
                          enable_rosout=False)
         base = {"scenario": "", "overrides_json": "[]", "seed": -1, "mode": "lockstep",
-                "control": "none", "expect_json": "{}", "executor": "events",
+                "control": "none", "expect_json": "{}", "executor": "waitset",
                 "out_dir": "", "lockstep_timeout_s": 2.0, "startup_timeout_s": 60.0,
                 "diagnostics_rate_hz": 1.0}
         base.update(extra_params or {})
         self.p = {}
         for k, v in base.items():
             self.p[k] = self.node.declare_parameter(k, v).value
-        if not self.node.has_parameter("use_sim_time"):
-            self.node.declare_parameter("use_sim_time", True)
+        # use_sim_time: rclpy declares it (default false).  The nodes never read their ROS
+        # clock (the protocol uses message stamps only), and with use_sim_time true rclpy adds
+        # a /clock subscription to every node: one more reader for the plant to serve and one
+        # more wake-up of each process per tick.  The launcher sets it false.
         if self.p["mode"] not in ("lockstep", "realtime"):
             fail(f"parameter mode: must be lockstep or realtime (got {self.p['mode']!r})")
         try:
@@ -147,7 +150,12 @@ class Runtime:
         self.control = Control(self.p["control"] == "stdio")
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._on_signal)
-        if self.p["executor"] == "events":
+        self._ws = None
+        if self.p["executor"] not in ("waitset", "events", "single_threaded"):
+            fail(f"parameter executor: waitset, events or single_threaded (got {self.p['executor']!r})")
+        if self.p["executor"] in ("waitset", "events"):
+            # waitset: the subscriptions are served by spin_until's own wait set (the executor
+            # stays empty; see _drain_once); events: rclpy's EventsExecutor
             from rclpy.experimental import EventsExecutor
             self.executor = EventsExecutor()
         else:
@@ -159,6 +167,14 @@ class Runtime:
         self._diag_pub = None
         self.sim_ns = 0
         self.cpu_at_go = time.process_time()
+        # TOW_SIL_NODE_PROFILE=1: CPU-time accounting of the main thread (publish, callbacks,
+        # executor) reported in 'done' (bench/bench_network.py --breakdown); off by default
+        # (it costs ~4 clock reads per message)
+        self.prof = None
+        if os.environ.get("TOW_SIL_NODE_PROFILE") == "1":
+            self.prof = {"pub_s": 0.0, "pub_n": 0, "cb_s": 0.0, "cb_n": 0, "pub_in_cb_s": 0.0,
+                         "spin_s": 0.0, "spin_n": 0, "spin_active_n": 0}
+            self._in_cb = False
 
     def _on_signal(self, signum, _frame):
         self.stop.set()
@@ -181,6 +197,8 @@ class Runtime:
         from tow_msgs_py import qos as Q
         from tow_msgs_py import topics as TP
         row = TP.topic(topic)
+        if self.prof is not None:
+            callback = self._profiled(callback)
         sub = self.node.create_subscription(row.msg_class, topic, callback, Q.profile(row.qos),
                                             raw=raw)
         self.subs[topic] = sub
@@ -188,8 +206,49 @@ class Runtime:
 
     def publish(self, topic: str, msg) -> None:
         """``msg``: a message or its CDR bytes (tow_msgs_py.fastcdr)."""
-        self.pubs[topic].publish(msg)
+        if self.prof is not None:
+            t0 = time.thread_time()
+            self.pubs[topic].publish(msg)
+            dt = time.thread_time() - t0
+            self.prof["pub_s"] += dt
+            self.prof["pub_n"] += 1
+            if self._in_cb:
+                self.prof["pub_in_cb_s"] += dt
+        else:
+            self.pubs[topic].publish(msg)
         self.sent[topic] += 1
+
+    def _profiled(self, callback):
+        prof = self.prof
+
+        def cb(msg):
+            t0 = time.thread_time()
+            self._in_cb = True
+            try:
+                callback(msg)
+            finally:
+                self._in_cb = False
+                prof["cb_s"] += time.thread_time() - t0
+                prof["cb_n"] += 1
+        return cb
+
+    def _spin_once(self, timeout_s: float) -> None:
+        prof = self.prof
+        if prof is None:
+            if self._ws is not None:
+                self._drain_once(timeout_s)
+            else:
+                self.executor.spin_once(timeout_sec=timeout_s)
+            return
+        n0 = prof["cb_n"]
+        t0 = time.thread_time()
+        if self._ws is not None:
+            self._drain_once(timeout_s)
+        else:
+            self.executor.spin_once(timeout_sec=timeout_s)
+        prof["spin_s"] += time.thread_time() - t0
+        prof["spin_n"] += 1
+        prof["spin_active_n"] += prof["cb_n"] > n0
 
     def diag(self, level: str, message: str, values: dict | None = None,
              name: str | None = None) -> None:
@@ -204,7 +263,34 @@ class Runtime:
 
     # -- spinning
     def start(self) -> None:
-        self.executor.add_node(self.node)
+        if self.p["executor"] != "waitset":
+            self.executor.add_node(self.node)
+            return
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        subs = list(self.subs.values())
+        self._ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, self.node.context.handle)
+        self._ws_subs = [(s.handle, s.handle.take_message, s.msg_type, s.raw, s.callback)
+                         for s in subs]
+
+    def _drain_once(self, timeout_s: float) -> int:
+        """executor 'waitset': wait (<= timeout_s) until a subscription has data, then take
+        everything every subscription holds, subscription by subscription in creation order,
+        message by message in arrival order, calling each callback.  One wake-up serves a
+        burst of messages (the EventsExecutor wakes and dispatches once per message)."""
+        ws = self._ws
+        ws.clear_entities()
+        for h, *_ in self._ws_subs:
+            ws.add_subscription(h)
+        ws.wait(max(0, int(timeout_s * 1e9)))
+        n = 0
+        for _h, take, msg_type, raw, cb in self._ws_subs:
+            while True:
+                got = take(msg_type, raw)
+                if got is None:
+                    break
+                cb(got[0])
+                n += 1
+        return n
 
     def spin_until(self, cond, timeout_s: float | None) -> bool:
         """Process callbacks until ``cond()`` holds, the node is stopping or the timeout ends."""
@@ -215,7 +301,7 @@ class Runtime:
             rem = 0.05 if end is None else min(0.05, end - time.monotonic())
             if rem <= 0:
                 break
-            self.executor.spin_once(timeout_sec=rem)
+            self._spin_once(rem)
             if cond():
                 return True
         return cond()
@@ -243,7 +329,15 @@ class Runtime:
             fail(f"not matched after {self.p['startup_timeout_s']} s: {missing}", code=3)
         emit("ready")
         ok = self.spin_until(self.control.go.is_set, None) if not self.stopping else False
+        # start-up garbage (imports, numba, config) collected once and frozen: the collector's
+        # full passes during the run then scan only what the run allocates (shorter pauses)
+        gc.collect()
+        gc.freeze()
         self.cpu_at_go = time.process_time()
+        self.thread_cpu_at_go = time.thread_time()
+        if self.prof is not None:
+            for k in self.prof:
+                self.prof[k] = 0 * self.prof[k]
         return ok
 
     def flush(self, timeout_s: float = 5.0) -> bool:
@@ -267,6 +361,9 @@ class Runtime:
         readers have everything); alone it waits until its readers acknowledged (<= 5 s)."""
         fields["cpu_s"] = time.process_time()      # user+system CPU of this process so far
         fields["cpu_run_s"] = fields["cpu_s"] - self.cpu_at_go   # ... since 'go'
+        if self.prof is not None:
+            fields["profile"] = {**self.prof, "main_thread_run_s":
+                                 time.thread_time() - getattr(self, "thread_cpu_at_go", 0.0)}
         if self.control.enabled:
             emit("done", sent=self.sent, **fields)
             end = time.monotonic() + 120.0
@@ -387,6 +484,7 @@ def _main(argv) -> int:
         "trim_json": "", "sensors": True, "status_rate_hz": 10.0})
     from tow_msgs_py import convert as C
     from tow_msgs_py import fastcdr as X
+    from tow_msgs_py import fastcdr_decode as D
     from tow_msgs_py import topics as TP
     from tow_msgs_py.config import ConfigError
 
@@ -429,8 +527,11 @@ def _main(argv) -> int:
     for t in (TP.SURFACE_CMD, TP.AUTOPILOT_STATUS, TP.DIAGNOSTICS):
         rt.publisher(t)
 
-    parsers = {TP.SENSOR_IMU: C.parse_imu, TP.SENSOR_VERTICAL_GYRO: C.parse_vertical_gyro,
-               TP.SENSOR_TENSION: C.parse_wrench, TP.SENSOR_CABLE_ANGLE: C.parse_cable_angle}
+    # raw subscriptions decoded by tow_msgs_py.fastcdr_decode: the convert parsers' values on
+    # rclpy messages, bit for bit, without building message objects
+    parsers = {TP.SENSOR_IMU: lambda m: D.parse_imu(m, covariances=False),
+               TP.SENSOR_VERTICAL_GYRO: D.parse_vertical_gyro,
+               TP.SENSOR_TENSION: D.parse_wrench, TP.SENSOR_CABLE_ANGLE: D.parse_cable_angle}
     state = SimpleNamespace(next_k=0, buf={}, pending=None, done=False, dropped=0,
                             commands_ok=0, commands_bad=0, last_status=None)
 
@@ -442,7 +543,8 @@ def _main(argv) -> int:
             state.pending = None
             sc = ap.step(k / rate, meas, op)
             cmd = np.array([sc.aileron, sc.elevator, sc.rudder], float)
-            status = ap.status().as_flat_dict()
+            if every_status(k):                  # a getter: built only when published
+                status = ap.status().as_flat_dict()
         else:
             cmd = fixed
         rt.publish(TP.SURFACE_CMD, X.surface_cmd_cdr(t_ns, cmd))
@@ -482,7 +584,7 @@ def _main(argv) -> int:
         return cb
 
     def on_clock(msg):
-        t_ns = C.parse_clock(msg)["t_ns"]
+        t_ns = D.decode_header_stamp_ns(msg)
         k = tick_index(t_ns, rate)
         if state.next_k <= k < n_ticks:
             process(k, t_ns, None)
@@ -497,12 +599,14 @@ def _main(argv) -> int:
         state.commands_ok += 1
         state.pending = cmd
 
+    # the operator command first: the waitset executor takes subscription by subscription in
+    # creation order, so a command that arrived with a tick's sensor messages applies to it
+    rt.subscription(TP.AUTOPILOT_COMMAND, on_command)
     if p["sensors"]:
         for t in TP.SENSOR_TOPICS:
-            rt.subscription(t, on_sensor(t))
+            rt.subscription(t, on_sensor(t), raw=True)
     else:
-        rt.subscription(TP.CLOCK, on_clock)
-    rt.subscription(TP.AUTOPILOT_COMMAND, on_command)
+        rt.subscription(TP.CLOCK, on_clock, raw=True)
     rt.start()
     if not rt.wait_ready():
         return rt.finish(0, interrupted=True)

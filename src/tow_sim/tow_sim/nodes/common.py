@@ -93,16 +93,26 @@ def tug_samples(tug, cfg, k: int) -> list:
 
 def trajectory_deviation(mine: list, received: list) -> tuple[bool, float]:
     """(same sample times, max |difference| of position/velocity/acceleration) between the
-    plant's own tow point samples and the tug node's (both lists of (t_ns, p, v, a) NED)."""
+    plant's own tow point samples and the tug node's (both lists of (t_ns, p, v, a) NED; the
+    vectors numpy arrays or sequences of floats)."""
     if len(mine) != len(received):
         return False, math.inf
+    # fast path: the same times and the same values (== on floats; a NaN is never equal, so it
+    # takes the general path below, whose max is then NaN: a mismatch, as before)
+    if all(ns_a == ns_b and _fl(p_a) == _fl(p_b) and _fl(v_a) == _fl(v_b) and _fl(a_a) == _fl(a_b)
+           for (ns_a, p_a, v_a, a_a), (ns_b, p_b, v_b, a_b) in zip(mine, received)):
+        return True, 0.0
     dev = 0.0
     for (ns_a, p_a, v_a, a_a), (ns_b, p_b, v_b, a_b) in zip(mine, received):
         if ns_a != ns_b:
             return False, math.inf
-        dev = max(dev, float(np.max(np.abs(p_a - p_b))), float(np.max(np.abs(v_a - v_b))),
-                  float(np.max(np.abs(a_a - a_b))))
+        dev = max(dev, *(float(np.max(np.abs(np.asarray(x, float) - np.asarray(y, float))))
+                         for x, y in ((p_a, p_b), (v_a, v_b), (a_a, a_b))))
     return True, dev
+
+
+def _fl(v) -> list:
+    return v.tolist() if isinstance(v, np.ndarray) else list(v)
 
 
 class WireTruth:

@@ -92,6 +92,7 @@ def _main(argv) -> int:
                                               "end_timeout_s": 20.0})
     from tow_msgs_py import convert as C
     from tow_msgs_py import fastcdr as X
+    from tow_msgs_py import fastcdr_decode as D
     from tow_msgs_py import topics as TP
 
     from ..closedloop import ClosedLoop
@@ -141,9 +142,12 @@ def _main(argv) -> int:
 
     def on_cmd(msg):
         try:
-            d = C.parse_surface_cmd(msg)
+            d = D.parse_surface_cmd(msg)
         except C.SurfaceCmdError as exc:
             report_reject(exc.reason, str(exc))
+            return
+        except D.CdrDecodeError as exc:      # not a JointState at all (cannot come from rclpy)
+            report("undecodable", f"undecodable surface command: {exc}", 1)
             return
         t_cmd = d["t_ns"]
         if t_cmd > st.tick_ns:
@@ -170,7 +174,8 @@ def _main(argv) -> int:
 
     def on_traj(msg):
         try:
-            d = C.parse_tow_point_trajectory(msg)
+            t_traj, _frame, samples = D.tow_point_samples(msg)
+            d = {"t_ns": t_traj, "samples": samples}
         except ValueError as exc:
             rt.diag("ERROR", f"bad tow point trajectory: {exc}")
             return
@@ -182,18 +187,26 @@ def _main(argv) -> int:
     rec = SimpleNamespace(clock=0, waits=0, wait_s=0.0, gave_up=0)
 
     def on_diag(msg):
-        for stt in msg.status:
+        if b"tow_recorder" not in msg:       # the other nodes' diagnostics: not decoded
+            return
+        try:
+            arr = D.decode_diagnostic_array(msg)
+        except ValueError:
+            return
+        for stt in arr.status:
             if stt.name == "tow_recorder":
                 for kv in stt.values:
                     if kv.key == "recorded_clock":
                         rec.clock = max(rec.clock, int(kv.value))
 
-    rt.subscription(TP.SURFACE_CMD, on_cmd)
+    # raw subscriptions decoded by tow_msgs_py.fastcdr_decode (the convert parsers' values and
+    # checks, without building rclpy messages)
+    rt.subscription(TP.SURFACE_CMD, on_cmd, raw=True)
     lag_max = int(rt.p["recorder_lag_ticks"])
     if lag_max > 0:
-        rt.subscription(TP.DIAGNOSTICS, on_diag)
+        rt.subscription(TP.DIAGNOSTICS, on_diag, raw=True)
     if rt.p["tug_node"]:
-        rt.subscription(TP.TUG_TRAJECTORY, on_traj)
+        rt.subscription(TP.TUG_TRAJECTORY, on_traj, raw=True)
 
     def compare_traj(k: int, d: dict) -> None:
         mine = tug_samples(loop.plant.tug, cfg, k)

@@ -115,7 +115,14 @@ def _main(argv) -> int:
 
     for row in TP.TOPICS:
         rt.subscription(row.name, make_cb(row.name, row.type), raw=True)
-    rt.start()
+    # always rclpy's EventsExecutor here (one take per message as it arrives), whatever the
+    # network.executor: with the 'waitset' drain (or a timer-driven drain), runs where a node
+    # was SIGKILLed sometimes lost the last ~1-70 ticks of the other writers' samples in the
+    # recorder (tests/test_network_faults.py; not seen with the EventsExecutor)
+    if rt.p["executor"] == "waitset":
+        rt.executor.add_node(rt.node)
+    else:
+        rt.start()
 
     def idle_flush():
         if state["dirty"] and time.monotonic() - state["last_write"] > CHUNK_INTERVAL_S:

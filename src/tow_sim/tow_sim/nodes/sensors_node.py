@@ -5,6 +5,8 @@ rebuilds the truth (``common.truth_from_messages``; tug state from the analytic 
 plant's t_k), calls the SAME sensor core as the headless runner (``Sensors.sample``, seeded from
 the scenario seed, one call per tick in tick order) and publishes /tow/sensors/{imu,
 vertical_gyro, tension, cable_angle} stamped t_k (the messages of ``tow_sim.wire.sensor_messages``, encoded by tow_msgs_py.fastcdr).
+The truth topics are raw (serialized) subscriptions decoded by ``tow_msgs_py.fastcdr_decode``
+(the values of the convert parsers on rclpy messages, bit for bit, without building messages).
 Ticks 0 .. N-1 are sensed (the final state at t_N is not, as in the headless runner).
 
 Run alone:  tow_sensors_node --ros-args --params-file DIR/params/sensors.yaml
@@ -24,7 +26,7 @@ def main(argv=None) -> int:
 
 def _main(argv) -> int:
     rt = Runtime("sensors", argv)
-    from tow_msgs_py import convert as C
+    from tow_msgs_py import fastcdr_decode as D
     from tow_msgs_py import topics as TP
 
     from ..core.atmosphere import G0
@@ -43,9 +45,9 @@ def _main(argv) -> int:
     every_diag = Every(net.diagnostics_rate_hz, rate)
     for t in TP.SENSOR_TOPICS + (TP.DIAGNOSTICS,):
         rt.publisher(t)
-    parsers = {TP.TARGET_ODOM: C.parse_odometry, TP.TARGET_ACCEL: C.parse_accel,
-               TP.CABLE_TENSION: C.parse_wrench, TP.CABLE_POINTS: C.parse_cable_points,
-               TP.REEL_STATE: C.parse_reel_state, TP.TARGET_SURFACES: C.parse_surfaces}
+    parsers = {TP.TARGET_ODOM: D.parse_odometry, TP.TARGET_ACCEL: D.parse_accel,
+               TP.CABLE_TENSION: D.parse_wrench, TP.CABLE_POINTS: D.parse_cable_points,
+               TP.REEL_STATE: D.parse_reel_state, TP.TARGET_SURFACES: D.parse_surfaces}
     st = SimpleNamespace(next_k=0, buf={}, done=False, dropped=0)
 
     def process(k: int, t_ns: int, slot: dict) -> None:
@@ -83,7 +85,11 @@ def _main(argv) -> int:
         return cb
 
     for t in parsers:
-        rt.subscription(t, on_truth(t))
+        rt.subscription(t, on_truth(t), raw=True)
+    # the tug core's numba kernels load from the cache on their first call (~0.3 s): now, in
+    # the start-up, not at tick 0 (tug.state is a pure function of t; the sensor models are
+    # not called: their noise sequence must start at tick 0)
+    tug.state(plant_time(cfg, 0))
     rt.start()
     if not rt.wait_ready():
         return rt.finish(0, interrupted=True)

@@ -7,6 +7,9 @@ the same config as the plant's) and publishes
     at every integration stage time of the coming period [t_k, t_k+1] (``common.stage_times``),
     for k < the last tick.
 The plant evaluates the same core itself and cross-checks these samples (they are exact).
+Both messages are encoded by tow_msgs_py.fastcdr (the trajectory by ``tow_point_trajectory_cdr``,
+the values of ``convert.tow_point_trajectory_msg``); /clock is a raw subscription decoded by
+tow_msgs_py.fastcdr_decode.
 
 Run alone:  tow_tug_node --ros-args --params-file DIR/params/tug.yaml
 """
@@ -25,7 +28,8 @@ def main(argv=None) -> int:
 
 def _main(argv) -> int:
     rt = Runtime("tug", argv)
-    from tow_msgs_py import convert as C
+    from tow_msgs_py import fastcdr as X
+    from tow_msgs_py import fastcdr_decode as D
     from tow_msgs_py import topics as TP
 
     from ..core.atmosphere import G0
@@ -44,7 +48,7 @@ def _main(argv) -> int:
     st = SimpleNamespace(next_k=0, done=False, skipped=0)
 
     def on_clock(msg):
-        t_ns = C.parse_clock(msg)["t_ns"]
+        t_ns = D.decode_header_stamp_ns(msg)
         k = tick_index(t_ns, rate)
         if k < st.next_k or k > last:
             return
@@ -54,14 +58,18 @@ def _main(argv) -> int:
             for topic, data in tug_cdr(tug.state(plant_time(cfg, k)), t_ns):
                 rt.publish(topic, data)
         if k < last:
-            rt.publish(TP.TUG_TRAJECTORY, C.tow_point_trajectory_msg(t_ns, tug_samples(tug, cfg, k)))
+            rt.publish(TP.TUG_TRAJECTORY, X.tow_point_trajectory_cdr(t_ns, tug_samples(tug, cfg, k)))
         if every_diag(k):
             rt.diag("OK", "running", {"tick": k, "skipped_ticks": st.skipped})
         st.next_k = k + 1
         if k >= last:
             st.done = True
 
-    rt.subscription(TP.CLOCK, on_clock)
+    rt.subscription(TP.CLOCK, on_clock, raw=True)
+    # the tug core's numba kernels are loaded from the cache on their first call (~0.3 s):
+    # during start-up, not at tick 0 (the plant would wait for it); pure functions of t
+    X.tow_point_trajectory_cdr(0, tug_samples(tug, cfg, 0))
+    tug_cdr(tug.state(plant_time(cfg, 0)), 0)
     rt.start()
     if not rt.wait_ready():
         return rt.finish(0, interrupted=True)
