@@ -136,14 +136,42 @@ def published_rates(cfg, sensors: bool) -> dict:
 
 
 # --------------------------------------------------------------------------- processes
-def _preexec():
-    """In the child: its own session, SIGTERM when the launcher dies."""
+def _preexec(rt_priority: int = 0):
+    """In the child: its own session, SIGTERM when the launcher dies; with ``rt_priority`` > 0
+    SCHED_FIFO at that priority (inherited by every thread the node creates: the DDS receive
+    threads too), else nice -10, else unchanged (the launcher reads back what took effect)."""
     os.setsid()
     try:
         libc = ctypes.CDLL("libc.so.6", use_errno=True)
         libc.prctl(1, signal.SIGTERM)          # PR_SET_PDEATHSIG
     except OSError:
         pass
+    if rt_priority > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
+        except OSError:
+            try:
+                os.nice(-10)
+            except OSError:
+                pass
+
+
+#: realtime mode: the nodes of the tick chain get the real-time priority (not the recorder,
+#: which real time does not wait for)
+RT_ROLES = ("plant", "tug", "sensors", "autopilot")
+
+
+def scheduling_of(pid: int) -> dict:
+    """{"policy": "fifo"|"rr"|"other"|..., "priority": n, "nice": n} of a process."""
+    names = {os.SCHED_OTHER: "other", os.SCHED_FIFO: "fifo", os.SCHED_RR: "rr",
+             getattr(os, "SCHED_BATCH", -1): "batch", getattr(os, "SCHED_IDLE", -2): "idle"}
+    try:
+        pol = os.sched_getscheduler(pid)
+        return {"policy": names.get(pol, str(pol)),
+                "priority": os.sched_getparam(pid).sched_priority,
+                "nice": os.getpriority(os.PRIO_PROCESS, pid)}
+    except OSError as exc:
+        return {"policy": "unknown", "error": str(exc)}
 
 
 def _command(role: str) -> list[str]:
@@ -157,7 +185,8 @@ def _command(role: str) -> list[str]:
 class NodeProc:
     """One node process: stdout+stderr to DIR/logs/<role>.log, control lines to a queue."""
 
-    def __init__(self, role: str, params_file: str, log_path: str, env: dict, events: queue.Queue):
+    def __init__(self, role: str, params_file: str, log_path: str, env: dict, events: queue.Queue,
+                 rt_priority: int = 0):
         self.role = role
         self.log_path = log_path
         self.events = events
@@ -168,7 +197,8 @@ class NodeProc:
         self._log = open(log_path, "w", buffering=1, encoding="utf-8")
         self.proc = subprocess.Popen(_command(role) + ["--ros-args", "--params-file", params_file],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                     stderr=subprocess.STDOUT, env=env, preexec_fn=_preexec,
+                                     stderr=subprocess.STDOUT, env=env,
+                                     preexec_fn=lambda: _preexec(rt_priority),
                                      text=True, bufsize=1)
         self._reader = threading.Thread(target=self._read, name=f"log-{role}", daemon=True)
         self._reader.start()
@@ -358,10 +388,21 @@ def run_network(cfg, args) -> dict:
                                   **extra.get(role, {})})
         say(f"{mode} network on ROS_DOMAIN_ID={domain} ({'network' if getattr(args, 'network', False) else 'loopback only'}): "
             + ", ".join(roles) + (" + external flight computer" if external else ""))
+        prio = net.realtime_priority if mode == "realtime" else 0
         for role in roles:
             procs[role] = NodeProc(role, os.path.join(out_dir, "params", f"{role}.yaml"),
-                                   os.path.join(out_dir, "logs", f"{role}.log"), env, events)
+                                   os.path.join(out_dir, "logs", f"{role}.log"), env, events,
+                                   rt_priority=prio if role in RT_ROLES else 0)
         t_start = time.perf_counter()
+        if prio > 0:
+            sched = {r: scheduling_of(procs[r].pid) for r in roles if r in RT_ROLES}
+            status["scheduling"] = sched
+            if not all(v.get("policy") == "fifo" for v in sched.values()):
+                got = ", ".join(f"{r} {v.get('policy')} nice {v.get('nice')}" for r, v in sched.items())
+                msg = (f"note: SCHED_FIFO {prio} not permitted for the node processes (needs "
+                       f"CAP_SYS_NICE or RLIMIT_RTPRIO; fell back to nice -10 where allowed): {got}")
+                status.setdefault("notes", []).append(msg)
+                print(f"tow-sil: {msg}", file=sys.stderr, flush=True)
         with open(os.path.join(out_dir, "nodes.json"), "w") as fh:
             json.dump({"launcher": os.getpid(), "domain_id": domain,
                        "nodes": {r: p.pid for r, p in procs.items()}}, fh)
@@ -541,7 +582,8 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "tug_trajectory": plant.get("tug_trajectory"),
         "timing": plant.get("timing"),
         "messages": rec.get("received"), "recorder_complete": rec.get("complete"),
-        "warnings": warnings,
+        "warnings": warnings, "notes": list(status.get("notes") or []),
+        "scheduling": status.get("scheduling"),
         "published_rates_hz": published_rates(cfg, sensors),
         "nodes": nodes, "bag": bag, "logs": os.path.join(out_dir, "logs"),
     }

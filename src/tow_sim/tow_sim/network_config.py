@@ -51,3 +51,9 @@ class NetworkConfig:
             "(one wake-up and dispatch per message) or SingleThreadedExecutor")
     realtime_speed: float = spec(
         1.0, gt=0.0, le=100.0, doc="realtime mode: simulated seconds per wall second")
+    realtime_priority: int = spec(
+        10, ge=0, le=99,
+        doc="realtime mode: SCHED_FIFO priority of the plant, tug, sensors and autopilot node "
+            "processes (every thread: set before exec); 0 = no change.  Without the privilege "
+            "(CAP_SYS_NICE / RLIMIT_RTPRIO) the launcher falls back to nice -10, then to no "
+            "change, and says so (summary.json: scheduling)")

@@ -599,6 +599,21 @@ def _main(argv) -> int:
         state.commands_ok += 1
         state.pending = cmd
 
+    if ap is not None:
+        # first calls (lazy imports, first-use paths) on a copy of the autopilot with a made-up
+        # measurement, before 'go': not in the first period (a real-time deadline)
+        try:
+            import copy
+            w = copy.deepcopy(ap)
+            z = np.zeros(3)
+            w.step(0.0, measurement_from_messages(
+                0.0, {"gyro_frd": z, "specific_force_frd": np.array([0.0, 0.0, -9.8])},
+                {"phi": 0.0, "theta": 0.0}, {"force": np.array([100.0, 0.0, 50.0])},
+                {"phi_t": 0.0, "theta_t": 0.7}), None)
+            X.status_cdr(0, w.status().as_flat_dict())
+            X.surface_cmd_cdr(0, z)
+        except Exception as exc:  # noqa: BLE001 - only a warm-up
+            log(f"autopilot: warm-up skipped ({type(exc).__name__}: {exc})")
     # the operator command first: the waitset executor takes subscription by subscription in
     # creation order, so a command that arrived with a tick's sensor messages applies to it
     rt.subscription(TP.AUTOPILOT_COMMAND, on_command)

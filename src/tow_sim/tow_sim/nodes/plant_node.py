@@ -250,6 +250,13 @@ def _main(argv) -> int:
             "timeouts": st.timeouts, "late": st.late, "missing": st.missing,
             "tug_trajectory_missing": st.traj_missing, "tug_trajectory_mismatch": st.traj_mismatch})
 
+    # first calls of the integration kernels load them from the numba cache (~25 ms): on a
+    # throw-away copy now, not in the first period (a real-time deadline)
+    import copy
+    warm = copy.deepcopy(loop)
+    warm.observe()
+    warm.advance(trim_cmd.copy())
+    del warm
     rt.start()
     if not rt.wait_ready():
         return rt.finish(0, interrupted=True)

@@ -20,6 +20,27 @@ from .common import (Every, Runtime, fail, load_cfg, n_ticks, network_cfg, plant
                      sensor_cdr, tick_index, truth_from_messages)
 
 
+def _warm_up(sensors, tug, cfg, attach, g, sensor_cdr) -> None:
+    """First calls (lazy imports, numba cache loads: ~70 ms) made on a copy of the sensor models
+    with a made-up truth, before 'go': the real models (and their noise sequence) are untouched."""
+    import copy
+
+    import numpy as np
+    z = np.zeros(3)
+    try:
+        truth = truth_from_messages(
+            0.0, tug.state(0.0), {"quat_ned_frd": np.array([1.0, 0.0, 0.0, 0.0]), "pos_ned": z,
+                                  "vel_ned": np.array([30.0, 0.0, 0.0]), "omega_frd": z},
+            {"acc_ned": z, "omega_dot_frd": z}, {"force": np.array([100.0, 0.0, 50.0])},
+            {"node_pos_ned": np.array([[0.0, 0.0, 0.0], [-10.0, 0.0, -10.0]]),
+             "p_pos_ned": np.array([-20.0, 0.0, -20.0])}, {"length_m": 30.0, "rate_mps": 0.0},
+            {"defl": z}, attach, g)
+        sensor_cdr(copy.deepcopy(sensors).sample(truth), 0)
+    except Exception as exc:  # noqa: BLE001 - only a warm-up
+        from .common import log
+        log(f"sensors: warm-up skipped ({type(exc).__name__}: {exc})")
+
+
 def main(argv=None) -> int:
     return run_main(lambda: _main(argv))
 
@@ -90,6 +111,7 @@ def _main(argv) -> int:
     # the start-up, not at tick 0 (tug.state is a pure function of t; the sensor models are
     # not called: their noise sequence must start at tick 0)
     tug.state(plant_time(cfg, 0))
+    _warm_up(sensors, tug, cfg, attach, G0, sensor_cdr)
     rt.start()
     if not rt.wait_ready():
         return rt.finish(0, interrupted=True)
