@@ -5,10 +5,13 @@
   2. network start-up: launcher start -> every node matched (and the whole run's overhead);
   3. real-time mode (Case 1, 5 nodes) at 100 Hz over 60 s: step jitter p50/p99/max (plant publication time minus
      the ideal wall time of the tick), missed command deadlines, plant overruns.
+  4. with --breakdown: one more lockstep run with TOW_SIL_NODE_PROFILE=1, and per node the
+     CPU per tick split into publish (per message), subscription callbacks (decode + compute,
+     per message), executor wait/take/dispatch (per wake-up), background (DDS) threads.
 Goals (issue 4): lockstep >= 10x real time; real-time p99 < 2 ms with no missed deadline.
 
     python bench/bench_network.py [--lockstep-s 10] [--realtime-s 60] [--executor waitset]
-                                  [--json FILE]
+                                  [--breakdown] [--json FILE]
 The machine's load average is printed with the figures: other processes on the same cores
 change every number here.
 """
@@ -27,12 +30,13 @@ REPO = Path(__file__).resolve().parents[1]
 CASE1 = REPO / "config" / "scenarios" / "case1_lateral_maneuver.yaml"
 
 
-def run(scenario, mode, out, duration, executor, extra=()):
+def run(scenario, mode, out, duration, executor, extra=(), env=None):
     cmd = [sys.executable, "-m", "tow_sim.cli", "run", str(scenario), "--mode", mode, "--out",
            str(out), "--quiet", "--set", f"sim.duration_s={duration}",
            "--set", f"network.executor={executor}", *extra]
     t0 = time.perf_counter()
-    r = subprocess.run(cmd, capture_output=True, text=True, cwd=str(REPO))
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=str(REPO),
+                       env=None if env is None else {**os.environ, **env})
     wall = time.perf_counter() - t0
     if r.returncode != 0:
         print(r.stderr, file=sys.stderr)
@@ -43,11 +47,28 @@ def run(scenario, mode, out, duration, executor, extra=()):
     return s
 
 
+def breakdown(node: dict, n: int) -> dict:
+    """ms (or us) per tick of one node's TOW_SIL_NODE_PROFILE accounting (main-thread CPU)."""
+    p = node["profile"]
+    pub_out = p["pub_s"] - p["pub_in_cb_s"]
+    main = p["main_thread_run_s"]
+    return {"cpu_ms": 1e3 * node["cpu_run_s"] / n, "publish_ms": 1e3 * p["pub_s"] / n,
+            "pub_per_tick": p["pub_n"] / n, "us_per_publish": 1e6 * p["pub_s"] / max(p["pub_n"], 1),
+            "callbacks_ms": 1e3 * (p["cb_s"] - p["pub_in_cb_s"]) / n, "msgs_per_tick": p["cb_n"] / n,
+            "us_per_callback": 1e6 * (p["cb_s"] - p["pub_in_cb_s"]) / max(p["cb_n"], 1),
+            "executor_ms": 1e3 * (p["spin_s"] - p["cb_s"]) / n,
+            "wakeups_per_tick": p["spin_active_n"] / n,
+            "other_ms": 1e3 * (main - p["spin_s"] - pub_out) / n,
+            "dds_threads_ms": 1e3 * (node["cpu_run_s"] - main) / n}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--lockstep-s", type=float, default=10.0, help="simulated s of the lockstep run")
     ap.add_argument("--realtime-s", type=float, default=60.0, help="simulated s of the realtime run")
     ap.add_argument("--executor", default="waitset", choices=["waitset", "events", "single_threaded"])
+    ap.add_argument("--breakdown", action="store_true",
+                    help="also a profiled lockstep run: where each node's CPU per tick goes")
     ap.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = ap.parse_args()
     res = {"load_average_before": os.getloadavg(), "cpus": os.cpu_count(), "executor": args.executor}
@@ -78,7 +99,15 @@ def main() -> int:
             "jitter_ms_p50": rt.get("jitter_ms_p50"), "jitter_ms_p99": rt.get("jitter_ms_p99"),
             "jitter_ms_max": rt.get("jitter_ms_max"), "plant_overruns": rt.get("overruns"),
             "missed_deadlines": r["missed_deadlines"], "late_commands": r["late_commands"],
-            "recorder_complete": r["recorder_complete"], "ok": r["ok"]}
+            "recorder_complete": r["recorder_complete"], "ok": r["ok"],
+            "scheduling": r.get("scheduling"), "notes": r.get("notes")}
+        if args.breakdown:
+            b = run(CASE1, "lockstep", Path(tmp) / "profiled", args.lockstep_s, args.executor,
+                    env={"TOW_SIL_NODE_PROFILE": "1"})
+            n = round(b["sim_time_s"] * b["control_rate_hz"])
+            res["breakdown"] = {"real_time_factor": b["real_time_factor"], "ticks": n,
+                                "nodes": {r: breakdown(v, n) for r, v in b["nodes"].items()
+                                          if v.get("profile")}}
     res["load_average_after"] = os.getloadavg()
     L, R = res["lockstep"], res["realtime"]
     print(f"machine: {res['cpus']} CPUs, load average {res['load_average_before'][0]:.1f} before, "
@@ -99,6 +128,22 @@ def main() -> int:
           f"{R['jitter_ms_p50']:.3f} ms, p99 {R['jitter_ms_p99']:.3f} ms, max {R['jitter_ms_max']:.3f} ms; "
           f"missed deadlines {R['missed_deadlines']}, late commands {R['late_commands']}, plant "
           f"overruns {R['plant_overruns']}   goal p99 < 2 ms, none missed")
+    sched = R.get("scheduling") or {}
+    if sched:
+        print("          scheduling: " + ", ".join(f"{r} {v.get('policy')} {v.get('priority')}"
+                                                  for r, v in sorted(sched.items())))
+    for note in R.get("notes") or []:
+        print(f"          {note}")
+    if args.breakdown:
+        B = res["breakdown"]
+        print(f"breakdown (profiled lockstep run, {B['real_time_factor']:.2f}x; the accounting itself "
+              f"adds ~5-10%): per node, CPU per tick =")
+        for r, d in sorted(B["nodes"].items()):
+            print(f"  {r:9s} {d['cpu_ms']:.2f} ms: publish {d['publish_ms']:.2f} ({d['pub_per_tick']:.1f} x "
+                  f"{d['us_per_publish']:.0f} us), callbacks {d['callbacks_ms']:.2f} ({d['msgs_per_tick']:.1f} "
+                  f"msgs x {d['us_per_callback']:.0f} us: decode + compute), wait/take/dispatch "
+                  f"{d['executor_ms']:.2f} ({d['wakeups_per_tick']:.1f} wake-ups), other main-thread "
+                  f"{d['other_ms']:.2f}, DDS threads {d['dds_threads_ms']:.2f}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(res, fh, indent=2)
