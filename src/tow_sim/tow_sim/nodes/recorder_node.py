@@ -123,6 +123,25 @@ def _main(argv) -> int:
         rt.executor.add_node(rt.node)
     else:
         rt.start()
+    events = rt.p["executor"] in ("waitset", "events")
+    from rclpy.task import Future
+    never = Future()
+
+    def spin_for(seconds: float) -> None:
+        """Serve messages for ``seconds``: with the EventsExecutor its own C++ loop (no Python
+        round trip per message, as with spin_once), else spin_once."""
+        if not events:
+            rt.executor.spin_once(timeout_sec=seconds)
+            return
+        prof = rt.prof
+        if prof is None:
+            rt.executor.spin_until_future_complete(never, timeout_sec=seconds)
+            return
+        n0, t0 = prof["cb_n"], time.thread_time()
+        rt.executor.spin_until_future_complete(never, timeout_sec=seconds)
+        prof["spin_s"] += time.thread_time() - t0
+        prof["spin_n"] += 1
+        prof["spin_active_n"] += prof["cb_n"] - n0     # the EventsExecutor: a wake-up per message
 
     def idle_flush():
         if state["dirty"] and time.monotonic() - state["last_write"] > CHUNK_INTERVAL_S:
@@ -134,7 +153,8 @@ def _main(argv) -> int:
         if rt.wait_ready():
             # record until stopped, or until the launcher says what to expect
             while not rt.stopping and not rt.control.expect_evt.is_set():
-                rt.spin_until(idle_flush, 0.5)
+                spin_for(0.02)
+                idle_flush()
         complete, missing = True, {}
         if rt.control.expect_evt.is_set():
             want = {k: int(v) for k, v in (rt.control.expect or {}).items()}
@@ -143,11 +163,9 @@ def _main(argv) -> int:
                 return all(counts.get(t, 0) >= n for t, n in want.items())
             end = time.monotonic() + float(rt.p["end_timeout_s"])
             while not have_all() and time.monotonic() < end and not rt.stop.is_set():
-                rt.executor.spin_once(timeout_sec=0.05)
+                spin_for(0.01)
             # anything still in flight (e.g. a last diagnostic)
-            t_quiet = time.monotonic() + 0.2
-            while time.monotonic() < t_quiet:
-                rt.executor.spin_once(timeout_sec=0.05)
+            spin_for(0.2)
             missing = {t: f"{counts.get(t, 0)}/{n}" for t, n in want.items() if counts.get(t, 0) < n}
             complete = not missing
     finally:
