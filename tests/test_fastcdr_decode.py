@@ -357,3 +357,66 @@ def test_lean_variants():
             "trajectory_msgs/msg/MultiDOFJointTrajectory")))
         assert (t2, fr2) == (ref["t_ns"], ref["frame_id"])
         same([(ts, np.array(p), np.array(v), np.array(a)) for ts, p, v, a in got], ref["samples"])
+
+
+# --------------------------------------------------------------------------- marker array
+def _marker_array_msg(markers):
+    """The rclpy MarkerArray of marker_array_cdr's dicts (the reference)."""
+    from geometry_msgs.msg import Point
+    from visualization_msgs.msg import Marker, MarkerArray
+    out = []
+    for d in markers:
+        m = Marker()
+        m.header.stamp = C.stamp_from_ns(d.get("t_ns", 0))
+        m.header.frame_id = d.get("frame_id", "")
+        m.ns, m.id, m.type, m.action = d.get("ns", ""), d.get("id", 0), d.get("type", 0), d.get("action", 0)
+        px, py, pz, qx, qy, qz, qw = d.get("pose", (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0))
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = px, py, pz
+        m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = qx, qy, qz, qw
+        m.scale.x, m.scale.y, m.scale.z = d.get("scale", (0.0, 0.0, 0.0))
+        m.color.r, m.color.g, m.color.b, m.color.a = d.get("color", (0.0, 0.0, 0.0, 0.0))
+        m.points = [Point(x=a, y=b, z=c) for a, b, c in d.get("points", ())]
+        m.text = d.get("text", "")
+        out.append(m)
+    return MarkerArray(markers=out)
+
+
+@pytest.mark.parametrize("bytes_check", [False, True])
+def test_marker_array_cdr_exact(bytes_check):
+    rng = np.random.default_rng(17)
+    for i in range(12):
+        n = [0, 1, 3, 2][i] if i < 4 else int(rng.integers(0, 4))
+        markers = []
+        for j in range(n):
+            npts = [0, 1, 7][(i + j) % 3]
+            v = np.array(SPECIAL[(i + j) % 8:(i + j) % 8 + 3])
+            markers.append({
+                "t_ns": _stamp(rng, (i + j) % 10), "frame_id": ["map", "", "é"][j % 3],
+                "ns": ["tug", "cable", "x" * j][j % 3], "id": int(rng.integers(-5, 5)),
+                "type": int(rng.integers(0, 12)), "action": int(rng.integers(0, 4)),
+                "pose": tuple(rng.normal(size=7)) if j % 2 else (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0),
+                "scale": tuple(v), "color": tuple(rng.uniform(0, 1, size=4)) if i % 2 else (1e-46, 3.4e38, -0.0, 0.1),
+                "points": [tuple(rng.normal(size=3) * 100) for _ in range(npts)],
+                "text": "hello"[: (i + j) % 6]})
+        if bytes_check and sum(len(m["points"]) for m in markers) > 8:
+            continue
+        check(_marker_array_msg(markers), X.marker_array_cdr(markers), bytes_check)
+
+
+def test_scene_cdr_equals_the_rclpy_scene_message():
+    """The plant's /tow/scene: scene_cdr = rclpy serialisation of scene_message (Case 1 outputs)."""
+    import dataclasses
+    from tow_sim.closedloop import ClosedLoop
+    from tow_sim.core.config import load_scenario
+    from tow_sim.nodes.plant_node import scene_cdr, scene_message
+    cfg = load_scenario(str(T.__file__).replace("src/tow_msgs_py/tow_msgs_py/topics.py",
+                                                "config/scenarios/case1_lateral_maneuver.yaml"))
+    pcfg = dataclasses.replace(cfg, sensors=None, autopilot=None,
+                               controls=dataclasses.replace(cfg.controls, mode="fixed"))
+    loop = ClosedLoop(pcfg, cfg.seed)
+    for k in range(3):
+        out = loop.observe()
+        t = C.tick_ns(k, 100.0)
+        check(scene_message(out, t, cfg.vehicle.length_m), scene_cdr(out, t, cfg.vehicle.length_m),
+              k == 0)
+        loop.advance(loop.trim.commands.copy())

@@ -667,3 +667,60 @@ def tow_point_trajectory_cdr(t_ns: int, samples, frame_id: str = MAP) -> bytes:
 
 
 __all__ += ["tow_point_trajectory_cdr"]
+
+
+# --------------------------------------------------------------------------- marker array
+_MK_DEFAULT_POSE = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
+
+
+def _mk_i32(w: _Buf, v: int) -> None:
+    w.pad(4)
+    w.b += struct.pack("<i", int(v))
+
+
+def marker_array_cdr(markers) -> bytes:
+    """visualization_msgs/MarkerArray (Jazzy Marker) of ``markers``: dicts with ``t_ns`` (stamp),
+    ``frame_id``, ``ns``, ``id``, ``type``, ``action``, ``pose`` (px, py, pz, qx, qy, qz, qw;
+    default identity), ``scale`` (x, y, z), ``color`` (r, g, b, a; float32 on the wire),
+    ``points`` [(x, y, z), ...] and optional ``text``; every other field at its default
+    (lifetime 0, not frame-locked, no colors / texture / uv coordinates / mesh) - the values an
+    rclpy Marker built with those fields serialises."""
+    w = _Buf(0)
+    w.u32(len(markers))
+    for m in markers:
+        sec, nsec = stamp_parts(m.get("t_ns", 0))
+        _mk_i32(w, sec)
+        w.u32(nsec)
+        w.string(m.get("frame_id", ""))
+        w.string(m.get("ns", ""))
+        _mk_i32(w, m.get("id", 0))
+        _mk_i32(w, m.get("type", 0))
+        _mk_i32(w, m.get("action", 0))
+        w.f64([float(x) for x in m.get("pose", _MK_DEFAULT_POSE)])
+        w.f64([float(x) for x in m.get("scale", (0.0, 0.0, 0.0))])
+        w.pad(4)
+        w.b += struct.pack("<4f", *(float(x) for x in m.get("color", (0.0, 0.0, 0.0, 0.0))))
+        _mk_i32(w, 0)                     # lifetime.sec
+        w.u32(0)                          # lifetime.nanosec
+        w.u8(0)                           # frame_locked
+        pts = [float(c) for p in m.get("points", ()) for c in p]
+        w.u32(len(pts) // 3)
+        if pts:
+            w.f64(pts)
+        w.u32(0)                          # colors
+        w.string("")                      # texture_resource
+        _mk_i32(w, 0)                     # texture.header.stamp
+        w.u32(0)
+        w.string("")                      # texture.header.frame_id
+        w.string("")                      # texture.format
+        w.u32(0)                          # texture.data
+        w.u32(0)                          # uv_coordinates
+        w.string(m.get("text", ""))
+        w.string("")                      # mesh_resource
+        w.string("")                      # mesh_file.filename
+        w.u32(0)                          # mesh_file.data
+        w.u8(0)                           # mesh_use_embedded_materials
+    return ENCAPSULATION + bytes(w.b)
+
+
+__all__ += ["marker_array_cdr"]

@@ -79,7 +79,7 @@ def topology(sensors: bool, autopilot_internal: bool) -> dict:
 
 
 #: topics our nodes publish with rclpy-built messages (no tow_msgs_py.fastcdr encoder)
-RCLPY_BUILT = (TP.SCENE,)
+RCLPY_BUILT: tuple = ()
 
 
 def canonical_topics(topo: dict) -> list:

@@ -363,7 +363,8 @@ class Runtime:
         fields["cpu_run_s"] = fields["cpu_s"] - self.cpu_at_go   # ... since 'go'
         if self.prof is not None:
             fields["profile"] = {**self.prof, "main_thread_run_s":
-                                 time.thread_time() - getattr(self, "thread_cpu_at_go", 0.0)}
+                                 time.thread_time() - getattr(self, "thread_cpu_at_go", 0.0),
+                                 "gc_collections": [g["collections"] for g in gc.get_stats()]}
         if self.control.enabled:
             emit("done", sent=self.sent, **fields)
             end = time.monotonic() + 120.0

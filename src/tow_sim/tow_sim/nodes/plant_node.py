@@ -38,48 +38,61 @@ from .common import (Every, Runtime, cable_points_cdr, emit, fail, load_cfg, net
 REJECT_REASONS = ("bad_names", "bad_length", "non_finite", "bad_stamp")   # docs/interfaces.md 6.2
 
 
+def scene_markers(out, t_ns: int, vehicle_length_m: float) -> list:
+    """The three markers of /tow/scene as field dicts (tow_msgs_py.fastcdr.marker_array_cdr):
+    tug (arrow), cable (line strip P..vehicle), vehicle (arrow along its body x axis), in map.
+    Positions/orientations through tow_msgs_py.frames."""
+    from tow_msgs_py import frames as F
+    from tow_msgs_py import topics as TP
+
+    def pose(pos_ned, quat_ned_frd):
+        p = F.ned_to_enu(np.asarray(pos_ned, float))
+        q = F.quat_ned_frd_to_enu_flu(F.quat_normalize(np.asarray(quat_ned_frd, float)))
+        return (float(p[0]), float(p[1]), float(p[2]), float(q[1]), float(q[2]), float(q[3]),
+                float(q[0]))
+
+    base = {"t_ns": t_ns, "frame_id": TP.MAP, "action": 0}         # Marker.ADD
+    pts = np.vstack([np.asarray(out.tug.p_pos_ned)[None, :], np.asarray(out.node_pos_ned)[::-1]])
+    return [
+        {**base, "ns": "tug", "id": 0, "type": 0, "pose": pose(out.tug.pos_ned, out.tug.quat),
+         "scale": (12.0, 2.0, 2.0), "color": (0.2, 0.4, 1.0, 1.0)},           # Marker.ARROW
+        {**base, "ns": "cable", "id": 1, "type": 4, "scale": (0.2, 0.0, 0.0),   # LINE_STRIP
+         "color": (0.9, 0.9, 0.9, 1.0),
+         "points": [(float(a), float(b), float(c)) for a, b, c in F.ned_to_enu(pts)]},
+        {**base, "ns": "tow_target", "id": 2, "type": 0, "pose": pose(out.veh_pos_ned, out.veh_quat),
+         "scale": (float(vehicle_length_m), 0.3, 0.3), "color": (1.0, 0.4, 0.1, 1.0)},
+    ]
+
+
 def scene_message(out, t_ns: int, vehicle_length_m: float):
-    """visualization_msgs/MarkerArray in map: tug (arrow), cable (line strip P..vehicle),
-    vehicle (arrow along its body x axis).  Positions/orientations through tow_msgs_py.frames."""
+    """visualization_msgs/MarkerArray of :func:`scene_markers` built with rclpy (the reference
+    of the CDR the plant publishes: tests/test_fastcdr_decode.py)."""
     from geometry_msgs.msg import Point
     from visualization_msgs.msg import Marker, MarkerArray
 
-    from tow_msgs_py import frames as F
-    from tow_msgs_py import topics as TP
     from tow_msgs_py.convert import stamp_from_ns
 
-    stamp = stamp_from_ns(t_ns)
-
-    def marker(mid, kind, ns):
+    out_m = []
+    for d in scene_markers(out, t_ns, vehicle_length_m):
         m = Marker()
-        m.header.stamp = stamp
-        m.header.frame_id = TP.MAP
-        m.ns, m.id, m.type, m.action = ns, mid, kind, Marker.ADD
-        m.pose.orientation.w = 1.0
-        m.color.a = 1.0
-        return m
+        m.header.stamp = stamp_from_ns(d["t_ns"])
+        m.header.frame_id = d["frame_id"]
+        m.ns, m.id, m.type, m.action = d["ns"], d["id"], d["type"], d["action"]
+        px, py, pz, qx, qy, qz, qw = d.get("pose", (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0))
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = px, py, pz
+        m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z = qx, qy, qz
+        m.pose.orientation.w = qw
+        m.scale.x, m.scale.y, m.scale.z = d["scale"]
+        m.color.r, m.color.g, m.color.b, m.color.a = d["color"]
+        m.points = [Point(x=a, y=b, z=c) for a, b, c in d.get("points", ())]
+        out_m.append(m)
+    return MarkerArray(markers=out_m)
 
-    def pose(m, pos_ned, quat_ned_frd):
-        p = F.ned_to_enu(np.asarray(pos_ned, float))
-        q = F.quat_ned_frd_to_enu_flu(F.quat_normalize(np.asarray(quat_ned_frd, float)))
-        m.pose.position.x, m.pose.position.y, m.pose.position.z = map(float, p)
-        m.pose.orientation.w, m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z = \
-            map(float, q)
 
-    tug = marker(0, Marker.ARROW, "tug")
-    pose(tug, out.tug.pos_ned, out.tug.quat)
-    tug.scale.x, tug.scale.y, tug.scale.z = 12.0, 2.0, 2.0
-    tug.color.r, tug.color.g, tug.color.b = 0.2, 0.4, 1.0
-    cable = marker(1, Marker.LINE_STRIP, "cable")
-    cable.scale.x = 0.2
-    cable.color.r, cable.color.g, cable.color.b = 0.9, 0.9, 0.9
-    pts = np.vstack([np.asarray(out.tug.p_pos_ned)[None, :], np.asarray(out.node_pos_ned)[::-1]])
-    cable.points = [Point(x=float(a), y=float(b), z=float(c)) for a, b, c in F.ned_to_enu(pts)]
-    veh = marker(2, Marker.ARROW, "tow_target")
-    pose(veh, out.veh_pos_ned, out.veh_quat)
-    veh.scale.x, veh.scale.y, veh.scale.z = float(vehicle_length_m), 0.3, 0.3
-    veh.color.r, veh.color.g, veh.color.b = 1.0, 0.4, 0.1
-    return MarkerArray(markers=[tug, cable, veh])
+def scene_cdr(out, t_ns: int, vehicle_length_m: float) -> bytes:
+    """:func:`scene_message` as CDR bytes (tow_msgs_py.fastcdr.marker_array_cdr)."""
+    from tow_msgs_py import fastcdr as X
+    return X.marker_array_cdr(scene_markers(out, t_ns, vehicle_length_m))
 
 
 def main(argv=None) -> int:
@@ -242,7 +255,7 @@ def _main(argv) -> int:
             topic, data = cable_points_cdr(out, t_ns)
             rt.publish(topic, data)
         if every_scene(k):
-            rt.publish(TP.SCENE, scene_message(out, t_ns, cfg.vehicle.length_m))
+            rt.publish(TP.SCENE, scene_cdr(out, t_ns, cfg.vehicle.length_m))
 
     def periodic_diag(k: int) -> None:
         rt.diag("OK", "running", {
