@@ -197,6 +197,8 @@ class Runtime:
         from tow_msgs_py import qos as Q
         from tow_msgs_py import topics as TP
         row = TP.topic(topic)
+        if self._ws is not None:
+            raise RuntimeError("executor 'waitset': create every subscription before start()")
         if self.prof is not None:
             callback = self._profiled(callback)
         sub = self.node.create_subscription(row.msg_class, topic, callback, Q.profile(row.qos),
