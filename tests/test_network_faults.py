@@ -2,13 +2,15 @@
 recorder stalled.
 
 Four runs of the trim scenario (4 nodes; 60 s of simulated time, so they never end by
-themselves, except the stall run: 4 s) start at once on their own domains; once each plant has
+themselves, except the stall run: 30 s) start at once on their own domains; once each plant has
 started, one fault is injected.  Wall time: ~20-30 s on 2 cores.
 """
+import json
 import os
 import signal
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
@@ -125,6 +127,15 @@ def test_stalled_recorder_holds_the_plant_back_and_misses_nothing(faults):
     s = r["summary"]
     assert r["rc"] == 0, r["stderr"]
     assert s["ok"] and s["recorder_complete"] is True
-    assert s["timing"]["recorder_waits"] >= 1 and s["timing"]["recorder_gave_up"] == 0
-    assert s["timing"]["recorder_wait_s"] > 1.0
+    assert s["timing"]["recorder_gave_up"] == 0
+    # held back: normally by the progress reports (recorder_waits); once in ~10 runs the plant
+    # instead waited ~2 s for its command/trajectory (presumably the tick chain's writers blocked
+    # on the stopped recorder's shared-memory port): either way the plant makes (almost) no
+    # progress for about the 2 s stop, and nothing is lost
+    prog = [json.loads(ln[len("@towsil "):]) for ln in
+            (Path(r["dir"]) / "logs" / "plant.log").read_text().splitlines()
+            if ln.startswith("@towsil ") and '"progress"' in ln]
+    held = max((b["wall"] - a["wall"] for a, b in zip(prog, prog[1:]) if b["t"] - a["t"] < 0.5),
+               default=0.0)
+    assert s["timing"]["recorder_wait_s"] > 1.0 or held > 1.5, (s["timing"], prog)
     assert s["messages"][TP.CLOCK] == 3001 and s["messages"][TP.SURFACE_CMD] == 3000
