@@ -40,10 +40,10 @@ class NetworkConfig:
     scene_rate_hz: float = spec(
         10.0, gt=0.0, le=2000.0, doc="/tow/scene (visualization MarkerArray) rate (sim time)")
     recorder_lag_ticks: int = spec(
-        50, ge=1, le=90,
+        25, ge=1, le=90,
         doc="lockstep: the plant does not run more than this many ticks ahead of the recorder's "
-            "progress reports (the writers keep 100 samples: a lag beyond that would lose "
-            "messages)")
+            "progress reports (the writers keep 100 samples, the recorder's shared-memory port "
+            "queues 512 messages, ~15 per tick: a lag beyond that would lose messages)")
     executor: Literal["waitset", "events", "single_threaded"] = spec(
         "waitset",
         doc="how the nodes serve their subscriptions: waitset (default: one rcl wait set, every "
