@@ -78,6 +78,15 @@ def test_closed_loop_run_of_five_nodes_completes(runs):
     assert s["recorder_complete"] is True
 
 
+def test_every_node_clock_is_the_simulation_clock(runs):
+    """use_sim_time (the default): each node's ROS time at the end is the last /clock stamp,
+    i.e. the simulation time (t_N, or t_(N-1) for a node that stopped reading just before)."""
+    s = runs["summaries"][0]
+    for name, n in s["nodes"].items():
+        assert n["ros_time_s"] is not None, name
+        assert DURATION - 0.0201 <= n["ros_time_s"] <= DURATION + 1e-9, (name, n["ros_time_s"])
+
+
 def test_bag_holds_every_topic_at_its_rate(runs):
     s = runs["summaries"][0]
     bag = rosbags_read(s["bag"])

@@ -151,10 +151,12 @@ DIAGNOSTICS = "/diagnostics"
 
 #: the four sensor topics the flight computer waits for each tick
 SENSOR_TOPICS = (SENSOR_IMU, SENSOR_VERTICAL_GYRO, SENSOR_TENSION, SENSOR_CABLE_ANGLE)
-#: the plant's truth topics stamped t_k that the sensors node waits for
+#: the plant's truth topics, published every tick stamped t_k when a sensors node runs
 TRUTH_TOPICS = (TARGET_ODOM, TARGET_ACCEL, CABLE_TENSION, CABLE_POINTS, REEL_STATE,
                 TARGET_SURFACES)
-__all__ += ["SENSOR_TOPICS", "TRUTH_TOPICS"]
+#: the truth topics the sensors node reads (and waits for, tick by tick)
+SENSED_TRUTH_TOPICS = (TARGET_ODOM, TARGET_ACCEL, CABLE_TENSION, CABLE_POINTS)
+__all__ += ["SENSOR_TOPICS", "TRUTH_TOPICS", "SENSED_TRUTH_TOPICS"]
 
 
 def topic(name: str) -> Topic:

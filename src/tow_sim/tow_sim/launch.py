@@ -70,7 +70,7 @@ def topology(sensors: bool, autopilot_internal: bool) -> dict:
     }
     if sensors:
         t["sensors"] = {"pub": list(TP.SENSOR_TOPICS) + [TP.DIAGNOSTICS],
-                        "sub": list(TP.TRUTH_TOPICS)}
+                        "sub": list(TP.SENSED_TRUTH_TOPICS)}
     if autopilot_internal:
         t["autopilot"] = {"pub": [TP.SURFACE_CMD, TP.AUTOPILOT_STATUS, TP.DIAGNOSTICS],
                           "sub": (list(TP.SENSOR_TOPICS) if sensors else [TP.CLOCK])
@@ -352,9 +352,9 @@ def run_network(cfg, args) -> dict:
               "lockstep_timeout_s": net.lockstep_timeout_s,
               "startup_timeout_s": net.startup_timeout_s,
               "diagnostics_rate_hz": net.diagnostics_rate_hz,
-              # the nodes use message stamps only; use_sim_time would add a /clock reader
-              # (and a wake-up per tick) to every node
-              "use_sim_time": False}
+              # the protocol uses message stamps only; use_sim_time (default true, the
+              # contract) makes the nodes' ROS clocks follow /clock
+              "use_sim_time": bool(net.use_sim_time)}
     extra = {
         "plant": {"tug_node": True, "truth_every_tick": sensors,
                   "recorder_lag_ticks": net.recorder_lag_ticks, "end_timeout_s": net.end_timeout_s},
@@ -547,6 +547,7 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         nodes[r] = {"pid": p.pid, "exit_code": p.exit_code, "log": p.log_path,
                     "ready": p.ready, "done": p.done is not None,
                     "sent": (p.done or {}).get("sent"), "cpu_s": (p.done or {}).get("cpu_s"),
+                    "ros_time_s": (p.done or {}).get("ros_time_s"),
                     "cpu_run_s": (p.done or {}).get("cpu_run_s"),
                     "error": p.error}
         if (p.done or {}).get("profile"):

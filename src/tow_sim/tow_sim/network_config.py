@@ -49,6 +49,12 @@ class NetworkConfig:
         doc="how the nodes serve their subscriptions: waitset (default: one rcl wait set, every "
             "message available taken after each wake-up), rclpy's experimental EventsExecutor "
             "(one wake-up and dispatch per message) or SingleThreadedExecutor")
+    use_sim_time: bool = spec(
+        True, doc="the nodes' ROS clocks follow /clock (ROS 2 use_sim_time), so their ROS time is "
+                  "the simulation time.  The lockstep protocol itself uses message stamps only; "
+                  "false saves one /clock reader and one wake-up per node per tick (~0.4 ms CPU "
+                  "per tick over the five nodes, bench/bench_network.py) at the price of node "
+                  "clocks on wall time")
     realtime_speed: float = spec(
         1.0, gt=0.0, le=100.0, doc="realtime mode: simulated seconds per wall second")
     realtime_priority: int = spec(

@@ -132,10 +132,9 @@ class Runtime:
         self.p = {}
         for k, v in base.items():
             self.p[k] = self.node.declare_parameter(k, v).value
-        # use_sim_time: rclpy declares it (default false).  The nodes never read their ROS
-        # clock (the protocol uses message stamps only), and with use_sim_time true rclpy adds
-        # a /clock subscription to every node: one more reader for the plant to serve and one
-        # more wake-up of each process per tick.  The launcher sets it false.
+        # use_sim_time: rclpy declares it and, when true (the launcher's default,
+        # network.use_sim_time), its TimeSource subscribes to /clock so the node's ROS clock is
+        # the simulation time.  The protocol itself uses message stamps only.
         if self.p["mode"] not in ("lockstep", "realtime"):
             fail(f"parameter mode: must be lockstep or realtime (got {self.p['mode']!r})")
         try:
@@ -269,7 +268,9 @@ class Runtime:
             self.executor.add_node(self.node)
             return
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-        subs = list(self.subs.values())
+        # every subscription of the node: ours and rclpy's own (the TimeSource's /clock reader
+        # with use_sim_time), so the node's ROS clock follows /clock here too
+        subs = list(self.node.subscriptions)
         self._ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, self.node.context.handle)
         self._ws_subs = [(s.handle, s.handle.take_message, s.msg_type, s.raw, s.callback)
                          for s in subs]
@@ -362,6 +363,10 @@ class Runtime:
         (sent once the recorder holds every message: the DDS writers must live until their
         readers have everything); alone it waits until its readers acknowledged (<= 5 s)."""
         fields["cpu_s"] = time.process_time()      # user+system CPU of this process so far
+        try:    # the node's ROS time (= the last /clock received with use_sim_time)
+            fields["ros_time_s"] = self.node.get_clock().now().nanoseconds * 1e-9
+        except Exception:  # noqa: BLE001
+            fields["ros_time_s"] = None
         fields["cpu_run_s"] = fields["cpu_s"] - self.cpu_at_go   # ... since 'go'
         if self.prof is not None:
             fields["profile"] = {**self.prof, "main_thread_run_s":

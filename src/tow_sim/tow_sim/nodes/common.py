@@ -140,6 +140,7 @@ def truth_from_messages(t: float, tug: TugState, odom: dict, accel: dict, tensio
     """Rebuild the truth of one tick from the parsed truth messages (tow_msgs_py parsers) and
     the tug state of the analytic tug core at the same time."""
     from ..core.plant import quat_to_euler, quat_to_matrix
+    from ..core.types import specific_force
     q = np.asarray(odom["quat_ned_frd"], float)
     q = q / np.linalg.norm(q)
     R = quat_to_matrix(q)
@@ -161,7 +162,7 @@ def truth_from_messages(t: float, tug: TugState, odom: dict, accel: dict, tensio
         veh_vel_ned=np.asarray(odom["vel_ned"], float), veh_acc_ned=acc, veh_quat=q,
         veh_euler=quat_to_euler(q), veh_omega_body=np.asarray(odom["omega_frd"], float),
         veh_omega_dot_body=np.asarray(accel["omega_dot_frd"], float),
-        specific_force_body=R.T @ (acc - np.array([0.0, 0.0, g])),
+        specific_force_body=specific_force(R, acc, g),     # Plant.outputs' arithmetic
         node_pos_ned=nodes, attach_pos_ned=att,
         force_on_tug_ned=np.asarray(tension["force"], float),
         reel_length=float(reel["length_m"]), reel_rate=float(reel["rate_mps"]),

@@ -1,6 +1,7 @@
 """tow_sensors_node: the sensor models on the plant's truth.
 
-Per tick k it waits for the six truth topics stamped t_k (tow_msgs_py.topics.TRUTH_TOPICS),
+Per tick k it waits for the four truth topics it senses stamped t_k (/tow/target/odom, accel,
+/tow/cable/tension, /tow/cable/points; not the reel state and surfaces, which no sensor reads),
 rebuilds the truth (``common.truth_from_messages``; tug state from the analytic tug core at the
 plant's t_k), calls the SAME sensor core as the headless runner (``Sensors.sample``, seeded from
 the scenario seed, one call per tick in tick order) and publishes /tow/sensors/{imu,
@@ -13,6 +14,7 @@ Run alone:  tow_sensors_node --ros-args --params-file DIR/params/sensors.yaml
 """
 from __future__ import annotations
 
+import math
 import sys
 from types import SimpleNamespace
 
@@ -66,9 +68,14 @@ def _main(argv) -> int:
     every_diag = Every(net.diagnostics_rate_hz, rate)
     for t in TP.SENSOR_TOPICS + (TP.DIAGNOSTICS,):
         rt.publisher(t)
+    # the four truth topics the sensor models read (attitude, rates, acceleration, tension at P,
+    # the cable direction at the vehicle); the reel state and surface positions are not sensed
     parsers = {TP.TARGET_ODOM: D.parse_odometry, TP.TARGET_ACCEL: D.parse_accel,
-               TP.CABLE_TENSION: D.parse_wrench, TP.CABLE_POINTS: D.parse_cable_points,
-               TP.REEL_STATE: D.parse_reel_state, TP.TARGET_SURFACES: D.parse_surfaces}
+               TP.CABLE_TENSION: D.parse_wrench, TP.CABLE_POINTS: D.parse_cable_points}
+    assert tuple(parsers) == TP.SENSED_TRUTH_TOPICS
+    nan3 = (math.nan, math.nan, math.nan)
+    unsensed_reel = {"length_m": math.nan, "rate_mps": math.nan}
+    unsensed_surf = {"defl": nan3}
     st = SimpleNamespace(next_k=0, buf={}, done=False, dropped=0)
 
     def process(k: int, t_ns: int, slot: dict) -> None:
@@ -76,7 +83,7 @@ def _main(argv) -> int:
         t = plant_time(cfg, k)
         truth = truth_from_messages(t, tug.state(t), slot[TP.TARGET_ODOM], slot[TP.TARGET_ACCEL],
                                     slot[TP.CABLE_TENSION], slot[TP.CABLE_POINTS],
-                                    slot[TP.REEL_STATE], slot[TP.TARGET_SURFACES], attach, G0)
+                                    unsensed_reel, unsensed_surf, attach, G0)
         meas = sensors.sample(truth)
         for topic, data in sensor_cdr(meas, t_ns):
             rt.publish(topic, data)
