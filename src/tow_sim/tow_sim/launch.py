@@ -541,6 +541,12 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
                             f"{rec.get('missing')}")
             print(f"tow-sil: warning: {warnings[-1]}", file=sys.stderr)
     failed = status["failed_node"]
+    bad_exit = [r for r in roles if procs[r].exit_code != 0]
+    if bad_exit and error is None:       # say why the run is not ok
+        error = "; ".join(
+            f"node {r} exited with code {procs[r].exit_code}"
+            + (" after reporting done (stopped by the launcher at shutdown; its results are in)"
+               if procs[r].done is not None else "") for r in bad_exit)
     nodes = {}
     for r in roles:
         p = procs[r]
@@ -565,7 +571,7 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "scenario": cfg.name, "scenario_file": scenario,
         "overrides": list(getattr(args, "set", None) or []), "controls_mode": cfg.controls.mode,
         "mode": mode, "seed": seed,
-        "ok": error is None and all(procs[r].exit_code == 0 for r in roles),
+        "ok": error is None and not bad_exit,
         "error": error, "failed_node": failed, "interrupted": status["interrupted"],
         "domain_id": domain, "network": bool(getattr(args, "network", False)),
         "autopilot": "external" if external else "internal",

@@ -380,6 +380,20 @@ class Runtime:
         else:
             acked = self.flush()
             emit("done", sent=self.sent, acked=acked, **fields)
+        # everything is reported and persisted: the rest is releasing DDS entities, which
+        # rclpy/Fast DDS can deadlock on (ros2/rclpy#944, #1646 and relatives; seen here once in
+        # ~100 runs: the recorder, done and its bag closed, hung until the launcher killed it).
+        # A watchdog ends the process with its code if the release takes longer than 3 s, and
+        # under the launcher the process leaves with os._exit (no interpreter teardown, whose
+        # DDS thread joins can hang the same way).
+        def _force_exit():
+            try:
+                log(f"{self.node.get_name()}: DDS shutdown hung for 3 s after 'done'; exiting")
+            finally:
+                os._exit(code)
+        watchdog = threading.Timer(3.0, _force_exit)
+        watchdog.daemon = True
+        watchdog.start()
         try:
             self.executor.shutdown(timeout_sec=0.5)
         except Exception:  # noqa: BLE001
@@ -389,6 +403,13 @@ class Runtime:
             self.rclpy.try_shutdown()
         except Exception:  # noqa: BLE001
             pass
+        watchdog.cancel()
+        if self.control.enabled:
+            try:
+                sys.stdout.flush()
+                sys.stderr.flush()
+            finally:
+                os._exit(code)
         return code
 
 
