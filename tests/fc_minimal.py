@@ -55,6 +55,8 @@ def main():
     ap.add_argument("--stale-after", type=int, default=None)
     ap.add_argument("--bad-commands", action="store_true")
     ap.add_argument("--idle-exit", type=float, default=5.0)
+    ap.add_argument("--first-delay", type=float, default=0.0,
+                    help="sleep this long (s) before answering tick 0 (a slow start-up)")
     args = ap.parse_args()
 
     rclpy.init()
@@ -79,6 +81,8 @@ def main():
         k = state["ticks"]
         if args.stale_after is not None and k >= args.stale_after:
             return
+        if k == 0 and args.first_delay > 0:
+            time.sleep(args.first_delay)
         imu = msgs["/tow/sensors/imu"]
         stamp = imu.header.stamp
         # FLU body rates -> the surfaces' FRD convention: p_frd = x, q_frd = -y, r_frd = -z

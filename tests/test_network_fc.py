@@ -142,3 +142,15 @@ def test_stale_flight_computer_with_on_timeout_stop_ends_the_run(tmp_path):
     assert s["sim_time_s"] == pytest.approx(0.05)
     bag = rosbags_read(s["bag"])
     assert len(bag[TP.TARGET_ODOM]) == 6 and _diag(bag, "failsafe")
+
+
+def test_slow_first_answer_is_waited_for_once(tmp_path):
+    """Tick 0 waits up to network.startup_timeout_s (the FC matched but is still starting):
+    a 2.5 s first answer with a 1 s lockstep timeout is no timeout; later ticks keep the 1 s."""
+    lease, launcher, fc = _external_run(tmp_path, 0.3, ["--first-delay", "2.5"],
+                                        ["--set", "network.lockstep_timeout_s=1.0"])
+    r = _finish(lease, launcher, fc)
+    s = summary(tmp_path)
+    assert r["rc"] == 0 and s["ok"], (r["stderr"][-2000:], s.get("error"))
+    assert s["lockstep_timeouts"] == 0 and s["missed_deadlines"] == 0
+    assert s["timing"]["lockstep_wait_s"] > 2.4          # it did wait for the slow first answer

@@ -333,8 +333,12 @@ def _main(argv) -> int:
         if rt.lockstep:
             need_traj = bool(rt.p["tug_node"])
             tw0 = time.perf_counter()
+            # tick 0: the flight computer (and the tug) matched, but may still be finishing its
+            # start-up (imports, first-call caches) -- wait up to the start-up timeout once
+            wait_limit = (net.lockstep_timeout_s if k > 0
+                          else max(net.lockstep_timeout_s, net.startup_timeout_s))
             ok = rt.spin_until(lambda: st.cmd is not None and (st.traj is not None or not need_traj),
-                               net.lockstep_timeout_s)
+                               wait_limit)
             wait_s += time.perf_counter() - tw0
             if rt.stopping and not ok:
                 interrupted = True
@@ -344,7 +348,7 @@ def _main(argv) -> int:
                 st.missing += 1
                 st.failsafe_ticks += 1
                 rt.diag("WARN", f"failsafe: no valid surface command stamped t={k / rate:.3f} s "
-                                f"within {net.lockstep_timeout_s} s; applying '{net.failsafe}'",
+                                f"within {wait_limit} s; applying '{net.failsafe}'",
                         {"tick": k, "timeouts": st.timeouts, "failsafe": net.failsafe})
                 if net.on_timeout == "stop":
                     st.error = (f"lockstep timeout at t={k / rate:.3f} s (no surface command); "
