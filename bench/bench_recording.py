@@ -60,32 +60,21 @@ def run_wire(ticks, path):
     return dt
 
 
-def run_recorder(ticks, path):
+def run_recorder(ticks, path, compiled: bool = False):
+    """Recorder per message group (fastcdr + write_raw_many), or with ``compiled`` its
+    Recorder.tick path (tow_msgs_py.fastcdr_block, buffered); status in both."""
     from tow_msgs_py.bag import BagWriter
     from tow_sim.recording import Recorder
     w = BagWriter(path, max_chunk_interval_s=1e9)
     rec = Recorder(w)
     t0 = _clock()
     for k, t_ns, out, meas, cmd, status in ticks:
-        rec.truth(out, t_ns, clock=True, state=True, cable=(k % 5 == 0))
-        rec.sensors(meas, t_ns)
-        rec.surface_cmd(cmd, t_ns)
-        if status is not None:
-            rec.status(status, t_ns)
-    dt = _clock() - t0
-    w.close()
-    return dt
-
-
-def run_recorder_tick(ticks, path):
-    """Recorder.tick: the compiled per-tick encoder (tow_msgs_py.fastcdr_block), buffered."""
-    from tow_msgs_py.bag import BagWriter
-    from tow_sim.recording import Recorder
-    w = BagWriter(path, max_chunk_interval_s=1e9)
-    rec = Recorder(w)
-    t0 = _clock()
-    for k, t_ns, out, meas, cmd, status in ticks:
-        rec.tick(out, meas, cmd, t_ns, clock=True, state=True, cable=(k % 5 == 0))
+        if compiled:
+            rec.tick(out, meas, cmd, t_ns, clock=True, state=True, cable=(k % 5 == 0))
+        else:
+            rec.truth(out, t_ns, clock=True, state=True, cable=(k % 5 == 0))
+            rec.sensors(meas, t_ns)
+            rec.surface_cmd(cmd, t_ns)
         if status is not None:
             rec.status(status, t_ns)
     rec.flush()
@@ -133,7 +122,7 @@ def main(argv=None) -> int:
         for r in range(a.repeat):
             for name, fn in (("wire.py + BagWriter.write", lambda: run_wire(ticks, os.path.join(d, "w.mcap"))),
                              ("Recorder (fastcdr + write_raw_many)", lambda: run_recorder(ticks, os.path.join(d, "r.mcap"))),
-                             ("Recorder.tick (fastcdr_block)", lambda: run_recorder_tick(ticks, os.path.join(d, "t.mcap"))),
+                             ("Recorder.tick (fastcdr_block)", lambda: run_recorder(ticks, os.path.join(d, "t.mcap"), compiled=True)),
                              ("fastcdr encoding only", lambda: run_encode_only(ticks))):
                 dt = fn()
                 best[name] = min(best.get(name, float("inf")), dt)

@@ -150,26 +150,41 @@ def _wu(buf, p, v, nbytes):
 
 
 @njit(cache=True)
+def _unit(w, x, y, z):
+    """fastcdr._normalize: q / sqrt(((w w + x x) + y y) + z z)."""
+    n = math.sqrt(((w * w + x * x) + y * y) + z * z)
+    return w / n, x / n, y / n, z / n
+
+
+@njit(cache=True)
+def _enu_flu(w, x, y, z):
+    """fastcdr._enu_flu_of_unit (quat_mul(quat_mul(_Q_M, q), _Q_B)) -> wire (x, y, z, w)."""
+    aw, ax, ay, az = _QM_W, _QM_X, _QM_Y, _QM_Z
+    mw = aw * w - ax * x - ay * y - az * z
+    mx = aw * x + ax * w + ay * z - az * y
+    my = aw * y - ax * z + ay * w + az * x
+    mz = aw * z + ax * y - ay * x + az * w
+    bw, bx, by, bz = _QB_W, _QB_X, _QB_Y, _QB_Z
+    ow = mw * bw - mx * bx - my * by - mz * bz
+    ox = mw * bx + mx * bw + my * bz - mz * by
+    oy = mw * by - mx * bz + my * bw + mz * bx
+    oz = mw * bz + mx * by - my * bx + mz * bw
+    return ox, oy, oz, ow
+
+
+@njit(cache=True)
+def _quat_wire(src, iq):
+    """fastcdr.quat_wire -> (x, y, z, w)."""
+    w, x, y, z = _unit(src[iq], src[iq + 1], src[iq + 2], src[iq + 3])
+    return _enu_flu(w, x, y, z)
+
+
+@njit(cache=True)
 def _odom(buf, d, src, ip, iv, iq, iw, tmp, tb):
     """fastcdr.odometry_values, written at d (pose) and d1 = d + 56 + 288 (twist)."""
-    w = src[iq]
-    x = src[iq + 1]
-    y = src[iq + 2]
-    z = src[iq + 3]
-    n = math.sqrt(((w * w + x * x) + y * y) + z * z)
-    w, x, y, z = w / n, x / n, y / n, z / n
-    MW, MX, MY, MZ = _QM_W, _QM_X, _QM_Y, _QM_Z
-    BW, BX, BY, BZ = _QB_W, _QB_X, _QB_Y, _QB_Z
-    mw = MW * w - MX * x - MY * y - MZ * z
-    mx = MW * x + MX * w + MY * z - MZ * y
-    my = MW * y - MX * z + MY * w + MZ * x
-    mz = MW * z + MX * y - MY * x + MZ * w
-    ow = mw * BW - mx * BX - my * BY - mz * BZ
-    ox = mw * BX + mx * BW + my * BZ - mz * BY
-    oy = mw * BY - mx * BZ + my * BW + mz * BX
-    oz = mw * BZ + mx * BY - my * BX + mz * BW
-    n = math.sqrt(((w * w + x * x) + y * y) + z * z)
-    w, x, y, z = w / n, x / n, y / n, z / n
+    w, x, y, z = _unit(src[iq], src[iq + 1], src[iq + 2], src[iq + 3])
+    ox, oy, oz, ow = _enu_flu(w, x, y, z)
+    w, x, y, z = _unit(w, x, y, z)          # quat_to_rotmat normalises again
     r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
     r10, r11, r12 = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
     r20, r21, r22 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
@@ -193,28 +208,6 @@ def _odom(buf, d, src, ip, iv, iq, iw, tmp, tb):
     _wf(buf, d1 + 24, src[iw], tmp, tb)
     _wf(buf, d1 + 32, -src[iw + 1], tmp, tb)
     _wf(buf, d1 + 40, -src[iw + 2], tmp, tb)
-
-
-@njit(cache=True)
-def _quat_wire(src, iq):
-    """fastcdr.quat_wire -> (x, y, z, w)."""
-    w = src[iq]
-    x = src[iq + 1]
-    y = src[iq + 2]
-    z = src[iq + 3]
-    n = math.sqrt(((w * w + x * x) + y * y) + z * z)
-    w, x, y, z = w / n, x / n, y / n, z / n
-    aw, ax, ay, az = _QM_W, _QM_X, _QM_Y, _QM_Z
-    mw = aw * w - ax * x - ay * y - az * z
-    mx = aw * x + ax * w + ay * z - az * y
-    my = aw * y - ax * z + ay * w + az * x
-    mz = aw * z + ax * y - ay * x + az * w
-    bw, bx, by, bz = _QB_W, _QB_X, _QB_Y, _QB_Z
-    ow = mw * bw - mx * bx - my * by - mz * bz
-    ox = mw * bx + mx * bw + my * bz - mz * by
-    oy = mw * by - mx * bz + my * bw + mz * bx
-    oz = mw * bz + mx * by - my * bx + mz * bw
-    return ox, oy, oz, ow
 
 
 @njit(cache=True)

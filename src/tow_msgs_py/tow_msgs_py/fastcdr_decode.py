@@ -36,6 +36,7 @@ from array import array
 import numpy as np
 
 from . import frames as F
+from .fastcdr import _qmul          # frames.quat_mul written out (one copy for both codecs)
 from .topics import MAP, REEL_JOINT, SURFACE_NAMES, TOW_POINT_JOINT
 
 __all__ = [
@@ -86,11 +87,16 @@ def _al(pos: int, n: int) -> int:
     return pos + (-(pos - 4) % n)
 
 
-def _string(S, data, pos: int):
-    """(str as rclpy gives it, position after it); ``pos`` is 4-aligned already or not."""
+def _count(S, data, pos: int):
+    """A uint32 (string length or sequence count) at the next 4-aligned position -> (n, pos after)."""
     pos = _al(pos, 4)
     (n,) = S["I"].unpack_from(data, pos)
-    pos += 4
+    return n, pos + 4
+
+
+def _string(S, data, pos: int):
+    """(str as rclpy gives it, position after it); ``pos`` is 4-aligned already or not."""
+    n, pos = _count(S, data, pos)
     end = pos + n
     if end > len(data):
         raise CdrDecodeError("string runs past the end of the buffer")
@@ -102,9 +108,7 @@ def _string(S, data, pos: int):
 
 
 def _strings(S, data, pos: int):
-    pos = _al(pos, 4)
-    (n,) = S["I"].unpack_from(data, pos)
-    pos += 4
+    n, pos = _count(S, data, pos)
     out = []
     for _ in range(n):
         s, pos = _string(S, data, pos)
@@ -114,9 +118,7 @@ def _strings(S, data, pos: int):
 
 def _doubles(S, data, pos: int):
     """sequence<double> -> (array('d'), pos)."""
-    pos = _al(pos, 4)
-    (n,) = S["I"].unpack_from(data, pos)
-    pos += 4
+    n, pos = _count(S, data, pos)
     if n == 0:
         return array("d"), pos
     pos = _al(pos, 8)
@@ -162,14 +164,6 @@ def _hdr_dict(t_ns: int, frame_id: str) -> dict:
 # frames.quat_conj(_Q_M) / quat_conj(_Q_B): computed by frames itself (exact constants)
 _CM = F.quat_conj(F._Q_M).tolist()
 _CB = F.quat_conj(F._Q_B).tolist()
-
-
-def _qmul(aw, ax, ay, az, bw, bx, by, bz):
-    """frames.quat_mul with the same expressions (IEEE double, left to right)."""
-    return (aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw)
 
 
 def _enu_flu_to_ned_frd(w, x, y, z):
@@ -232,9 +226,7 @@ def decode_diagnostic_array(data) -> View:
     """diagnostic_msgs/DiagnosticArray (level as 1-byte bytes, like rclpy)."""
     S = _structs(data)
     t, frame_id, pos = _header(S, data)
-    pos = _al(pos, 4)
-    (n,) = S["I"].unpack_from(data, pos)
-    pos += 4
+    n, pos = _count(S, data, pos)
     status = []
     for _ in range(n):
         level = bytes(data[pos:pos + 1])
@@ -244,9 +236,7 @@ def decode_diagnostic_array(data) -> View:
         name, pos = _string(S, data, pos)
         message, pos = _string(S, data, pos)
         hw, pos = _string(S, data, pos)
-        pos = _al(pos, 4)
-        (m,) = S["I"].unpack_from(data, pos)
-        pos += 4
+        m, pos = _count(S, data, pos)
         values = []
         for _ in range(m):
             k, pos = _string(S, data, pos)
@@ -263,9 +253,7 @@ def decode_tow_point_trajectory(data) -> View:
     S = _structs(data)
     t, frame_id, pos = _header(S, data)
     joint_names, pos = _strings(S, data, pos)
-    pos = _al(pos, 4)
-    (n,) = S["I"].unpack_from(data, pos)
-    pos += 4
+    n, pos = _count(S, data, pos)
     d7, d6, u32 = S["7d"], S["6d"], S["I"]
     points = []
     for _ in range(n):
@@ -377,9 +365,7 @@ def parse_cable_points(data) -> dict:
     """= convert.parse_cable_points (geometry_msgs/PoseArray)."""
     S = _structs(data)
     t, frame_id, pos = _header(S, data)
-    pos = _al(pos, 4)
-    (m,) = S["I"].unpack_from(data, pos)
-    pos += 4
+    m, pos = _count(S, data, pos)
     if m == 0:
         raise ValueError("cable PoseArray holds no poses (P must be first)")
     pos = _al(pos, 8)

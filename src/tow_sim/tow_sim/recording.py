@@ -225,16 +225,10 @@ class Recorder:
                     index[cids[s]] = recs
                     count += len(recs)
         if raw:
-            mixed = set()
             for cid, t, o in raw:
-                lst = index.get(cid)
-                if lst is None:
-                    lst = index[cid] = []
-                elif cid not in mixed and ticks and lst and lst[-1][1] > o:
-                    mixed.add(cid)
-                lst.append((t, o))
+                index.setdefault(cid, []).append((t, o))
                 times.append(t)
-            for cid in mixed:
+            for cid in {c for c, _t, _o in raw}:      # file order within each channel's index
                 index[cid].sort(key=lambda r: r[1])
             count += len(raw)
         self.writer.write_block(enc.take(), index, count, min(times), max(times))

@@ -16,15 +16,15 @@ The momentum change at an event is reported (``events``): it is of order mu l |d
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from . import dynamics as dyn
 from .atmosphere import G0, isa
 from .reel import ReelProfile
-from .tug import Tug, euler_to_matrix
-from .types import PlantOutputs, TugState, cable_angles_from_direction
+from .tug import Tug
+from .types import PlantOutputs, TugState
 
 
 def vehicle_params(v) -> np.ndarray:
@@ -390,13 +390,6 @@ class Plant:
         dyn.outputs(t, self.y, n, self.seglen, tg.pieces, tg.scal, tg.glx, tg.glw, self.reel.params,
                     self.flowp, self.vehp, self.cablep, self.envp, self.actp, self.extm, self.cmd, ob)
         return FlatPlantOutputs(t, n, ob, self.mu, self.L0)
-
-    def _tug_state(self, t: float) -> TugState:
-        """``self.tug.state(t)``: the fields are views of one fresh ``Tug.raw`` buffer."""
-        o = self.tug.raw(t)
-        return TugState(t=float(t), pos_ned=o[0:3], vel_ned=o[3:6], acc_ned=o[6:9],
-                        quat=o[27:31], euler=o[9:12], omega_body=o[12:15],
-                        p_pos_ned=o[18:21], p_vel_ned=o[21:24], p_acc_ned=o[24:27])
 
     def segment_length_errors(self) -> np.ndarray:
         n = self.n
