@@ -95,6 +95,44 @@ def staged(cfg, bag_path: str) -> tuple[dict, int]:
     return acc, ticks
 
 
+def per_call(cfg, n: int = 3000) -> dict:
+    """CPU time per call (us) of the pieces a tick calls, on a Case 1 state after 20 ticks."""
+    from tow_sim.closedloop import ClosedLoop
+    from tow_sim.core import dynamics as dyn
+    loop = ClosedLoop(cfg, None)
+    for _ in range(20):
+        loop.tick()
+    p = loop.plant
+    out = p.outputs()
+    meas = loop.sense(out)
+    cmd, _ = loop.control(meas)
+    tg = p.tug
+    y0 = p.y.copy()
+
+    def kernel():
+        dyn.integrate(p.t, y0.copy(), p.n, p.seglen, loop.nsub, p.h, p.method, p.project_on,
+                      -1e300, 1e300, tg.pieces, tg.scal, tg.glx, tg.glw, p.reel.params, p.flowp,
+                      p.vehp, p.cablep, p.envp, p.actp, p.extm, p.cmd)
+
+    def step():
+        p.y = y0.copy()
+        t, k = p.t, p.step_index
+        p.step(loop.nsub, cmd)
+        p.t, p.step_index = t, k
+
+    res = {}
+    for name, f in (("Plant.outputs", p.outputs), ("Plant.step (one tick)", step),
+                    ("  its integrate kernel", kernel), ("Sensors.sample", lambda: loop.sensors.sample(out)),
+                    ("Autopilot.step", lambda: loop.autopilot.step(loop.t, meas, None))):
+        f()
+        t0 = time.process_time()
+        for _ in range(n):
+            f()
+        res[name] = (time.process_time() - t0) / n * 1e6
+    p.y = y0
+    return res
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default=os.path.join(ROOT, "config", "scenarios", "case1_lateral_maneuver.yaml"))
@@ -119,6 +157,9 @@ def main(argv=None) -> int:
         for s in STAGES:
             print(f"  {s:8s} {acc[s] / n * 1e6:8.1f} us   {100 * acc[s] / tot:5.1f} %")
         print(f"  {'total':8s} {tot / n * 1e6:8.1f} us   -> {1.0 / cfg.sim.control_rate_hz / (tot / n):6.1f}x real time")
+        print("per call (CPU time, same state repeated):")
+        for name, us in per_call(cfg).items():
+            print(f"  {name:24s} {us:7.2f} us")
         if not a.no_headless:
             rtf = []
             for _ in range(a.repeat):
