@@ -139,3 +139,26 @@ def test_stalled_recorder_holds_the_plant_back_and_misses_nothing(faults):
                default=0.0)
     assert s["timing"]["recorder_wait_s"] > 1.0 or held > 1.5, (s["timing"], prog)
     assert s["messages"][TP.CLOCK] == 3001 and s["messages"][TP.SURFACE_CMD] == 3000
+
+
+def test_node_hung_in_dds_release_after_done_is_ended_and_the_run_is_ok(tmp_path):
+    """rclpy/Fast DDS can hang while releasing entities (seen in CI under load: tug, autopilot,
+    recorder, each done with its results in, were SIGKILLed by the launcher 10 s later, and the
+    run failed).  Inject the hang where it happened, inside a C call that keeps the GIL, so no
+    Python watchdog or signal handler can run: the node's SIGALRM backstop ends it from the
+    kernel 4 s later (before the launcher's own SIGINT/SIGKILL), and the run is ok with a warning
+    and a complete bag."""
+    env = dict(os.environ, TOW_SIL_FAULT_HANG_AFTER_DONE="tow_tug")
+    proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", tmp_path / "run", "--quiet",
+                         "--set", "sim.duration_s=1.0", env=env)
+    out, err = proc.communicate(timeout=240)
+    s = summary(tmp_path / "run")
+    assert proc.returncode == 0, err
+    assert s["ok"] and s["error"] is None and s["recorder_complete"] is True
+    assert s["nodes"]["tug"]["exit_code"] == -signal.SIGALRM     # the backstop, not the launcher
+    assert s["nodes"]["tug"]["done"]
+    assert any("node tug was ended by signal" in w for w in s["warnings"]), s["warnings"]
+    assert "warning: node tug was ended by signal" in err
+    assert all(s["nodes"][n]["exit_code"] == 0 for n in ("plant", "autopilot", "recorder"))
+    bag = rosbags_read(s["bag"])
+    assert len(bag[TP.CLOCK]) == 101 and len(bag[TP.TUG_ODOM]) > 0

@@ -541,12 +541,21 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
                             f"{rec.get('missing')}")
             print(f"tow-sil: warning: {warnings[-1]}", file=sys.stderr)
     failed = status["failed_node"]
-    bad_exit = [r for r in roles if procs[r].exit_code != 0]
+    # A node that reported 'done' (its counts and results are in, the recorder's bag closed)
+    # and then had to be ended by a signal at shutdown (the launcher's SIGINT/SIGKILL, or its
+    # own SIGALRM backstop, when rclpy/Fast DDS hung in the DDS release) has lost nothing: that
+    # is a warning.  Any other non-zero exit makes the run not ok.
+    killed_after_done = [r for r in roles if procs[r].done is not None
+                         and procs[r].exit_code is not None and procs[r].exit_code < 0]
+    for r in killed_after_done:
+        warnings.append(f"node {r} was ended by signal {-procs[r].exit_code} at shutdown, after "
+                        f"reporting done (DDS release hung; its results are in)")
+        print(f"tow-sil: warning: {warnings[-1]}", file=sys.stderr)
+    bad_exit = [r for r in roles if procs[r].exit_code != 0 and r not in killed_after_done]
     if bad_exit and error is None:       # say why the run is not ok
         error = "; ".join(
             f"node {r} exited with code {procs[r].exit_code}"
-            + (" after reporting done (stopped by the launcher at shutdown; its results are in)"
-               if procs[r].done is not None else "") for r in bad_exit)
+            + (" after reporting done" if procs[r].done is not None else "") for r in bad_exit)
     nodes = {}
     for r in roles:
         p = procs[r]

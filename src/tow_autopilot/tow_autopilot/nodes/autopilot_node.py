@@ -375,21 +375,35 @@ class Runtime:
             emit("done", sent=self.sent, **fields)
             end = time.monotonic() + 120.0
             while not self.control.exit.is_set() and not self.stop.is_set() and time.monotonic() < end:
+                _arm_exit_backstop(10.0)    # dead-man switch: fires only if this loop stalls 10 s
                 self.control.exit.wait(0.05)
         else:
             acked = self.flush()
             emit("done", sent=self.sent, acked=acked, **fields)
-        # everything is reported and persisted: the rest is releasing DDS entities, which
-        # rclpy/Fast DDS can deadlock on (ros2/rclpy#944, #1646 and relatives; seen here once in
-        # ~100 runs: the recorder, done and its bag closed, hung until the launcher killed it).
-        # A watchdog ends the process with its code if the release takes longer than 3 s, and
-        # under the launcher the process leaves with os._exit (no interpreter teardown, whose
-        # DDS thread joins can hang the same way).
+        # Everything is reported and persisted: what is left is releasing DDS entities, which
+        # rclpy/Fast DDS can deadlock on (ros2/rclpy#944, #1646 and relatives).  Seen here in CI
+        # under load: tug, autopilot and recorder, done and with their results in, hung in the
+        # release until the launcher's SIGKILL; a hang inside the C extension keeps the GIL, so
+        # neither a Python watchdog thread nor the SIGINT handler can run.  Hence:
+        #  - a kernel-level backstop first: SIGALRM with its default action terminates the
+        #    process after 4 s whatever holds the GIL (exit -14, which the launcher reports as
+        #    a warning for a node that had reported 'done'; the launcher itself waits 5 s, then
+        #    SIGINT, 5 s, SIGKILL).  It is already armed, as a dead-man switch re-armed every
+        #    50 ms, while the node waits for 'exit';
+        #  - under the launcher nothing is released at all: the launcher's 'exit' means every
+        #    reader holds what this node published, so the process leaves with os._exit (no
+        #    entity destruction, no interpreter teardown with its DDS thread joins);
+        #  - alone, the release runs under a 3 s watchdog thread that exits with the code.
+        _arm_exit_backstop(4.0)
+        if os.environ.get("TOW_SIL_FAULT_HANG_AFTER_DONE") == self.node.get_name():
+            _hang_holding_the_gil()     # fault injection for the test of this path only
+        if self.control.enabled:
+            _leave(code)
         def _force_exit():
             try:
                 log(f"{self.node.get_name()}: DDS shutdown hung for 3 s after 'done'; exiting")
             finally:
-                os._exit(code)
+                _leave(code)
         watchdog = threading.Timer(3.0, _force_exit)
         watchdog.daemon = True
         watchdog.start()
@@ -403,13 +417,43 @@ class Runtime:
         except Exception:  # noqa: BLE001
             pass
         watchdog.cancel()
-        if self.control.enabled:
-            try:
-                sys.stdout.flush()
-                sys.stderr.flush()
-            finally:
-                os._exit(code)
+        _arm_exit_backstop(0.0)
         return code
+
+
+def _arm_exit_backstop(seconds: float) -> None:
+    """SIGALRM at its default action (terminate) after ``seconds`` (0 disarms): ends the process
+    from the kernel even when a C call holds the GIL.  Main thread only (signal module rule)."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    try:
+        signal.signal(signal.SIGALRM, signal.SIG_DFL)
+        signal.setitimer(signal.ITIMER_REAL, max(0.0, float(seconds)))
+    except (ValueError, OSError, AttributeError):
+        pass
+
+
+def _hang_holding_the_gil() -> None:
+    """Deadlock in a C call that keeps the GIL, as the DDS release hangs seen in CI did: a
+    default pthread mutex locked twice by one thread, called through ctypes.PyDLL (which does not
+    release the GIL).  Unlike pause() or sleep(), a futex wait is not ended by a caught signal
+    (SIGINT), so only SIGALRM's default action or SIGKILL end it.  Used by
+    tests/test_network_faults.py through the environment variable
+    TOW_SIL_FAULT_HANG_AFTER_DONE=<node name>; nothing else sets it."""
+    import ctypes
+    libc = ctypes.PyDLL(None)
+    mutex = ctypes.create_string_buffer(64)      # zeroed = PTHREAD_MUTEX_INITIALIZER (glibc)
+    libc.pthread_mutex_lock(mutex)
+    libc.pthread_mutex_lock(mutex)
+
+
+def _leave(code: int) -> None:
+    """Flush stdio and leave now (os._exit: no entity release, no interpreter teardown)."""
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    finally:
+        os._exit(code)
 
 
 def run_main(fn) -> int:
