@@ -212,7 +212,7 @@ class Autopilot:
             if g_new >= 1.0 and self.g < 1.0:
                 self._log(t, "phase_in", f"{self.g:.3f}", "1.000", "gains phased in")
             self.g = g = g_new
-            d_e, d_r = self.ska.corrections2(meas.phi_t, meas.tension_N, self.cmd.phi_t_rad, self.tension_target)
+            d_e, d_r = self.ska.corrections2(meas.phi_t, meas.tension_N, self.cmd.phi_t_rad, self.tension_target, g)
             tr = self._trim
             # delta_trim + g * (0, d_e, d_r)
             self._c2 = (tr[0] + g * 0.0, tr[1] + g * d_e, tr[2] + g * d_r)
@@ -277,6 +277,7 @@ class Autopilot:
         v["nz_cmd_mps2"] = float(self.cmd.nz_cmd_mps2)
         v["ny_cmd_mps2"] = float(self.cmd.ny_cmd_mps2)
         v["ska_integral_rad"] = float(self.ska.i_phi)
+        v["ska_tension_integral_rad"] = float(self.ska.i_T)
         v["ska_rate_phi_t_radps"] = float(self.ska.d_phi)
         v["ska_tension_target_N"] = float("nan") if self.tension_target is None else float(self.tension_target)
         v["n_transitions"] = float(len(self.transitions))

@@ -110,6 +110,11 @@ class StationkeepingConfig:
                                       assumption="not in the paper")
     integral_limit_rad: float = spec(0.1, gt=0.0, doc="anti-windup clamp of the integral term (rad of surface)",
                                      assumption="not in the paper; half the 20 deg surface limit")
+    K_T_i_rad_per_N_s: float = spec(0.0, ge=0.0, doc="integral gain on the tension error e_T (rad of surface per N s); 0 = the paper's law",
+                                    assumption="not in the paper: removes the steady tension (and so Theta_T) error left by the proportional K_T, "
+                                               "e.g. against the steady pitch-SCAS offset that the washed-out acceleration integrator keeps after a transient")
+    tension_integral_limit_rad: float = spec(0.1, gt=0.0, doc="anti-windup clamp of the tension integral term (rad of surface)",
+                                             assumption="not in the paper; about 6 deg, twice the largest steady offset measured (deployment: 3 deg)")
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,25 @@ may be a PID, K_PhiT e + K_I int(e) + K_D de/dt, instead of the paper's proporti
 integral removes the steady azimuth error under a steady side load (a tug turn, a crosswind),
 the derivative (first-order filtered) adds damping to the lightly damped cable pendulum mode.
 The integral is clamped to +-integral_limit_rad of surface deflection (anti-windup).
+
+Extension (not in the paper): the tension term may be a PI, K_T e_T + K_T,i int(e_T), instead
+of the paper's K_T e_T:
+
+    u_T    = K_T e_T + i_T,        i_T = clamp(int K_T,i e_T dt, +-tension_integral_limit_rad)
+    d_elev = + u_Phi sin(Phi_T) - u_T cos(Phi_T)
+    d_rud  = - u_Phi cos(Phi_T) - u_T sin(Phi_T)
+
+i_T is a scalar "outward" correction, resolved with the same Phi_T as the proportional term.
+It integrates only once the SKA is fully phased in (``g`` = 1, conditional integration): during
+the phase-in the correction is applied only in part, and integrating the large tension error of
+the arrival transient then winds the integrator up against the overshoot.
+Why: K_T is limited by a cable oscillation, and the proportional law then leaves a steady
+tension error wherever a steady elevator/rudder offset must be carried.  After the deployment
+the washed-out pitch SCAS keeps such an offset (its acceleration integrator holds what it
+integrated during the transient: -3.0 deg of elevator), and with K_T = 2e-4 rad/N the vehicle
+settled at T = 390 N, Theta_T = 59.3 deg instead of T* = 246 N, Theta_T = 45 deg
+(docs/autopilot.md).  K_T,i = 0 (the default) is the paper's law exactly.  Both integrators
+(i_phi, i_T) are reset together by :meth:`reset`, i.e. on every maneuver/stationkeep command.
 """
 from __future__ import annotations
 
@@ -48,18 +67,20 @@ class Stationkeeper:
         return np.array([0.0, self._corr[0], self._corr[1]])
 
     def reset(self) -> None:
-        self.i_phi = 0.0           # integral term (rad of surface)
+        self.i_phi = 0.0           # integral term of the azimuth error (rad of surface)
+        self.i_T = 0.0             # integral term of the tension error (rad of surface, outward)
         self.d_phi = 0.0           # filtered derivative of e_phi (rad/s)
         self._last_e = None
 
     def corrections(self, phi_t_meas: float, tension_meas_N: float, phi_t_target: float,
-                    tension_target_N: float | None) -> np.ndarray:
-        self.corrections2(phi_t_meas, tension_meas_N, phi_t_target, tension_target_N)
+                    tension_target_N: float | None, g: float = 1.0) -> np.ndarray:
+        self.corrections2(phi_t_meas, tension_meas_N, phi_t_target, tension_target_N, g)
         return self.correction
 
     def corrections2(self, phi_t_meas: float, tension_meas_N: float, phi_t_target: float,
-                     tension_target_N: float | None) -> tuple[float, float]:
-        """:meth:`corrections` as (d_elev, d_rud) Python floats (d_ail is 0)."""
+                     tension_target_N: float | None, g: float = 1.0) -> tuple[float, float]:
+        """:meth:`corrections` as (d_elev, d_rud) Python floats (d_ail is 0).  ``g`` is the
+        autopilot's phase-in factor; the tension integrator runs only at g >= 1."""
         c = self.cfg
         self.e_phi = e_phi = wrap_pi(phi_t_target - phi_t_meas)
         self.e_T = e_T = 0.0 if tension_target_N is None else float(tension_target_N - tension_meas_N)
@@ -78,5 +99,14 @@ class Stationkeeper:
         kT = c.K_T_rad_per_N
         d_e = sp * u_phi - kT * cp * e_T
         d_r = -cp * u_phi - kT * sp * e_T
+        # PI on the tension error (the paper's law is the proportional term alone; with
+        # K_T_i = 0 the arithmetic above is the paper's law bit for bit)
+        if c.K_T_i_rad_per_N_s > 0.0:
+            i_T = self.i_T
+            if g >= 1.0:
+                lim = c.tension_integral_limit_rad
+                self.i_T = i_T = min(lim, max(-lim, i_T + c.K_T_i_rad_per_N_s * e_T * self.dt))
+            d_e -= cp * i_T
+            d_r -= sp * i_T
         self._corr = (d_e, d_r)
         return self._corr
