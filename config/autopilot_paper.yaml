@@ -11,7 +11,7 @@ washout_tau_s: 1.0        # ASSUMPTION
 phase_in_s: 2.0           # ASSUMPTION
 stationkeeping:
   K_PhiT_rad_per_rad: 0.15        # ASSUMPTION (paper gives no value): tuned on Case 1
-  K_T_rad_per_N: 2.0e-4           # ASSUMPTION (paper gives no value)
+  K_T_rad_per_N: 4.0e-4           # ASSUMPTION (paper gives no value): with the integral below; 2e-4 before it
   azimuth_source: measured
   # ASSUMPTION, an extension of the paper's proportional law (docs/autopilot.md): integral
   # action for a steady side load (tug turn) and filtered derivative damping of the cable mode.
@@ -19,4 +19,10 @@ stationkeeping:
   K_PhiT_d_rad_per_radps: 0.3
   derivative_filter_s: 0.2
   integral_limit_rad: 0.25
+  # ASSUMPTION, an extension of the paper's proportional tension law (docs/autopilot.md): integral
+  # action on e_T = T* - T. The P law alone left T = 390 N vs T* = 246 N after deployment
+  # (Theta_T 59.3 deg vs 45): the washed-out pitch SCAS holds a steady -3 deg elevator offset that
+  # K_T e_T had to carry. Integrates only after the phase-in (g = 1); reset with the azimuth one.
+  K_T_i_rad_per_N_s: 1.5e-4       # integral time K_T / K_T_i = 2.7 s
+  tension_integral_limit_rad: 0.1
 initial_mode: scas

@@ -185,6 +185,28 @@ def test_deployment_completes_stationkept(runs):
     assert np.all(np.abs(phi[t >= 14.0]) < 5.0)   # settled within 5 deg of the target (0)
 
 
+def test_deployment_holds_theta_t_at_the_target(runs):
+    """After deployment the SKA brings Theta_T within 2 deg of 45 deg by t = 24 s and holds it,
+    with the tension at the trim table's T* (246.2 N, the plant's own trim at Theta_T = 45 deg on
+    50 m).  The paper's proportional tension law alone (K_T_i = 0) leaves a steady tension excess
+    there and the vehicle settles at 55.7 deg (K_T = 4e-4; 59.3 with 2e-4): checked too, so that the
+    first assertion is known to discriminate."""
+    out, s = runs("deployment")
+    t, th = series(out, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["theta_t"]))
+    _t, phi = _phi_t_deg(out)
+    tT, T = series(out, "/tow/sensors/tension", lambda m: float(np.linalg.norm(C.parse_wrench(m)["force"])))
+    assert t[-1] >= 30.0 - 0.02
+    late = t >= 24.0
+    assert np.all(np.abs(th[late] - 45.0) < 2.0), (th[late].min(), th[late].max())
+    assert np.max(np.abs(phi[t >= 10.0])) < 1.0               # stationkeeping from t = 10 s
+    assert abs(np.mean(T[tT >= 24.0]) - 246.2) < 0.05 * 246.2   # T -> T*
+    assert np.max(th[t >= 10.0]) > 50.0                       # there was a transient to settle
+    # the paper's proportional tension law alone: a steady tension excess, Theta_T far too high
+    out_p, s_p = runs("deployment", "autopilot.stationkeeping.K_T_i_rad_per_N_s=0.0")
+    tp, thp = series(out_p, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["theta_t"]))
+    assert np.all(thp[tp >= 24.0] > 49.0), (thp[tp >= 24.0].min(), thp[tp >= 24.0].max())
+
+
 def test_tug_turn_stationkept(runs):
     out, s = runs("tug_turn")
     t, phi = _phi_t_deg(out)

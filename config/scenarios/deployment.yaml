@@ -18,7 +18,7 @@ reel:
   ramp_s: 2.0
   ramp_down_start_s: 7.0
   end_s: 8.0
-sim: {duration_s: 24.0, plant_dt_s: 0.002, integrator: rk4, control_rate_hz: 100.0}
+sim: {duration_s: 30.0, plant_dt_s: 0.002, integrator: rk4, control_rate_hz: 100.0}   # 30 s (was 24): 6 s of stationkeeping past the t = 24 s settling goal are checked
 trim: {by: cable_angles, phi_t_deg: 0.0, theta_t_deg: 45.0}
 controls: {mode: autopilot}
 sensors: {include: ../sensors_nominal.yaml}

@@ -23,7 +23,7 @@ autopilot:
   trim_table: ../trim_tables/wake_20m.json
   # KNOWN LIMITATION: near the vortex the SKA's tension loop and the PID azimuth extension
   # destabilise Theta_T (docs/autopilot.md); the paper's proportional azimuth law alone is used.
-  stationkeeping: {K_T_rad_per_N: 0.0, K_PhiT_i_rad_per_rad_s: 0.0, K_PhiT_d_rad_per_radps: 0.0}
+  stationkeeping: {K_T_rad_per_N: 0.0, K_T_i_rad_per_N_s: 0.0, K_PhiT_i_rad_per_rad_s: 0.0, K_PhiT_d_rad_per_radps: 0.0}
   mission:
     - {t_s: 0.0, mode: stationkeep, phi_t_deg: 90.0, theta_t_deg: 35.0}
 record: {cable_rate_hz: 20.0}
