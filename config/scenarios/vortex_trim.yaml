@@ -21,8 +21,9 @@ autopilot:
   roll: {compensator: unity}
   # made with: tow-sil trim-table config/scenarios/vortex_trim.yaml --out config/trim_tables/wake_20m.json --phi-t 75 90 105 --theta-t 25 35 45
   trim_table: ../trim_tables/wake_20m.json
-  # KNOWN LIMITATION: near the vortex the SKA's tension loop and the PID azimuth extension
-  # destabilise Theta_T (docs/autopilot.md); the paper's proportional azimuth law alone is used.
+  # KNOWN LIMITATION: near the vortex the PID azimuth extension destabilises Theta_T (measured:
+  # Theta_T -> 27-30 deg in 12 s; docs/autopilot.md); the paper's proportional azimuth law alone is
+  # used, with no tension loop (K_T = 0) and so no tension integral either.
   stationkeeping: {K_T_rad_per_N: 0.0, K_T_i_rad_per_N_s: 0.0, K_PhiT_i_rad_per_rad_s: 0.0, K_PhiT_d_rad_per_radps: 0.0}
   mission:
     - {t_s: 0.0, mode: stationkeep, phi_t_deg: 90.0, theta_t_deg: 35.0}
