@@ -112,7 +112,7 @@ def per_call(cfg, n: int = 3000) -> dict:
     def kernel():
         dyn.integrate(p.t, y0.copy(), p.n, p.seglen, loop.nsub, p.h, p.method, p.project_on,
                       -1e300, 1e300, tg.pieces, tg.scal, tg.glx, tg.glw, p.reel.params, p.flowp,
-                      p.vehp, p.cablep, p.envp, p.actp, p.extm, p.cmd)
+                      p.vehp, p.cablep, p.envp, p.actp, p.extm, p.cmd, p.lcp_stats.copy())
 
     def step():
         p.y = y0.copy()

@@ -3,7 +3,9 @@
 real-time factor for n = 5 .. 200, the exponent of the cost in n, and the start-up costs
 (interpreter + imports, numba cache load, cold numba compile), each measured separately.
 
-    python bench/bench_plant.py [--quick] [--json FILE] [--cpu K]
+    python bench/bench_plant.py [--quick] [--json FILE] [--cpu K] [--set KEY=VALUE ...]
+
+(``--set cable.tension_model=unilateral``: the figures of the slack-capable cable.)
 
 Prints figures, asserts nothing (project rule: no timed asserts).  Pins itself to one CPU
 (``--cpu``, default: the last allowed one) so the figures are single-core figures.  Every
@@ -95,14 +97,14 @@ def _has_taskset() -> bool:
     return which("taskset") is not None
 
 
-def kernel_loops():
+def kernel_loops(unilateral: bool = False):
     """njit loops around the kernels (compiled here, not cached: their compile time is not a
     start-up cost of the plant)."""
     import numpy as np
     from numba import njit
 
     from tow_sim.core import dynamics as dyn
-    wk_cols = getattr(dyn, "WK_COLS", 24)
+    wk_cols = getattr(dyn, "WK_COLS_UNILATERAL" if unilateral else "WK_COLS", 24)
 
     @njit
     def loop_deriv(N, t, y, n, seglen, tp, ts, glx, glw, reelp, flowp, vehp, cablep, envp, actp, extm, cmd):
@@ -138,19 +140,19 @@ def best_of(fn, repeats: int) -> float:
     return best
 
 
-def plant_figures(n: int, repeats: int, quick: bool) -> dict:
+def plant_figures(n: int, repeats: int, quick: bool, overrides=()) -> dict:
     import numpy as np
 
     from tow_sim.core.config import load_scenario
     from tow_sim.core.plant import Plant
     from tow_sim.core.trim import trim_by_angles
 
-    cfg = load_scenario(SCENARIO, [f"cable.n_segments={n}"])
+    cfg = load_scenario(SCENARIO, [f"cable.n_segments={n}", *overrides])
     pl = Plant(cfg)
     trim_by_angles(pl, math.radians(1.0), 0.0)
     y0 = pl.y.copy()
     tg = pl.tug
-    loop_deriv, loop_project = kernel_loops()
+    loop_deriv, loop_project = kernel_loops(getattr(pl, "unilateral", False))
     args = (pl.n, pl.seglen, tg.pieces, tg.scal, tg.glx, tg.glw, pl.reel.params, pl.flowp, pl.vehp, pl.cablep,
             pl.envp, pl.actp, pl.extm, pl.cmd)
     N = 4000 if quick else 20000
@@ -268,6 +270,9 @@ def main() -> int:
     ap.add_argument("--closed-loop", metavar="SCENARIO", nargs="?", const=SCENARIO, default=None,
                     help="also break down a headless closed-loop run (default scenario: towed_trim.yaml)")
     ap.add_argument("--only-closed-loop", action="store_true", help="skip the plant figures")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="scenario override for the plant figures (repeatable)")
+    ap.add_argument("--ns", default=None, help="comma-separated n of the plant figures (default 5,10,20,50,100,200)")
     args = ap.parse_args()
     cpu = args.cpu if args.cpu is not None else sorted(os.sched_getaffinity(0))[-1]
     os.sched_setaffinity(0, {cpu})
@@ -302,9 +307,10 @@ def main() -> int:
     print(f"    numba compile + trim + first step         {st['cold_compile_and_first_step_s']:6.2f}")
 
     rows = []
-    for n in NS:
-        rows.append(plant_figures(n, repeats, args.quick))
-    print("\nheadless plant, towed_trim.yaml (RK4, 2 ms, projection on)")
+    ns = tuple(int(v) for v in args.ns.split(",")) if args.ns else NS
+    for n in ns:
+        rows.append(plant_figures(n, repeats, args.quick, args.overrides))
+    print(f"\nheadless plant, towed_trim.yaml (RK4, 2 ms, projection on){' --set ' + ' '.join(args.overrides) if args.overrides else ''}")
     print("     n  deriv_us  project_us  rk4_step_us  RTF(1 call)  call/10ms_us  RTF(100 Hz)  outputs_us  RTF(100 Hz+outputs)")
     for r in rows:
         print(f"  {r['n']:4d}  {r['deriv_us']:8.2f}  {r['project_us']:10.2f}  {r['rk4_step_us']:11.2f}  "

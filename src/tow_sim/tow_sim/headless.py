@@ -13,7 +13,7 @@ from tow_msgs_py.bag import BagWriter
 from tow_msgs_py.convert import tick_ns
 
 from .closedloop import ClosedLoop
-from .core.dynamics import O_FTUGN, O_TMIN
+from .core.dynamics import O_FIXED, O_FTUGN, O_TMIN
 from .recording import Recorder
 
 
@@ -45,7 +45,10 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
     min_ab = [math.inf, -math.inf, math.inf, -math.inf]
     peak_T = 0.0
     min_T = math.inf
-    slack_ticks = 0
+    compression_ticks = 0
+    slack_ticks = 0            # unilateral cable: ticks with a segment at zero tension
+    max_slack = 0
+    unilateral = loop.plant.unilateral
     last_print = 0.0
     error = None
     writer = BagWriter(tmp_path, custom_data={"scenario": cfg.name, "mode": "headless",
@@ -79,7 +82,16 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
             if tmin < min_T:
                 min_T = tmin
             if tmin < 0.0:
+                compression_ticks += 1
+            elif tmin == 0.0 and unilateral:
                 slack_ticks += 1
+                n = loop.plant.n
+                if ob is not None:
+                    nz = int(np.count_nonzero(ob[O_FIXED + 6 * n:O_FIXED + 7 * n] == 0.0))
+                else:
+                    nz = int(np.count_nonzero(out.tensions == 0.0))
+                if nz > max_slack:
+                    max_slack = nz
             if loop.done():
                 record_truth(k, out, t_ns)
                 break
@@ -128,9 +140,14 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
                    for e in loop.plant.events],
         "max_projection_residual": loop.plant.max_projection_residual,
         "peak_tension_tug_N": peak_T,
-        # the inextensible segments are constraints: a negative tension means the model's cable
-        # is carrying compression (a real cable would go slack) -- counted, not modelled
-        "min_segment_tension_N": min_T, "compression_ticks": slack_ticks,
+        # bilateral cable (default): the inextensible segments are constraints, a negative tension
+        # means the model's cable is carrying compression (a real cable would go slack) -- counted;
+        # unilateral: tensions >= 0, slack segments and snaps counted (docs/physics.md)
+        "tension_model": cfg.cable.tension_model,
+        "min_segment_tension_N": min_T, "compression_ticks": compression_ticks,
+        "slack_ticks": slack_ticks, "max_slack_segments": max_slack,
+        "snap_steps": int(loop.plant.lcp_stats[4]), "max_snap_impulse_Ns": float(loop.plant.lcp_stats[5]),
+        "lcp_not_converged": int(loop.plant.lcp_stats[0] + loop.plant.lcp_stats[2]),
         "alpha_range_deg": [math.degrees(min_ab[0]), math.degrees(min_ab[1])],
         "beta_range_deg": [math.degrees(min_ab[2]), math.degrees(min_ab[3])],
         "final_phi_t_deg": math.degrees(o.cable_phi_t), "final_theta_t_deg": math.degrees(o.cable_theta_t),

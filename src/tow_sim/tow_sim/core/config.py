@@ -88,6 +88,9 @@ class CableConfig:
     deploy_segment_length_m: Optional[float] = spec(None, gt=0.0, doc="nominal length of the segments created during deployment and of the inner segments (m); default length_m / n_segments")
     split_fraction: float = spec(1.5, gt=1.0, le=3.0, doc="deployment: the top segment splits when longer than this x nominal length")
     merge_fraction: float = spec(0.25, gt=0.0, lt=1.0, doc="retrieval: the top segment merges into the next when shorter than this x nominal length")
+    tension_model: Literal["bilateral", "unilateral"] = spec(
+        "bilateral", doc="bilateral (default, the paper's model): inextensible segments, a tension may come out negative (the model's cable pushing; counted in summary.json); unilateral: tensions >= 0, a segment may be shorter than its length (slack) but never longer, slack-taut transitions are inelastic (docs/physics.md, 'Slack cable')",
+        assumption="unilateral is not in the paper: a slack segment is a straight chord (no sag or bending), it snaps taut inelastically (no restitution)")
 
     def validate(self):
         if self.drag_model == "constant" and (self.crossflow_cd is None or self.tangential_picf is None):
@@ -238,6 +241,9 @@ class ScenarioConfig:
                 raise ValueError(f"trim.by: free flight (cable.attached=false) needs trim.by=free_flight ({self.trim.by})")
         elif self.trim.by == "free_flight":
             raise ValueError("trim.by: free_flight needs cable.attached=false (free_flight)")
+        if self.cable.tension_model == "unilateral" and not self.sim.project_constraints:
+            raise ValueError("cable.tension_model: unilateral needs sim.project_constraints=true (a slack segment is "
+                             "snapped taut by the projection) (unilateral)")
         L0 = self.cable.length_m
         if not (self.reel.min_length_m <= L0 <= self.reel.max_length_m):
             raise ValueError(f"cable.length_m: outside the reel's [min_length_m, max_length_m] ({L0})")

@@ -17,6 +17,13 @@ regular (trailing, vertical, sideways).  Constraint drift is removed after every
 mass-weighted projection of positions (Gauss-Newton) and velocities onto the constraint
 manifold, also O(n) (see ``project``).
 
+Unilateral cable (option ``cable.tension_model: unilateral``; the default bilateral cable is
+the paper's): T_s >= 0 and |d_s| <= r_s.  A slack segment carries no tension; the tensions of
+the taut ones solve a linear complementarity problem with the same tridiagonal matrix
+(``_lcp_tridiag``: block principal pivoting, one Thomas solve per pass); a slack segment that
+comes out too long after a step is snapped taut inelastically by ``project_unilateral``.
+docs/physics.md, 'Slack cable'.
+
 Vehicle: rigid body, Eq. (7) with Eq. (9) replaced by the quaternion kinematics (Euler angles
 are reported); the cable attaches at ``rho`` in body axes (0 = c.g., Secs. II-IV; Sec. V
 offsets it, then the tension's moment rho x T enters Eq. (7) and the vehicle's effective
@@ -54,8 +61,17 @@ V_RHOX, V_RHOY, V_RHOZ = 23, 24, 25
 V_THRUST = 26
 NVEH = 27
 # cable
-C_D, C_MU, C_MODEL, C_CC, C_PICF, C_AERO, C_ATTACHED = 0, 1, 2, 3, 4, 5, 6
-NCAB = 7
+C_D, C_MU, C_MODEL, C_CC, C_PICF, C_AERO, C_ATTACHED, C_TENSION = 0, 1, 2, 3, 4, 5, 6, 7
+NCAB = 8
+# C_TENSION: 0 bilateral (the paper's model); 1 unilateral, deriv classifies the segments from
+# its state; 2 unilateral with the classification given in wk[:, WK_TAUT] (RK4 stages 2-4)
+WK_COLS = 24              # deriv's workspace columns, bilateral
+WK_TAUT = 24              # unilateral: 1.0 = segment taut (a constraint candidate), 0.0 = slack
+WK_LCP = 25               # unilateral: wk[0, WK_LCP] = LCP solves of the last call (< 0: not converged)
+WK_COLS_UNILATERAL = 26
+SLACK_TOL = 1e-9          # unilateral: |d_s| < (1 - SLACK_TOL) r_s is slack
+SEP_TOL = 1e-9            # ... and a taut segment with d.d' - r r' < -SEP_TOL r (|v_lower| + |v_upper|) separates
+LCP_TOL = 1e-10           # relative tolerance of the complementarity conditions
 # environment
 E_RHO, E_A, E_G = 0, 1, 2
 # flow
@@ -268,7 +284,8 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
           extm, cmd, dy, aux, T, wk):
     """dy/dt of the full system at time t.  ``seglen`` (n) holds the inner segment lengths;
     its last entry is ignored (the top length comes from the reel).  ``T`` receives the n
-    tensions; ``aux`` (>= AUX_FIXED) receives diagnostic outputs; ``wk`` is workspace (n, 24).
+    tensions; ``aux`` (>= AUX_FIXED) receives diagnostic outputs; ``wk`` is workspace (n, WK_COLS; WK_COLS_UNILATERAL for the
+    unilateral cable, cablep[C_TENSION] != 0: see :func:`_unilateral_tensions`).
     """
     tug = np.empty(31)
     tug_kinematics(tugpieces, tugscal, t, glx, glw, tug)
@@ -468,14 +485,18 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
         wk[s, 22] = lo
         wk[s, 23] = up
         T[s] = -wk[s, 8] + aux_u - aux_b
-    # Thomas algorithm (forward sweep in place)
-    for s in range(1, n):
-        w = wk[s, 22] / wk[s - 1, 21]
-        wk[s, 21] -= w * wk[s - 1, 23]
-        T[s] -= w * T[s - 1]
-    T[n - 1] /= wk[n - 1, 21]
-    for s in range(n - 2, -1, -1):
-        T[s] = (T[s] - wk[s, 23] * T[s + 1]) / wk[s, 21]
+    if cablep[C_TENSION] != 0.0:
+        # unilateral: T >= 0, a slack or separating segment carries none (complementarity)
+        _unilateral_tensions(y, n, tug, vattx, vatty, vattz, cablep, envp, T, wk)
+    else:
+        # Thomas algorithm (forward sweep in place)
+        for s in range(1, n):
+            w = wk[s, 22] / wk[s - 1, 21]
+            wk[s, 21] -= w * wk[s - 1, 23]
+            T[s] -= w * T[s - 1]
+        T[n - 1] /= wk[n - 1, 21]
+        for s in range(n - 2, -1, -1):
+            T[s] = (T[s] - wk[s, 23] * T[s + 1]) / wk[s, 21]
     if cablep[C_ATTACHED] == 0.0:
         # free flight (no cable): no constraint forces
         for s in range(n):
@@ -552,6 +573,146 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
 
 
 @njit(cache=True)
+def _lcp_tridiag(dg, lo, up, q, cand, act, ztol, wtol, z, w, cd, cb, n, maxit):
+    """Linear complementarity problem of a symmetric positive-definite tridiagonal K (diagonal
+    ``dg``, ``lo[s]`` couples row s to s-1, ``up[s]`` to s+1; the inputs are not modified):
+
+        z_s >= -ztol_s,  w_s = (K z - q)_s >= -wtol_s,  z_s w_s = 0   for cand_s != 0;  z_s = 0 else.
+
+    Block principal pivoting (Judice & Pires 1994): every infeasible index changes sides while
+    their count falls, at most 3 passes without progress, then Murty's single exchange of the
+    largest infeasible index (finite for a P-matrix, which K is).  One pass = one O(n) Thomas
+    solve of the active rows; an inactive row is z_s = 0, so the chain splits into independent
+    tridiagonal sub-chains.  With all candidates active and z >= 0 the first pass is exactly the
+    bilateral solve.  ``act``: initial active set in, final out (1.0/0.0).  ``w`` holds w_s of
+    the inactive candidates.  Returns the number of passes, negated if ``maxit`` passes did not
+    reach a consistent set (z, act: the last pass)."""
+    best = n + 1
+    backup = 3
+    for it in range(maxit):
+        for s in range(n):
+            if act[s] != 0.0:
+                cd[s] = dg[s]
+                cb[s] = q[s]
+            else:
+                cd[s] = 1.0
+                cb[s] = 0.0
+        for s in range(1, n):
+            if act[s] != 0.0 and act[s - 1] != 0.0:
+                f = lo[s] / cd[s - 1]
+                cd[s] -= f * up[s - 1]
+                cb[s] -= f * cb[s - 1]
+        z[n - 1] = cb[n - 1] / cd[n - 1]
+        for s in range(n - 2, -1, -1):
+            if act[s] != 0.0 and act[s + 1] != 0.0:
+                z[s] = (cb[s] - up[s] * z[s + 1]) / cd[s]
+            else:
+                z[s] = cb[s] / cd[s]
+        ninf = 0
+        last = -1
+        for s in range(n):
+            w[s] = 0.0
+            if cand[s] == 0.0:
+                continue
+            if act[s] != 0.0:
+                if z[s] < -ztol[s]:
+                    ninf += 1
+                    last = s
+            else:
+                ws = -q[s]
+                if s > 0:
+                    ws += lo[s] * z[s - 1]
+                if s < n - 1:
+                    ws += up[s] * z[s + 1]
+                w[s] = ws
+                if ws < -wtol[s]:
+                    ninf += 1
+                    last = s
+        if ninf == 0:
+            return it + 1
+        if ninf < best or backup > 0:
+            if ninf < best:
+                best = ninf
+                backup = 3
+            else:
+                backup -= 1
+            for s in range(n):
+                if cand[s] == 0.0:
+                    continue
+                if act[s] != 0.0:
+                    if z[s] < -ztol[s]:
+                        act[s] = 0.0
+                elif w[s] < -wtol[s]:
+                    act[s] = 1.0
+        else:
+            act[last] = 0.0 if act[last] != 0.0 else 1.0
+    return -maxit
+
+
+@njit(cache=True)
+def _unilateral_tensions(y, n, tug, vattx, vatty, vattz, cablep, envp, T, wk):
+    """deriv's tensions for the unilateral cable.  On entry wk holds deriv's columns (0-23:
+    the segment geometry, the tridiagonal system in 21-23) and T its right-hand side q.
+    Classification (C_TENSION = 1; with 2 the one in wk[:, WK_TAUT] is used): a segment is taut
+    when |d_s| >= (1 - SLACK_TOL) r_s and it is not separating (d.d' - r r' >= -SEP_TOL r
+    (|v_lower| + |v_upper|)); a slack one has T_s = 0.  The taut ones solve the LCP
+    T >= 0, K T - q >= 0 (the segment does not lengthen), T (K T - q) = 0."""
+    if wk.shape[1] < WK_COLS_UNILATERAL:
+        raise ValueError("unilateral tension model: deriv's workspace needs WK_COLS_UNILATERAL columns")
+    if cablep[C_TENSION] == 1.0:
+        for s in range(n):
+            rs = wk[s, 15]
+            taut = wk[s, 3] >= rs * (1.0 - SLACK_TOL)
+            if taut:
+                c = wk[s, 9] * wk[s, 12] + wk[s, 10] * wk[s, 13] + wk[s, 11] * wk[s, 14] - rs * wk[s, 16]
+                if s == 0:
+                    bvx, bvy, bvz = vattx, vatty, vattz
+                else:
+                    bvx, bvy, bvz = y[3 * n + 3 * s], y[3 * n + 3 * s + 1], y[3 * n + 3 * s + 2]
+                if s == n - 1:
+                    uvx, uvy, uvz = tug[21], tug[22], tug[23]
+                else:
+                    uvx, uvy, uvz = y[3 * n + 3 * s + 3], y[3 * n + 3 * s + 4], y[3 * n + 3 * s + 5]
+                vs = math.sqrt(bvx * bvx + bvy * bvy + bvz * bvz) + math.sqrt(uvx * uvx + uvy * uvy + uvz * uvz)
+                if c < -SEP_TOL * rs * vs:
+                    taut = False
+            wk[s, WK_TAUT] = 1.0 if taut else 0.0
+    ws = np.empty((12, n))
+    dg = ws[0]
+    lo = ws[1]
+    up = ws[2]
+    q = ws[3]
+    cand = ws[4]
+    act = ws[5]
+    ztol = ws[6]
+    wtol = ws[7]
+    z = ws[8]
+    w = ws[9]
+    cd = ws[10]
+    cb = ws[11]
+    tscale = 0.0
+    for s in range(n):
+        dg[s] = wk[s, 21]
+        lo[s] = wk[s, 22]
+        up[s] = wk[s, 23]
+        q[s] = T[s]
+        cand[s] = wk[s, WK_TAUT]
+        act[s] = cand[s]
+        if cand[s] != 0.0:
+            a = abs(q[s]) / dg[s]
+            if a > tscale:
+                tscale = a
+    tscale += 1e-12                    # N: round-off floor of a chain in free fall (all q ~ 0)
+    for s in range(n):
+        ztol[s] = LCP_TOL * tscale
+        wtol[s] = LCP_TOL * (abs(q[s]) + dg[s] * tscale)
+    res = _lcp_tridiag(dg, lo, up, q, cand, act, ztol, wtol, z, w, cd, cb, n, 4 * n + 20)
+    for s in range(n):
+        T[s] = z[s] if z[s] > ztol[s] else 0.0
+    wk[0, WK_LCP] = res
+
+
+@njit(cache=True)
 def _tridiag_solve(dg, lo, up, b, n):
     for s in range(1, n):
         w = lo[s] / dg[s - 1]
@@ -576,8 +737,12 @@ def project(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, vehp, cablep, 
     is below PROJ_TOL, or when a correction no longer divides it by 10 (the round-off floor,
     ~eps |X| / r_s, is reached: far from the origin it exceeds PROJ_TOL).  After an RK4 step
     one correction is the rule (the error is quadratic in the drift).
-    Returns the max relative length error after projection.
+    Returns the max relative length error after projection.  The unilateral cable
+    (cablep[C_TENSION] != 0) is projected by :func:`project_unilateral`.
     """
+    if cablep[C_TENSION] != 0.0:
+        return project_unilateral(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, vehp, cablep, iters,
+                                  np.ones(n), np.zeros(6))
     tug = np.empty(31)
     tug_kinematics(tugpieces, tugscal, t, glx, glw, tug)
     rtop, Ld, Ldd = top_segment(reelp, seglen, n, t)
@@ -711,12 +876,231 @@ def project(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, vehp, cablep, 
 
 
 @njit(cache=True)
+def project_unilateral(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, vehp, cablep, iters, held, stats):
+    """:func:`project` for the unilateral cable: |d_s| <= r_s, and a taut segment does not lengthen.
+
+    ``held`` (n): 1.0 for the segments that carried tension at the step's last derivative
+    evaluation.  They are constraints as in the bilateral cable (their drift is removed both
+    ways: the RK4 drift of a segment under a large tension exceeds any velocity tolerance).
+    The others are unilateral:
+    positions: Gauss-Newton on g_s = |d_s|^2 - r_s^2; each correction dX = -W J^T z solves the
+    LCP z_s >= 0 (z pulls only; free sign for a held segment), g_s - (K z)_s <= 0, complementary:
+    a slack segment that came out longer than r_s is pulled back onto r_s;
+    velocities, for the segments taut after that (held, or |d_s| >= (1 - SLACK_TOL) r_s): the LCP
+    of the impulses z_s >= 0 with c_s = d_s . d_s' - r_s r_s' <= 0 afterwards, complementary:
+    the inelastic snap.  It is the mass-weighted projection of the velocities onto a convex
+    cone (a subspace for the held ones; with P at rest and the reel stopped), so kinetic
+    energy can only be lost.  With every segment held the arithmetic is that of :func:`project`.
+    stats[2] counts LCPs that did not converge, stats[4] the projections with a snap (a segment
+    not held pulled taut by an impulse), stats[5] the largest snap impulse (N s).  Returns the
+    max relative length error (held segments both ways, the others only longer than r_s).
+    """
+    tug = np.empty(31)
+    tug_kinematics(tugpieces, tugscal, t, glx, glw, tug)
+    rtop, Ld, Ldd = top_segment(reelp, seglen, n, t)
+    mu = cablep[C_MU]
+    i6 = 6 * n
+    q0, q1, q2, q3 = y[i6], y[i6 + 1], y[i6 + 2], y[i6 + 3]
+    qn = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    y[i6] = q0 / qn
+    y[i6 + 1] = q1 / qn
+    y[i6 + 2] = q2 / qn
+    y[i6 + 3] = q3 / qn
+    R00, R01, R02, R10, R11, R12, R20, R21, R22 = _quat_R(y[i6], y[i6 + 1], y[i6 + 2], y[i6 + 3])
+    rhx, rhy, rhz = vehp[V_RHOX], vehp[V_RHOY], vehp[V_RHOZ]
+    ox = R00 * rhx + R01 * rhy + R02 * rhz
+    oy = R10 * rhx + R11 * rhy + R12 * rhz
+    oz = R20 * rhx + R21 * rhy + R22 * rhz
+    p = y[i6 + 4]
+    qq = y[i6 + 5]
+    r = y[i6 + 6]
+    wrx = qq * rhz - r * rhy
+    wry = r * rhx - p * rhz
+    wrz = p * rhy - qq * rhx
+    ovx = R00 * wrx + R01 * wry + R02 * wrz
+    ovy = R10 * wrx + R11 * wry + R12 * wrz
+    ovz = R20 * wrx + R21 * wry + R22 * wrz
+    # rows: 0-2 d_s, 3 |d_s|^2, 4 diag, 5 lower, 6 upper, 7 solution, 8 r_s, 9 1/m_j,
+    # 10 q, 11 candidate, 12 active, 13 ztol, 14 wtol, 15 w, 16-17 LCP scratch
+    ws = np.empty((18, n))
+    dX = ws[0]
+    dY = ws[1]
+    dZ = ws[2]
+    dd = ws[3]
+    dg = ws[4]
+    lo = ws[5]
+    up = ws[6]
+    b = ws[7]
+    rs = ws[8]
+    wgt = ws[9]
+    qv = ws[10]
+    cand = ws[11]
+    act = ws[12]
+    ztol = ws[13]
+    wtol = ws[14]
+    wv = ws[15]
+    cd = ws[16]
+    cb = ws[17]
+    maxit = 4 * n + 20
+    for s in range(n):
+        rs[s] = seglen[s] if s < n - 1 else rtop
+    for j in range(n):
+        m = 0.5 * mu * rs[j]
+        if j > 0:
+            m += 0.5 * mu * rs[j - 1]
+        else:
+            m += vehp[V_M]
+        wgt[j] = 1.0 / m
+    err = 0.0
+    prev = math.inf
+    for it in range(iters + 1):
+        err = 0.0
+        for s in range(n):
+            if s == 0:
+                bx, by, bz = y[0] + ox, y[1] + oy, y[2] + oz
+            else:
+                bx, by, bz = y[3 * s], y[3 * s + 1], y[3 * s + 2]
+            if s == n - 1:
+                ux, uy, uz = tug[18], tug[19], tug[20]
+            else:
+                ux, uy, uz = y[3 * s + 3], y[3 * s + 4], y[3 * s + 5]
+            ex = ux - bx
+            ey = uy - by
+            ez = uz - bz
+            dX[s] = ex
+            dY[s] = ey
+            dZ[s] = ez
+            d2 = ex * ex + ey * ey + ez * ez
+            dd[s] = d2
+            qv[s] = d2 - rs[s] * rs[s]
+            cand[s] = 1.0
+            ln = math.sqrt(d2)
+            if held[s] != 0.0:
+                act[s] = 1.0
+                e = abs(ln - rs[s]) / rs[s]
+            else:
+                act[s] = 1.0 if ln >= rs[s] * (1.0 - SLACK_TOL) else 0.0
+                e = (ln - rs[s]) / rs[s]
+            if e > err:
+                err = e
+        if it == iters or err < PROJ_TOL or err > 0.1 * prev:
+            break
+        prev = err
+        for s in range(n):
+            wu = wgt[s + 1] if s < n - 1 else 0.0
+            dg[s] = 4.0 * dd[s] * (wgt[s] + wu)
+            lo[s] = 0.0
+            up[s] = 0.0
+            if s > 0:
+                lo[s] = -4.0 * (dX[s] * dX[s - 1] + dY[s] * dY[s - 1] + dZ[s] * dZ[s - 1]) * wgt[s]
+            if s < n - 1:
+                up[s] = -4.0 * (dX[s] * dX[s + 1] + dY[s] * dY[s + 1] + dZ[s] * dZ[s + 1]) * wgt[s + 1]
+            ztol[s] = math.inf if held[s] != 0.0 else 2.0 * PROJ_TOL * rs[s] * rs[s] / dg[s]
+            wtol[s] = 2.0 * PROJ_TOL * rs[s] * rs[s]
+        res = _lcp_tridiag(dg, lo, up, qv, cand, act, ztol, wtol, b, wv, cd, cb, n, maxit)
+        if res < 0:
+            stats[2] += 1.0
+        for j in range(n):
+            b[j] = -b[j]
+        # dX_j = w_j (J^T lam)_j with dg_s/dX_{s+1} = 2 d_s, dg_s/dX_s = -2 d_s
+        for j in range(n):
+            cx = -2.0 * b[j] * dX[j]
+            cy = -2.0 * b[j] * dY[j]
+            cz = -2.0 * b[j] * dZ[j]
+            if j > 0:
+                cx += 2.0 * b[j - 1] * dX[j - 1]
+                cy += 2.0 * b[j - 1] * dY[j - 1]
+                cz += 2.0 * b[j - 1] * dZ[j - 1]
+            y[3 * j] += wgt[j] * cx
+            y[3 * j + 1] += wgt[j] * cy
+            y[3 * j + 2] += wgt[j] * cz
+    # velocities (with the d_s of the last position pass), taut segments only
+    for s in range(n):
+        if s == 0:
+            bvx, bvy, bvz = y[3 * n] + ovx, y[3 * n + 1] + ovy, y[3 * n + 2] + ovz
+        else:
+            bvx, bvy, bvz = y[3 * n + 3 * s], y[3 * n + 3 * s + 1], y[3 * n + 3 * s + 2]
+        if s == n - 1:
+            uvx, uvy, uvz = tug[21], tug[22], tug[23]
+            rd = Ld
+        else:
+            uvx, uvy, uvz = y[3 * n + 3 * s + 3], y[3 * n + 3 * s + 4], y[3 * n + 3 * s + 5]
+            rd = 0.0
+        c0 = (uvx - bvx) * dX[s] + (uvy - bvy) * dY[s] + (uvz - bvz) * dZ[s] - rs[s] * rd
+        qv[s] = c0
+        wu = wgt[s + 1] if s < n - 1 else 0.0
+        dg[s] = dd[s] * (wgt[s] + wu)
+        lo[s] = 0.0
+        up[s] = 0.0
+        if s > 0:
+            lo[s] = -(dX[s] * dX[s - 1] + dY[s] * dY[s - 1] + dZ[s] * dZ[s - 1]) * wgt[s]
+        if s < n - 1:
+            up[s] = -(dX[s] * dX[s + 1] + dY[s] * dY[s + 1] + dZ[s] * dZ[s + 1]) * wgt[s + 1]
+        vs = math.sqrt(bvx * bvx + bvy * bvy + bvz * bvz) + math.sqrt(uvx * uvx + uvy * uvy + uvz * uvz)
+        cband = SEP_TOL * rs[s] * vs
+        taut = held[s] != 0.0 or math.sqrt(dd[s]) >= rs[s] * (1.0 - SLACK_TOL)
+        cand[s] = 1.0 if taut else 0.0
+        act[s] = 1.0 if (taut and (held[s] != 0.0 or c0 >= -cband)) else 0.0
+        ztol[s] = math.inf if held[s] != 0.0 else 2.0 * (cband + 1e-15 * rs[s]) / dg[s]
+        wtol[s] = LCP_TOL * rs[s] * vs + 1e-15 * rs[s]
+    res = _lcp_tridiag(dg, lo, up, qv, cand, act, ztol, wtol, b, wv, cd, cb, n, maxit)
+    if res < 0:
+        stats[2] += 1.0
+    snap = 0.0
+    for j in range(n):
+        if held[j] == 0.0 and b[j] > 0.0:
+            imp = b[j] * math.sqrt(dd[j])      # the impulse of a segment that snapped taut (N s)
+            if imp > snap:
+                snap = imp
+        b[j] = -b[j]
+    if snap > 0.0:
+        stats[4] += 1.0
+        if snap > stats[5]:
+            stats[5] = snap
+    for j in range(n):
+        cx = -b[j] * dX[j]
+        cy = -b[j] * dY[j]
+        cz = -b[j] * dZ[j]
+        if j > 0:
+            cx += b[j - 1] * dX[j - 1]
+            cy += b[j - 1] * dY[j - 1]
+            cz += b[j - 1] * dZ[j - 1]
+        y[3 * n + 3 * j] += wgt[j] * cx
+        y[3 * n + 3 * j + 1] += wgt[j] * cy
+        y[3 * n + 3 * j + 2] += wgt[j] * cz
+    return err
+
+
+@njit(cache=True)
+def _lcp_stats(wk, T, n, stats):
+    """Unilateral bookkeeping after a deriv call: stats[0] += 1 if its LCP did not converge,
+    stats[1] = max LCP passes; returns the number of segments with T = 0."""
+    res = wk[0, WK_LCP]
+    if res < 0.0:
+        stats[0] += 1.0
+    elif res > stats[1]:
+        stats[1] = res
+    k = 0
+    for s in range(n):
+        if T[s] == 0.0:
+            k += 1
+    return k
+
+
+@njit(cache=True)
 def integrate(t0, y, n, seglen, nsteps, h, method, do_project, r_lo, r_hi,
-              tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cablep, envp, actp, extm, cmd):
+              tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cablep, envp, actp, extm, cmd, stats):
     """Advance y in place by up to ``nsteps`` fixed steps of size h (method 0 RK4, 1 Euler).
 
     Stops early (returning the steps taken) once the top segment leaves [r_lo, r_hi], so the
     caller can add or remove a mass.  Returns (steps_taken, max projection residual).
+    Unilateral cable: the segments are classified (taut / slack) once per step, at its start
+    (stage 1); RK4 stages 2-4 keep that classification and solve the LCP of the taut ones (a
+    slack segment that comes out too long is snapped taut by the projection after the step).
+    ``stats`` (6): [0] deriv LCPs not converged, [1] most LCP passes in one evaluation,
+    [2] projection LCPs not converged, [3] most segments without tension at a step start,
+    [4] steps ending with a snap, [5] largest snap impulse (N s); untouched by the bilateral
+    cable.
     """
     m = y.shape[0]
     k1 = np.empty(m)
@@ -726,29 +1110,54 @@ def integrate(t0, y, n, seglen, nsteps, h, method, do_project, r_lo, r_hi,
     yt = np.empty(m)
     aux = np.empty(0)
     T = np.empty(n)
-    wk = np.empty((n, 24))
+    uni = cablep[C_TENSION] != 0.0
+    wk = np.empty((n, WK_COLS_UNILATERAL if uni else WK_COLS))
+    cpf = cablep
+    held = np.zeros(n)
+    if uni:
+        cpf = cablep.copy()
+        cpf[C_TENSION] = 2.0          # stages 2-4: the classification of stage 1
     inner = inner_length(seglen, n)
     worst = 0.0
     for k in range(nsteps):
         t = t0 + k * h
         deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cablep, envp, actp, extm, cmd, k1, aux, T, wk)
+        if uni:
+            nz = _lcp_stats(wk, T, n, stats)
+            if nz > stats[3]:
+                stats[3] = nz
         if method == 1:
             for i in range(m):
                 y[i] += h * k1[i]
+            if uni:
+                for s in range(n):
+                    held[s] = 1.0 if T[s] > 0.0 else 0.0
         else:
             for i in range(m):
                 yt[i] = y[i] + 0.5 * h * k1[i]
-            deriv(t + 0.5 * h, yt, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cablep, envp, actp, extm, cmd, k2, aux, T, wk)
+            deriv(t + 0.5 * h, yt, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cpf, envp, actp, extm, cmd, k2, aux, T, wk)
+            if uni:
+                _lcp_stats(wk, T, n, stats)
             for i in range(m):
                 yt[i] = y[i] + 0.5 * h * k2[i]
-            deriv(t + 0.5 * h, yt, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cablep, envp, actp, extm, cmd, k3, aux, T, wk)
+            deriv(t + 0.5 * h, yt, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cpf, envp, actp, extm, cmd, k3, aux, T, wk)
+            if uni:
+                _lcp_stats(wk, T, n, stats)
             for i in range(m):
                 yt[i] = y[i] + h * k3[i]
-            deriv(t + h, yt, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cablep, envp, actp, extm, cmd, k4, aux, T, wk)
+            deriv(t + h, yt, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cpf, envp, actp, extm, cmd, k4, aux, T, wk)
+            if uni:
+                _lcp_stats(wk, T, n, stats)
+                for s in range(n):
+                    held[s] = 1.0 if T[s] > 0.0 else 0.0
             for i in range(m):
                 y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if do_project:
-            e = project(t + h, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, vehp, cablep, 3)
+            if uni:
+                e = project_unilateral(t + h, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, vehp, cablep, 3,
+                                       held, stats)
+            else:
+                e = project(t + h, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, vehp, cablep, 3)
             if e > worst:
                 worst = e
         L, Ld, Ldd = reel_eval(reelp, t + h)
@@ -788,7 +1197,7 @@ def outputs(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, c
     atan2/asin/sqrt, no BLAS."""
     m = y.shape[0]
     dy = np.empty(m)
-    wk = np.empty((n, 24))
+    wk = np.empty((n, WK_COLS_UNILATERAL if cablep[C_TENSION] != 0.0 else WK_COLS))
     aux = ob[O_AUX:O_AUX + AUX_FIXED]
     xo = O_FIXED
     vo = O_FIXED + 3 * n

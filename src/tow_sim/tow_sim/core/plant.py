@@ -64,6 +64,7 @@ def cable_params(c) -> np.ndarray:
     p[dyn.C_PICF] = c.tangential_picf or 0.0
     p[dyn.C_AERO] = 1.0 if c.aerodynamics else 0.0
     p[dyn.C_ATTACHED] = 1.0 if c.attached else 0.0
+    p[dyn.C_TENSION] = 1.0 if c.tension_model == "unilateral" else 0.0
     return p
 
 
@@ -212,6 +213,14 @@ class Plant:
         self.cmd = np.zeros(3)
         self.events: list[PlantEvent] = []
         self.max_projection_residual = 0.0
+        self.unilateral = cfg.cable.tension_model == "unilateral" and bool(cfg.cable.attached)
+        if not self.unilateral:
+            self.cablep[dyn.C_TENSION] = 0.0
+        # unilateral cable (dynamics.integrate): [0] deriv LCPs not converged, [1] most LCP passes
+        # in one evaluation, [2] projection LCPs not converged, [3] most segments without tension
+        # at a step start, [4] steps ending with a snap, [5] largest snap impulse (N s)
+        self.lcp_stats = np.zeros(6)
+        self._wk_cols = dyn.WK_COLS_UNILATERAL if self.unilateral else dyn.WK_COLS
         self._aux = np.zeros(dyn.AUX_FIXED)
         self._gvec = np.array([0.0, 0.0, self.g])
 
@@ -278,7 +287,7 @@ class Plant:
         c = self.cmd if cmd is None else np.asarray(cmd, float)
         dyn.deriv(float(t), y, n, self.seglen, self.tug.pieces, self.tug.scal, self.tug.glx, self.tug.glw,
                   self.reel.params, self.flowp, self.vehp, self.cablep, self.envp, self.actp, self.extm, c,
-                  dy, self._NO_AUX if aux is None else aux, T, np.zeros((n, 24)))
+                  dy, self._NO_AUX if aux is None else aux, T, np.zeros((n, self._wk_cols)))
         return dy, T
 
     def derivative(self, t: float, y: np.ndarray, cmd=None, aux: np.ndarray | None = None) -> np.ndarray:
@@ -313,7 +322,7 @@ class Plant:
             taken, resid = dyn.integrate(t0, self.y, self.n, self.seglen, remaining, self.h, self.method,
                                          self.project_on, r_lo, r_hi, self.tug.pieces, self.tug.scal,
                                          self.tug.glx, self.tug.glw, self.reel.params, self.flowp, self.vehp,
-                                         self.cablep, self.envp, self.actp, self.extm, self.cmd)
+                                         self.cablep, self.envp, self.actp, self.extm, self.cmd, self.lcp_stats)
             self.step_index += taken
             self.t = self.step_index * self.h
             remaining -= taken
@@ -328,6 +337,12 @@ class Plant:
     def _project(self) -> float:
         if not self.project_on:
             return 0.0
+        if self.unilateral:
+            # held: the segments in tension at this state (deriv's complementarity solution)
+            held = (self.tensions() > 0.0).astype(float)
+            return dyn.project_unilateral(self.t, self.y, self.n, self.seglen, self.tug.pieces, self.tug.scal,
+                                          self.tug.glx, self.tug.glw, self.reel.params, self.vehp, self.cablep, 6,
+                                          held, self.lcp_stats)
         return dyn.project(self.t, self.y, self.n, self.seglen, self.tug.pieces, self.tug.scal, self.tug.glx,
                            self.tug.glw, self.reel.params, self.vehp, self.cablep, 6)
 
@@ -356,6 +371,12 @@ class Plant:
         vb = V[n - 1]
         rt = np.linalg.norm(P - xb)
         f = self.l_nom / rt
+        if self.unilateral:
+            r_top = self.r_top()
+            if rt < r_top * (1.0 - dyn.SLACK_TOL):
+                # slack top segment (a straight chord shorter than its cable): the new mass goes on
+                # the chord at the arc-length fraction l / r_top, both parts equally slack
+                f = self.l_nom / r_top
         xn = xb + f * (P - xb)
         vn = vb + f * (vP - vb)
         X2 = np.vstack([X, xn])

@@ -29,6 +29,13 @@ def _skew(v):
 
 
 def reference_derivative(plant, t: float, y: np.ndarray, cmd=None) -> np.ndarray:
+    """dy/dt with every segment a constraint (the bilateral cable)."""
+    sysm = reference_system(plant, t, y, cmd)
+    return reference_solve(sysm, np.ones(sysm["n"], bool))[0]
+
+
+def reference_system(plant, t: float, y: np.ndarray, cmd=None) -> dict:
+    """The dense system's parts at (t, y): M, B, C, gamma and the generalized forces."""
     p = plant
     n = (y.shape[0] - 13) // 6
     cmd = p.cmd if cmd is None else np.asarray(cmd, float)
@@ -118,13 +125,30 @@ def reference_derivative(plant, t: float, y: np.ndarray, cmd=None) -> np.ndarray
         else:
             C[s, 3 * s: 3 * s + 3] -= e
         gam[s] = rhs
-    K = np.zeros((nz + n, nz + n))
+    return {"n": n, "y": y, "cmd": cmd, "M": Mm, "B": B, "C": C, "gamma": gam, "F": np.concatenate([F.ravel(), Mb]),
+            "q": q, "w": w, "act": act, "actp": p.actp}
+
+
+def reference_solve(sysm: dict, active) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Solve with the segments ``active`` (bool, n) as constraints and T = 0 on the others.
+    Returns (dy/dt, T (n), C z - gamma (n): the constraint acceleration residual, > 0 = the
+    segment would lengthen)."""
+    n, y, cmd = sysm["n"], sysm["y"], sysm["cmd"]
+    Mm, B, C, gam, Fg = sysm["M"], sysm["B"], sysm["C"], sysm["gamma"], sysm["F"]
+    q, w, act = sysm["q"], sysm["w"], sysm["act"]
+    nz = 3 * n + 3
+    a = np.flatnonzero(np.asarray(active, bool))
+    k = a.size
+    K = np.zeros((nz + k, nz + k))
     K[:nz, :nz] = Mm
-    K[:nz, nz:] = -B
-    K[nz:, :nz] = C
-    rhs_all = np.concatenate([F.ravel(), Mb, gam])
+    K[:nz, nz:] = -B[:, a]
+    K[nz:, :nz] = C[a]
+    rhs_all = np.concatenate([Fg, gam[a]])
     sol = np.linalg.solve(K, rhs_all)
     z = sol[:nz]
+    T = np.zeros(n)
+    T[a] = sol[nz:]
+    V = y[3 * n: 6 * n].reshape(n, 3)
     dy = np.zeros_like(y)
     dy[: 3 * n] = V.ravel()
     dy[3 * n: 6 * n] = z[: 3 * n]
@@ -132,8 +156,9 @@ def reference_derivative(plant, t: float, y: np.ndarray, cmd=None) -> np.ndarray
     Omega = np.array([[0, -w[0], -w[1], -w[2]], [w[0], 0, w[2], -w[1]], [w[1], -w[2], 0, w[0]], [w[2], w[1], -w[0], 0]])
     dy[6 * n: 6 * n + 4] = 0.5 * Omega @ q
     dy[6 * n + 4: 6 * n + 7] = z[3 * n:]
-    wa, za, K_, lim, rl = p.actp[dyn.A_W], p.actp[dyn.A_Z], p.actp[dyn.A_K], p.actp[dyn.A_MAX], p.actp[dyn.A_RATE]
+    actp = sysm["actp"]
+    wa, za, K_, lim, rl = actp[dyn.A_W], actp[dyn.A_Z], actp[dyn.A_K], actp[dyn.A_MAX], actp[dyn.A_RATE]
     c = np.clip(cmd, -lim, lim)
     dy[6 * n + 7: 6 * n + 10] = np.clip(act[3:6], -rl, rl)
     dy[6 * n + 10: 6 * n + 13] = wa * wa * (K_ * c - act[0:3]) - 2 * za * wa * act[3:6]
-    return dy
+    return dy, T, C @ z - gam
