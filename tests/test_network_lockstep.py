@@ -139,6 +139,16 @@ def test_lockstep_agrees_with_headless(runs):
     sl, sh = runs["summaries"][0], runs["headless_summary"]
     assert sl["final_phi_t_deg"] == pytest.approx(sh["final_phi_t_deg"], rel=1e-6, abs=1e-6)
     assert sl["n_masses_final"] == sh["n_masses_final"]
+    # the cable statistics (tow_sim.runstats) are the headless runner's, with the same keys
+    assert sl["tension_model"] == sh["tension_model"] == "bilateral"
+    for k in ("peak_tension_tug_N", "min_segment_tension_N"):
+        assert sl[k] == pytest.approx(sh[k], rel=1e-6), k
+    assert sh["min_segment_tension_N"] > 100.0       # Case 1 stays taut (docs/physics.md)
+    for k in ("compression_ticks", "slack_ticks", "max_slack_segments", "snap_steps",
+              "lcp_not_converged"):
+        assert sl[k] == sh[k] == 0, k
+    for k in ("alpha_range_deg", "beta_range_deg"):
+        assert sl[k] == pytest.approx(sh[k], rel=1e-6, abs=1e-9), k
 
 
 def test_same_seed_gives_identical_messages(runs):

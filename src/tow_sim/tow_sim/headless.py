@@ -7,14 +7,12 @@ import os
 import sys
 import time
 
-import numpy as np
-
 from tow_msgs_py.bag import BagWriter
 from tow_msgs_py.convert import tick_ns
 
 from .closedloop import ClosedLoop
-from .core.dynamics import O_FIXED, O_FTUGN, O_TMIN
 from .recording import Recorder
+from .runstats import RunStats
 
 
 class _Every:
@@ -42,13 +40,7 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
     every_clock = _Every(rec.clock_rate_hz, rate)
     bag_path = os.path.join(out_dir, "run.mcap")
     tmp_path = bag_path + ".part"
-    min_ab = [math.inf, -math.inf, math.inf, -math.inf]
-    peak_T = 0.0
-    min_T = math.inf
-    compression_ticks = 0
-    slack_ticks = 0            # unilateral cable: ticks with a segment at zero tension
-    max_slack = 0
-    unilateral = loop.plant.unilateral
+    stats = RunStats(loop.plant)
     last_print = 0.0
     error = None
     writer = BagWriter(tmp_path, custom_data={"scenario": cfg.name, "mode": "headless",
@@ -63,35 +55,7 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
             k = loop.k
             t_ns = tick_ns(k, rate)
             out = loop.observe()
-            a, b = out.alpha, out.beta
-            if a < min_ab[0]:
-                min_ab[0] = a
-            if a > min_ab[1]:
-                min_ab[1] = a
-            if b < min_ab[2]:
-                min_ab[2] = b
-            if b > min_ab[3]:
-                min_ab[3] = b
-            ob = out.flat
-            if ob is not None:
-                ftug, tmin = float(ob[O_FTUGN]), float(ob[O_TMIN])
-            else:
-                ftug, tmin = float(np.linalg.norm(out.force_on_tug_ned)), float(out.tensions.min())
-            if ftug > peak_T:
-                peak_T = ftug
-            if tmin < min_T:
-                min_T = tmin
-            if tmin < 0.0:
-                compression_ticks += 1
-            elif tmin == 0.0 and unilateral:
-                slack_ticks += 1
-                n = loop.plant.n
-                if ob is not None:
-                    nz = int(np.count_nonzero(ob[O_FIXED + 6 * n:O_FIXED + 7 * n] == 0.0))
-                else:
-                    nz = int(np.count_nonzero(out.tensions == 0.0))
-                if nz > max_slack:
-                    max_slack = nz
+            stats.update(out)
             if loop.done():
                 record_truth(k, out, t_ns)
                 break
@@ -139,17 +103,10 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
         "events": [{"t": e.t, "kind": e.kind, "n_after": e.n_after, "momentum_change_Ns": e.momentum_change_Ns}
                    for e in loop.plant.events],
         "max_projection_residual": loop.plant.max_projection_residual,
-        "peak_tension_tug_N": peak_T,
-        # bilateral cable (default): the inextensible segments are constraints, a negative tension
-        # means the model's cable is carrying compression (a real cable would go slack) -- counted;
-        # unilateral: tensions >= 0, slack segments and snaps counted (docs/physics.md)
-        "tension_model": cfg.cable.tension_model,
-        "min_segment_tension_N": min_T, "compression_ticks": compression_ticks,
-        "slack_ticks": slack_ticks, "max_slack_segments": max_slack,
-        "snap_steps": int(loop.plant.lcp_stats[4]), "max_snap_impulse_Ns": float(loop.plant.lcp_stats[5]),
-        "lcp_not_converged": int(loop.plant.lcp_stats[0] + loop.plant.lcp_stats[2]),
-        "alpha_range_deg": [math.degrees(min_ab[0]), math.degrees(min_ab[1])],
-        "beta_range_deg": [math.degrees(min_ab[2]), math.degrees(min_ab[3])],
+        # cable statistics (tow_sim.runstats: the same keys in the network modes): a negative
+        # tension means the bilateral (paper's) cable carries compression, a real cable would go
+        # slack -- counted; unilateral: tensions >= 0, slack segments and snaps counted
+        **stats.summary(cfg.cable.tension_model),
         "final_phi_t_deg": math.degrees(o.cable_phi_t), "final_theta_t_deg": math.degrees(o.cable_theta_t),
         "trim": loop.trim.to_json(), "messages": dict(rec.counts),
         "rejected_commands": 0, "missed_deadlines": 0,

@@ -606,7 +606,9 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
     for k in ("control_rate_hz", "plant_dt_s", "integrator", "n_masses_final", "reel_length_final_m",
               "events", "max_projection_residual", "peak_tension_tug_N", "alpha_range_deg",
               "beta_range_deg", "final_phi_t_deg", "final_theta_t_deg", "final_vehicle_pos_ned_m",
-              "trim", "setup_time_s"):
+              "trim", "setup_time_s", "tension_model", "min_segment_tension_N",
+              "compression_ticks", "slack_ticks", "max_slack_segments", "snap_steps",
+              "max_snap_impulse_Ns", "lcp_not_converged"):
         if k in phys:
             summary[k] = phys[k]
     with open(os.path.join(out_dir, "summary.json"), "w") as fh:

@@ -32,6 +32,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from ..runstats import RunStats
 from .common import (Every, Runtime, cable_points_cdr, emit, fail, load_cfg, network_cfg,
                      plant_state_cdr, run_main, trajectory_deviation, tug_samples)
 
@@ -244,7 +245,7 @@ def _main(argv) -> int:
             return np.zeros(3)
         return (st.last_valid if st.last_valid is not None else trim_cmd).copy()
 
-    stats = SimpleNamespace(amin=math.inf, amax=-math.inf, bmin=math.inf, bmax=-math.inf, peak=0.0)
+    stats = RunStats(loop.plant)       # the headless runner's per-run statistics, same keys
 
     def publish_truth(k: int, t_ns: int, out) -> None:
         rt.publish(TP.CLOCK, X.clock_cdr(t_ns))
@@ -303,9 +304,7 @@ def _main(argv) -> int:
         st.tick_ns = t_ns
         rt.sim_ns = t_ns
         out = loop.observe()
-        stats.amin, stats.amax = min(stats.amin, out.alpha), max(stats.amax, out.alpha)
-        stats.bmin, stats.bmax = min(stats.bmin, out.beta), max(stats.bmax, out.beta)
-        stats.peak = max(stats.peak, float(np.linalg.norm(out.force_on_tug_ned)))
+        stats.update(out)
         if not rt.lockstep:
             if k > 0:   # compute budget before a tick: advance + observe (smoothed), with margin
                 used = time.perf_counter() - tc0
@@ -390,9 +389,7 @@ def _main(argv) -> int:
         "events": [{"t": e.t, "kind": e.kind, "n_after": e.n_after,
                     "momentum_change_Ns": e.momentum_change_Ns} for e in loop.plant.events],
         "max_projection_residual": loop.plant.max_projection_residual,
-        "peak_tension_tug_N": stats.peak,
-        "alpha_range_deg": [math.degrees(stats.amin), math.degrees(stats.amax)],
-        "beta_range_deg": [math.degrees(stats.bmin), math.degrees(stats.bmax)],
+        **stats.summary(cfg.cable.tension_model),
         "final_phi_t_deg": math.degrees(o.cable_phi_t),
         "final_theta_t_deg": math.degrees(o.cable_theta_t),
         "final_vehicle_pos_ned_m": o.veh_pos_ned.tolist(),
