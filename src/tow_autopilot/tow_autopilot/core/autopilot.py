@@ -273,6 +273,7 @@ class Autopilot:
             v["target_theta_t_rad"] = float(self.cmd.theta_t_rad)
         v["ska_e_phi_t_rad"] = float(self.ska.e_phi)
         v["ska_e_tension_N"] = float(self.ska.e_T)
+        v["ska_e_tension_used_N"] = float(self.ska.e_T_used)
         v["phi_cmd_rad"] = float(self.cmd.phi_cmd_rad)
         v["nz_cmd_mps2"] = float(self.cmd.nz_cmd_mps2)
         v["ny_cmd_mps2"] = float(self.cmd.ny_cmd_mps2)

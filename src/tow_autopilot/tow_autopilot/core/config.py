@@ -115,6 +115,19 @@ class StationkeepingConfig:
                                                "e.g. against the steady pitch-SCAS offset that the washed-out acceleration integrator keeps after a transient")
     tension_integral_limit_rad: float = spec(0.1, gt=0.0, doc="anti-windup clamp of the tension integral term (rad of surface)",
                                              assumption="not in the paper; about 6 deg, twice the largest steady offset measured (deployment: 3 deg)")
+    tension_error_limit_below_N: float = spec(0.0, ge=0.0, doc="limit of e_T = T* - T when the tension is below T* (N), for both the "
+                                                               "proportional and the integral tension term; 0 = no limit (the paper's law)",
+                                              assumption="not in the paper: after a slack pay-out the cable flutters (transverse waves, 40-50 m/s node "
+                                                         "speeds at Theta_T ~ 0-10 deg) and the tug tension swings 50-1000 N about a biased mean; "
+                                                         "the limit keeps those swings from saturating the elevator (docs/autopilot.md, slack-cable deployment)")
+    tension_error_limit_above_N: float = spec(0.0, ge=0.0, doc="limit of -e_T = T - T* when the tension is above T* (N); 0 = no limit (the paper's law)",
+                                              assumption="not in the paper: tighter than the limit below T* because the flutter's tension peaks "
+                                                         "(up to 1-2 kN) raise the mean tension, so an unlimited e_T < 0 makes the P and I terms "
+                                                         "lift the vehicle away from the cone, where the flutter persists (docs/autopilot.md)")
+    derivative_limit_rad: float = spec(0.0, ge=0.0, doc="authority limit |K_PhiT_d * de/dt| <= this (rad of surface); 0 = no limit",
+                                       assumption="not in the paper: the filtered derivative's high-frequency gain K_D/derivative_filter_s = "
+                                                  "1.5 rad/rad turns the cable-flutter azimuth swings (1-2 Hz, up to 700 deg/s) into full rudder; "
+                                                  "the limit keeps the pendulum damping (Case 1: about 0.02 rad) and bounds the rest")
 
 
 @dataclass(frozen=True)

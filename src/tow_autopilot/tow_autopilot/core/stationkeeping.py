@@ -38,6 +38,18 @@ integrated during the transient: -3.0 deg of elevator), and with K_T = 2e-4 rad/
 settled at T = 390 N, Theta_T = 59.3 deg instead of T* = 246 N, Theta_T = 45 deg
 (docs/autopilot.md).  K_T,i = 0 (the default) is the paper's law exactly.  Both integrators
 (i_phi, i_T) are reset together by :meth:`reset`, i.e. on every maneuver/stationkeep command.
+
+Extension (not in the paper): limits against a fluttering cable (docs/autopilot.md, slack-cable
+deployment).  After a slack pay-out the chain flutters where it trails almost straight back
+(Theta_T ~ 0-10 deg, little cross-flow to damp transverse waves); the cable angle at the vehicle
+then swings by tens of degrees at 1-2 Hz and the tug tension by 50-1000 N.
+
+    e_T,used = clamp(e_T, -tension_error_limit_above_N, +tension_error_limit_below_N)
+    u_D      = clamp(K_PhiT_d de/dt, +-derivative_limit_rad)
+
+e_T,used feeds both the proportional and the integral tension term; the status keeps the raw
+e_T (``ska_e_tension_N``) and reports the used one (``ska_e_tension_used_N``).  A limit of 0
+means none: with all three at 0 (the defaults) the arithmetic is the law above bit for bit.
 """
 from __future__ import annotations
 
@@ -58,6 +70,7 @@ class Stationkeeper:
         self.dt = float(dt)
         self.e_phi = 0.0
         self.e_T = 0.0
+        self.e_T_used = 0.0
         self._corr = (0.0, 0.0)
         self.reset()
 
@@ -84,6 +97,13 @@ class Stationkeeper:
         c = self.cfg
         self.e_phi = e_phi = wrap_pi(phi_t_target - phi_t_meas)
         self.e_T = e_T = 0.0 if tension_target_N is None else float(tension_target_N - tension_meas_N)
+        # limits of the tension error (extension; 0 = none, the paper's law)
+        lim_b, lim_a = c.tension_error_limit_below_N, c.tension_error_limit_above_N
+        if lim_b > 0.0 and e_T > lim_b:
+            e_T = lim_b
+        if lim_a > 0.0 and e_T < -lim_a:
+            e_T = -lim_a
+        self.e_T_used = e_T
         ph = phi_t_meas if c.azimuth_source == "measured" else phi_t_target
         sp, cp = math.sin(ph), math.cos(ph)
         # PID on the azimuth error (the paper's law is the proportional term alone)
@@ -95,7 +115,11 @@ class Stationkeeper:
         if c.K_PhiT_i_rad_per_rad_s > 0.0:
             lim = c.integral_limit_rad
             self.i_phi = min(lim, max(-lim, self.i_phi + c.K_PhiT_i_rad_per_rad_s * e_phi * self.dt))
-        u_phi = c.K_PhiT_rad_per_rad * e_phi + self.i_phi + c.K_PhiT_d_rad_per_radps * self.d_phi
+        u_d = c.K_PhiT_d_rad_per_radps * self.d_phi
+        lim_d = c.derivative_limit_rad          # authority limit of the derivative term (0 = none)
+        if lim_d > 0.0:
+            u_d = lim_d if u_d > lim_d else (-lim_d if u_d < -lim_d else u_d)
+        u_phi = c.K_PhiT_rad_per_rad * e_phi + self.i_phi + u_d
         kT = c.K_T_rad_per_N
         d_e = sp * u_phi - kT * cp * e_T
         d_r = -cp * u_phi - kT * sp * e_T
