@@ -1,0 +1,116 @@
+"""The end of Case 2 (retrieval 50 m -> 0.6 m): what drives the loop over the tow point.
+
+docs/physics.md "End of retrieval (Case 2)".  The runs go through ``ClosedLoop`` in-process (the
+composition the headless runner and the nodes use) and record the truth per control tick.
+"""
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+from tow_sim.closedloop import ClosedLoop, build_plant
+from tow_sim.core.config import load_scenario
+from tow_sim.stability import reduced_jacobian
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SCEN = os.path.join(ROOT, "config", "scenarios")
+CASE2 = os.path.join(SCEN, "case2_retrieval.yaml")
+ALPHA_50M_DEG = 0.6139459703958724          # the 50 m trim of case2_retrieval.yaml (Theta_T = 45 deg)
+SHORT = ["reel.profile=hold", "cable.n_segments=1", "trim.by=angles", f"trim.alpha_deg={ALPHA_50M_DEG}"]
+
+
+def trace(path, *overrides):
+    """Per tick: t, Theta_T, Phi_T (deg), tension at the vehicle (N), at the tug (N), reel length,
+    vehicle position relative to P (NED, m)."""
+    cl = ClosedLoop(load_scenario(path, list(overrides)))
+    rows, rel = [], []
+    while not cl.done():
+        r = cl.tick()
+        o = r.out
+        rows.append((r.t, math.degrees(o.cable_theta_t), math.degrees(o.cable_phi_t), float(o.tensions[0]),
+                     float(o.tensions[-1]), o.reel_length))
+        rel.append(o.veh_pos_ned - o.tug.p_pos_ned)
+    a = np.array(rows)
+    return dict(t=a[:, 0], theta=a[:, 1], phi=a[:, 2], Tv=a[:, 3], Tt=a[:, 4], L=a[:, 5], rel=np.array(rel))
+
+
+@pytest.fixture(scope="module")
+def case2():
+    return trace(CASE2)
+
+
+def test_short_cable_equilibrium_of_the_held_deflections():
+    """Same alpha (same deflections, cable at the c.g.) as the 50 m trim: on 0.6 m the cable at the
+    vehicle sits at 61.2 deg, not 45. The 45 deg of the 50 m trim include the drag of half the
+    first 5 m segment, lumped at the vehicle: one 5 m segment gives 45 deg again."""
+    r06 = build_plant(load_scenario(CASE2, SHORT + ["cable.length_m=0.6"]))[1]
+    assert math.degrees(r06.deflections[1]) == pytest.approx(1.1579, abs=1e-3)
+    assert math.degrees(r06.theta_t) == pytest.approx(61.18, abs=0.05)
+    assert r06.tension_vehicle_N == pytest.approx(189.6, abs=0.5)
+    r5 = build_plant(load_scenario(CASE2, SHORT + ["cable.length_m=5.0"]))[1]
+    assert math.degrees(r5.theta_t) == pytest.approx(45.0, abs=0.05)
+
+
+def test_short_cable_equilibrium_linear_modes_surfaces_held():
+    """Linearization at the 0.6 m equilibrium, surfaces held (SCAS off): the pendulum in the
+    vertical plane is barely damped (period 1.9 s), the lateral one grows slowly."""
+    plant, res = build_plant(load_scenario(CASE2, SHORT + ["cable.length_m=0.6"]))
+    plant.set_command(res.commands)
+    lin = reduced_jacobian(plant)
+    osc = (np.abs(lin.eigvals.imag) > 1.0) & (np.abs(lin.eigvals.imag) < 10.0)
+    lon = lin.eigvals[osc & (lin.lateral_fraction < 0.5)]
+    lat = lin.eigvals[osc & (lin.lateral_fraction > 0.5)]
+    assert abs(lon[0].imag) == pytest.approx(3.282, abs=0.01)
+    assert -0.03 < lon[0].real < 0.0
+    assert abs(lat[0].imag) == pytest.approx(3.156, abs=0.01)
+    assert lat[0].real == pytest.approx(0.041, abs=0.005)
+
+
+def test_scas_holds_the_short_cable_equilibrium():
+    """Started at the 0.6 m equilibrium and kicked (q 0.05, r 0.1 rad/s), the SCAS brings the
+    vehicle back to Theta_T ~61 deg, Phi_T ~0: the end state of Case 2 is not an instability of
+    the short-cable equilibrium under the SCAS."""
+    s = trace(CASE2, *SHORT, "cable.length_m=0.6", "sim.duration_s=20", "perturbation.body_rates_radps=[0.0,0.05,0.1]")
+    late = s["t"] >= 10.0
+    assert np.abs(s["phi"][late]).max() < 0.1
+    assert np.all(np.abs(s["theta"][late] - 61.1) < 0.5)
+    assert np.abs(s["phi"][(s["t"] > 1) & (s["t"] < 5)]).max() > 1.0      # it was perturbed
+
+
+def test_case2_loops_over_the_tow_point(case2):
+    """Case 2 as specified: the vehicle passes under and ahead of P before the reel stops
+    (Theta_T > 170 deg at L < 2 m), loops, the tension peaks at 18.2 kN; the compression comes
+    after the reel has stopped, with the vehicle above P (Phi_T flipped), not during the ramp-down."""
+    t, th = case2["t"], case2["theta"]
+    assert th[t < 7.0].max() < 70.0
+    assert th[(t >= 7.0) & (t <= 8.0)].max() > 170.0
+    assert case2["Tt"].max() == pytest.approx(18164.0, rel=0.01)
+    comp = case2["Tv"] < 0
+    assert comp.sum() == 30
+    assert t[comp].min() > 9.5                           # reel stopped at 8.5 s
+    assert np.all(case2["rel"][comp, 2] < 0.0)            # vehicle above P
+    late = t >= 11.5
+    assert 120.0 < th[late].max() < 150.0 and 10.0 < th[late].min() < 40.0
+
+
+def test_case2_end_is_not_numerics(case2):
+    """Plant step 2 ms -> 0.5 ms: the same trajectory (0.6 mm) through the loops."""
+    fine = trace(CASE2, "sim.plant_dt_s=0.0005")
+    assert np.linalg.norm(fine["rel"] - case2["rel"], axis=1).max() < 5e-3
+    assert np.abs(fine["theta"] - case2["theta"]).max() < 0.5
+
+
+def test_slow_retrieval_arrives_at_the_equilibrium():
+    """The same profile at a quarter of the speed (case2_retrieval_slow.yaml): no loop, no
+    compression, tension < 400 N, the vehicle swings by ~5 deg about the 61 deg equilibrium."""
+    s = trace(os.path.join(SCEN, "case2_retrieval_slow.yaml"))
+    t = s["t"]
+    assert s["L"][-1] == pytest.approx(0.6, abs=1e-9)
+    assert s["Tv"].min() > 150.0 and s["Tt"].max() < 400.0
+    assert s["theta"].max() < 85.0
+    late = t >= 35.5
+    assert 55.0 < s["theta"][late].min() and s["theta"][late].max() < 70.0
+    assert np.abs(s["phi"][late]).max() < 1.0
