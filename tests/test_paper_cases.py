@@ -175,23 +175,31 @@ def _phi_t_deg(out):
     return series(out, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["phi_t"]))
 
 
+#: the scenario ships the slack-capable cable; the paper's bilateral model by override
+BILATERAL = "cable.tension_model=bilateral"
+
+
 def test_deployment_completes_stationkept(runs):
-    out, s = runs("deployment")
-    t, L = series(out, "/tow/reel/state", lambda m: C.parse_reel_state(m)["length_m"])
-    assert abs(L[0] - 0.6) < 1e-9 and abs(L[-1] - 50.0) < 1e-6
-    assert s["n_masses_final"] == 10 and len([e for e in s["events"] if e["kind"] == "split"]) == 9
-    t, phi = _phi_t_deg(out)
-    assert np.max(np.abs(phi)) > 0.5            # the lateral perturbation did move it
-    assert np.all(np.abs(phi[t >= 14.0]) < 5.0)   # settled within 5 deg of the target (0)
+    for ov in ((), (BILATERAL,)):
+        out, s = runs("deployment", *ov)
+        t, L = series(out, "/tow/reel/state", lambda m: C.parse_reel_state(m)["length_m"])
+        assert abs(L[0] - 0.6) < 1e-9 and abs(L[-1] - 50.0) < 1e-6
+        assert s["n_masses_final"] == 10 and len([e for e in s["events"] if e["kind"] == "split"]) == 9
+        t, phi = _phi_t_deg(out)
+        assert np.max(np.abs(phi)) > 0.5            # the lateral perturbation did move it
+        # settled within 5 deg of the target (0): bilateral from 14 s; the slack cable's flutter
+        # swings the measured azimuth by up to +-20 deg until ~20 s (measured: last |Phi_T| > 5 at 19.7 s)
+        assert np.all(np.abs(phi[t >= (14.0 if ov else 25.0)]) < 5.0), ov
 
 
 def test_deployment_holds_theta_t_at_the_target(runs):
-    """After deployment the SKA brings Theta_T within 2 deg of 45 deg by t = 24 s and holds it,
-    with the tension at the trim table's T* (246.2 N, the plant's own trim at Theta_T = 45 deg on
-    50 m).  The paper's proportional tension law alone (K_T_i = 0) leaves a steady tension excess
-    there and the vehicle settles at 55.7 deg (K_T = 4e-4; 59.3 with 2e-4): checked too, so that the
-    first assertion is known to discriminate."""
-    out, s = runs("deployment")
+    """Bilateral (the paper's cable model): after deployment the SKA brings Theta_T within 2 deg
+    of 45 deg by t = 24 s and holds it, with the tension at the trim table's T* (246.2 N, the
+    plant's own trim at Theta_T = 45 deg on 50 m).  The paper's proportional tension law alone
+    (K_T_i = 0) leaves a steady tension excess there and the vehicle settles at 55.7 deg
+    (K_T = 4e-4; 59.3 with 2e-4): checked too, so that the first assertion is known to discriminate."""
+    out, s = runs("deployment", BILATERAL)
+    assert s["compression_ticks"] > 0                         # this model's cable pushes
     t, th = series(out, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["theta_t"]))
     _t, phi = _phi_t_deg(out)
     tT, T = series(out, "/tow/sensors/tension", lambda m: float(np.linalg.norm(C.parse_wrench(m)["force"])))
@@ -202,9 +210,36 @@ def test_deployment_holds_theta_t_at_the_target(runs):
     assert abs(np.mean(T[tT >= 24.0]) - 246.2) < 0.05 * 246.2   # T -> T*
     assert np.max(th[t >= 10.0]) > 50.0                       # there was a transient to settle
     # the paper's proportional tension law alone: a steady tension excess, Theta_T far too high
-    out_p, s_p = runs("deployment", "autopilot.stationkeeping.K_T_i_rad_per_N_s=0.0")
+    out_p, s_p = runs("deployment", BILATERAL, "autopilot.stationkeeping.K_T_i_rad_per_N_s=0.0")
     tp, thp = series(out_p, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["theta_t"]))
     assert np.all(thp[tp >= 24.0] > 49.0), (thp[tp >= 24.0].min(), thp[tp >= 24.0].max())
+
+
+def test_deployment_with_the_slack_cable_settles(runs):
+    """Unilateral cable (the shipped scenario): the pay-out goes slack and leaves the cable
+    fluttering; with the SKA's flutter limits (tension error +150/-80 N, derivative term
+    0.02 rad) the vehicle settles at Theta_T = 45 deg, Phi_T = 0 (measured: inside 45 +- 2 deg from
+    24.6 s, |Phi_T| < 1 deg from 27.2 s; 44.42 / -0.10 deg at 45 s).  Without the limits the same
+    run diverges (measured: tensions 20 kN, |Phi_T| up to 180 deg, 73 deg / 53 deg at 60 s):
+    checked too, so that the first assertions are known to discriminate."""
+    out, s = runs("deployment")
+    assert s["tension_model"] == "unilateral" and s["slack_ticks"] > 10 and s["compression_ticks"] == 0
+    t, th = series(out, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["theta_t"]))
+    _t, phi = _phi_t_deg(out)
+    tT, T = series(out, "/tow/sensors/tension", lambda m: float(np.linalg.norm(C.parse_wrench(m)["force"])))
+    assert t[-1] >= 45.0 - 0.02
+    late = t >= 35.0
+    assert np.all(np.abs(th[late] - 45.0) < 2.0), (th[late].min(), th[late].max())
+    assert np.all(np.abs(phi[late]) < 1.0), np.abs(phi[late]).max()
+    assert abs(np.mean(T[tT >= 35.0]) - 246.2) < 0.05 * 246.2
+    assert np.max(T[tT >= 10.0]) < 5000.0                     # measured 1.96 kN (arrival flutter)
+    off = ("autopilot.stationkeeping.tension_error_limit_below_N=0", "autopilot.stationkeeping.tension_error_limit_above_N=0",
+           "autopilot.stationkeeping.derivative_limit_rad=0")
+    out_o, s_o = runs("deployment", *off)
+    to, tho = series(out_o, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["theta_t"]))
+    _to, phio = _phi_t_deg(out_o)
+    lo = to >= 35.0
+    assert np.max(np.abs(tho[lo] - 45.0)) > 2.0 or np.max(np.abs(phio[lo])) > 1.0
 
 
 def test_tug_turn_stationkept(runs):

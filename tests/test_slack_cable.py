@@ -271,7 +271,7 @@ def _headless(name, *overrides):
 
 
 def test_deployment_unilateral_never_compresses():
-    bi = _headless("deployment.yaml")
+    bi = _headless("deployment.yaml", "cable.tension_model=bilateral")     # the scenario ships unilateral
     uni = _headless("deployment.yaml", "cable.tension_model=unilateral")
     assert bi["ok"] and uni["ok"]
     # bilateral: the model's cable pushes (measured -118 N, 137 ticks); unilateral: never
