@@ -25,12 +25,7 @@ stationkeeping:
   # K_T e_T had to carry. Integrates only after the phase-in (g = 1); reset with the azimuth one.
   K_T_i_rad_per_N_s: 1.5e-4       # integral time K_T / K_T_i = 2.7 s
   tension_integral_limit_rad: 0.1
-  # ASSUMPTION, an extension (docs/autopilot.md, "Slack-cable deployment"): limits against the
-  # cable flutter that follows a slack pay-out (measured: without them the unilateral deployment
-  # diverges, tensions 20 kN). e_T is limited to +150 N (tension below T*) / -80 N (above T*) in
-  # both tension terms, the azimuth derivative term to 0.02 rad of surface. The bilateral
-  # deployment and the tug turn do not reach them; Case 1's post-maneuver derivative term does.
-  tension_error_limit_below_N: 150.0
-  tension_error_limit_above_N: 80.0
-  derivative_limit_rad: 0.02
+  # The flutter limits of the SKA (tension_error_limit_below_N / _above_N, derivative_limit_rad;
+  # docs/autopilot.md, "Slack-cable deployment") stay off here (0 = no limit): they change Case 1
+  # (Phi_T peak 50.1 -> 54.0 deg). config/scenarios/deployment_slack.yaml turns them on.
 initial_mode: scas

@@ -175,13 +175,11 @@ def _phi_t_deg(out):
     return series(out, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["phi_t"]))
 
 
-#: the scenario ships the slack-capable cable; the paper's bilateral model by override
-BILATERAL = "cable.tension_model=bilateral"
-
-
 def test_deployment_completes_stationkept(runs):
-    for ov in ((), (BILATERAL,)):
-        out, s = runs("deployment", *ov)
+    # deployment.yaml: the paper's (bilateral) cable; deployment_slack.yaml: the slack-capable one
+    for name in ("deployment", "deployment_slack"):
+        out, s = runs(name)
+        assert s["tension_model"] == ("bilateral" if name == "deployment" else "unilateral")
         t, L = series(out, "/tow/reel/state", lambda m: C.parse_reel_state(m)["length_m"])
         assert abs(L[0] - 0.6) < 1e-9 and abs(L[-1] - 50.0) < 1e-6
         assert s["n_masses_final"] == 10 and len([e for e in s["events"] if e["kind"] == "split"]) == 9
@@ -189,7 +187,7 @@ def test_deployment_completes_stationkept(runs):
         assert np.max(np.abs(phi)) > 0.5            # the lateral perturbation did move it
         # settled within 5 deg of the target (0): bilateral from 14 s; the slack cable's flutter
         # swings the measured azimuth by up to +-20 deg until ~20 s (measured: last |Phi_T| > 5 at 19.7 s)
-        assert np.all(np.abs(phi[t >= (14.0 if ov else 25.0)]) < 5.0), ov
+        assert np.all(np.abs(phi[t >= (14.0 if name == "deployment" else 25.0)]) < 5.0), name
 
 
 def test_deployment_holds_theta_t_at_the_target(runs):
@@ -198,8 +196,8 @@ def test_deployment_holds_theta_t_at_the_target(runs):
     plant's own trim at Theta_T = 45 deg on 50 m).  The paper's proportional tension law alone
     (K_T_i = 0) leaves a steady tension excess there and the vehicle settles at 55.7 deg
     (K_T = 4e-4; 59.3 with 2e-4): checked too, so that the first assertion is known to discriminate."""
-    out, s = runs("deployment", BILATERAL)
-    assert s["compression_ticks"] > 0                         # this model's cable pushes
+    out, s = runs("deployment")
+    assert s["tension_model"] == "bilateral" and s["compression_ticks"] > 0                         # this model's cable pushes
     t, th = series(out, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["theta_t"]))
     _t, phi = _phi_t_deg(out)
     tT, T = series(out, "/tow/sensors/tension", lambda m: float(np.linalg.norm(C.parse_wrench(m)["force"])))
@@ -210,19 +208,17 @@ def test_deployment_holds_theta_t_at_the_target(runs):
     assert abs(np.mean(T[tT >= 24.0]) - 246.2) < 0.05 * 246.2   # T -> T*
     assert np.max(th[t >= 10.0]) > 50.0                       # there was a transient to settle
     # the paper's proportional tension law alone: a steady tension excess, Theta_T far too high
-    out_p, s_p = runs("deployment", BILATERAL, "autopilot.stationkeeping.K_T_i_rad_per_N_s=0.0")
+    out_p, s_p = runs("deployment", "autopilot.stationkeeping.K_T_i_rad_per_N_s=0.0")
     tp, thp = series(out_p, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["theta_t"]))
     assert np.all(thp[tp >= 24.0] > 49.0), (thp[tp >= 24.0].min(), thp[tp >= 24.0].max())
 
 
 def test_deployment_with_the_slack_cable_settles(runs):
-    """Unilateral cable (the shipped scenario): the pay-out goes slack and leaves the cable
+    """deployment_slack.yaml (unilateral cable): the pay-out goes slack and leaves the cable
     fluttering; with the SKA's flutter limits (tension error +150/-80 N, derivative term
-    0.02 rad) the vehicle settles at Theta_T = 45 deg, Phi_T = 0 (measured: inside 45 +- 2 deg from
-    24.6 s, |Phi_T| < 1 deg from 27.2 s; 44.42 / -0.10 deg at 45 s).  Without the limits the same
-    run diverges (measured: tensions 20 kN, |Phi_T| up to 180 deg, 73 deg / 53 deg at 60 s):
-    checked too, so that the first assertions are known to discriminate."""
-    out, s = runs("deployment")
+    0.02 rad) the nominal run settles at Theta_T = 45 deg, Phi_T = 0 (measured: inside 45 +- 2 deg
+    from 24.6 s, |Phi_T| < 1 deg from 27.2 s; 44.42 / -0.10 deg at 45 s, peak 1.96 kN after 10 s)."""
+    out, s = runs("deployment_slack")
     assert s["tension_model"] == "unilateral" and s["slack_ticks"] > 10 and s["compression_ticks"] == 0
     t, th = series(out, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["theta_t"]))
     _t, phi = _phi_t_deg(out)
@@ -232,14 +228,49 @@ def test_deployment_with_the_slack_cable_settles(runs):
     assert np.all(np.abs(th[late] - 45.0) < 2.0), (th[late].min(), th[late].max())
     assert np.all(np.abs(phi[late]) < 1.0), np.abs(phi[late]).max()
     assert abs(np.mean(T[tT >= 35.0]) - 246.2) < 0.05 * 246.2
-    assert np.max(T[tT >= 10.0]) < 5000.0                     # measured 1.96 kN (arrival flutter)
-    off = ("autopilot.stationkeeping.tension_error_limit_below_N=0", "autopilot.stationkeeping.tension_error_limit_above_N=0",
+    assert np.max(T[tT >= 10.0]) < 5000.0
+
+
+def _slack_deployment_variant(t_sk, *overrides):
+    """deployment_slack.yaml with stationkeeping engaged at t_sk: (Theta_T range and max |Phi_T|
+    over t >= 35 s in deg, peak tug force after 10 s in N), from the plant's truth."""
+    from tow_sim.closedloop import ClosedLoop
+    mission = (f"autopilot.mission=[{{t_s: 0.0, mode: scas, nz_cmd_mps2: -9.80665}}, "
+               f"{{t_s: {t_sk}, mode: stationkeep, phi_t_deg: 0.0, theta_t_deg: 45.0}}]")
+    loop = ClosedLoop(load_scenario(os.path.join(SCEN, "deployment_slack.yaml"), [mission, *overrides]), None)
+    th, ph, peak = [], [], 0.0
+    while True:
+        out = loop.observe()
+        if loop.t >= 35.0:
+            th.append(math.degrees(out.cable_theta_t))
+            ph.append(abs(math.degrees(out.cable_phi_t)))
+        if loop.t >= 10.0:
+            peak = max(peak, float(np.linalg.norm(out.force_on_tug_ned)))
+        if loop.done():
+            break
+        meas = loop.sense(out)
+        cmd, _st = loop.control(meas)
+        loop.advance(cmd)
+    return min(th), max(th), max(ph), peak
+
+
+def test_slack_deployment_flutter_limits_over_engagement_times():
+    """The flutter after the slack pay-out is chaotic (a 0.1 s shift of the stationkeeping start
+    changes the outcome), so one run proves little: eight engagement times 9.7 ... 10.4 s.
+    Measured with the limits: peak tug force 1.8-2.7 kN in all eight, Theta_T after 35 s within
+    37-57 deg, |Phi_T| < 14 deg, 4 of 8 inside 45 +- 2 deg and |Phi_T| < 1 deg.  Without them:
+    none settled, 4 of 8 diverge (peak 9.2-20.3 kN, Theta_T up to 85 deg, Phi_T up to 180 deg)."""
+    off = ("autopilot.stationkeeping.tension_error_limit_below_N=0",
+           "autopilot.stationkeeping.tension_error_limit_above_N=0",
            "autopilot.stationkeeping.derivative_limit_rad=0")
-    out_o, s_o = runs("deployment", *off)
-    to, tho = series(out_o, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["theta_t"]))
-    _to, phio = _phi_t_deg(out_o)
-    lo = to >= 35.0
-    assert np.max(np.abs(tho[lo] - 45.0)) > 2.0 or np.max(np.abs(phio[lo])) > 1.0
+    times = (9.7, 9.8, 9.9, 10.0, 10.1, 10.2, 10.3, 10.4)
+    on = [_slack_deployment_variant(ts) for ts in times]
+    assert all(pk < 5000.0 for *_x, pk in on), on
+    assert all(lo > 30.0 and hi < 60.0 and ph < 20.0 for lo, hi, ph, _pk in on), on
+    settled = sum(abs(lo - 45.0) < 2.0 and abs(hi - 45.0) < 2.0 and ph < 1.0 for lo, hi, ph, _pk in on)
+    assert settled >= 3, on
+    wild = [_slack_deployment_variant(ts, *off) for ts in times]
+    assert sum(pk > 5000.0 for *_x, pk in wild) >= 2, wild
 
 
 def test_tug_turn_stationkept(runs):

@@ -110,7 +110,9 @@ def test_config_labels_and_validates_the_limits():
         assert "stationkeeping." + k in keys
     from tow_sim.core.config import load_scenario
     base = os.path.join(ROOT, "config", "scenarios", "deployment.yaml")
-    sk = load_scenario(base).autopilot.stationkeeping            # shipped in autopilot_paper.yaml
+    sk = load_scenario(base).autopilot.stationkeeping            # off in autopilot_paper.yaml
+    assert (sk.tension_error_limit_below_N, sk.tension_error_limit_above_N, sk.derivative_limit_rad) == (0.0, 0.0, 0.0)
+    sk = load_scenario(os.path.join(ROOT, "config", "scenarios", "deployment_slack.yaml")).autopilot.stationkeeping
     assert (sk.tension_error_limit_below_N, sk.tension_error_limit_above_N, sk.derivative_limit_rad) == (150.0, 80.0, 0.02)
     for ov, text in (("autopilot.stationkeeping.tension_error_limit_below_N=-1", ">= 0"),
                      ("autopilot.stationkeeping.tension_error_limit_above_N=.nan", "finite"),

@@ -6,9 +6,7 @@ description: >
 atmosphere: {altitude_m: 0.0}
 tug: {include: ../tugs/generic_tug.yaml, initial_altitude_m: 1000.0}
 flow: {model: uniform, wind_ned_mps: [0.0, 0.0, 0.0]}
-# unilateral: a real cable cannot push; the paper's bilateral model pushes the vehicle out during
-# this pay-out (min segment tension -118 N). --set cable.tension_model=bilateral gives the paper's.
-cable: {include: ../cables/paper.yaml, length_m: 0.6, n_segments: 1, deploy_segment_length_m: 5.0, tension_model: unilateral}
+cable: {include: ../cables/paper.yaml, length_m: 0.6, n_segments: 1, deploy_segment_length_m: 5.0}
 vehicle: {include: ../vehicles/table1.yaml}
 actuator: {include: ../actuator_paper.yaml}
 reel:
@@ -20,7 +18,7 @@ reel:
   ramp_s: 2.0
   ramp_down_start_s: 7.0
   end_s: 8.0
-sim: {duration_s: 45.0, plant_dt_s: 0.002, integrator: rk4, control_rate_hz: 100.0}   # 45 s (was 30): the slack-cable arrival settles by ~27 s; 10 s past the t = 35 s goal are checked
+sim: {duration_s: 30.0, plant_dt_s: 0.002, integrator: rk4, control_rate_hz: 100.0}   # 30 s (was 24): 6 s of stationkeeping past the t = 24 s settling goal are checked
 trim: {by: cable_angles, phi_t_deg: 0.0, theta_t_deg: 45.0}
 controls: {mode: autopilot}
 sensors: {include: ../sensors_nominal.yaml}

@@ -1,0 +1,41 @@
+name: deployment_slack
+description: >
+  Deployment (as deployment.yaml: 0.6 m -> 50 m with the Sec. IV ramp profile, peak +7.6 m/s,
+  8 s, SCAS during the pay-out, stationkeeping at Phi_T = 0, Theta_T = 45 deg from t = 10 s) with
+  the slack-capable cable (cable.tension_model: unilateral): a real cable cannot push, and this
+  pay-out outruns the vehicle's drag, so the cable goes slack and arrives crumpled; the chain then
+  keeps fluttering (inner masses 20-40 m/s relative to P for 30 s with the SCAS alone, with
+  2 ms or 0.5 ms steps, 5 m or 2.5 m segments; the bilateral run is quiet: not understood, see
+  docs/autopilot.md "Slack-cable deployment"). The SKA's flutter limits are on here (an
+  ASSUMPTION/extension, off in autopilot_paper.yaml). 45 s.
+atmosphere: {altitude_m: 0.0}
+tug: {include: ../tugs/generic_tug.yaml, initial_altitude_m: 1000.0}
+flow: {model: uniform, wind_ned_mps: [0.0, 0.0, 0.0]}
+cable: {include: ../cables/paper.yaml, length_m: 0.6, n_segments: 1, deploy_segment_length_m: 5.0, tension_model: unilateral}
+vehicle: {include: ../vehicles/table1.yaml}
+actuator: {include: ../actuator_paper.yaml}
+reel:
+  profile: ramp
+  min_length_m: 0.5
+  max_length_m: 60.0
+  start_s: 1.0
+  rate_max_mps: 7.6         # 6.5 * 7.6 = 49.4 m paid out: 0.6 m -> 50 m in 8 s
+  ramp_s: 2.0
+  ramp_down_start_s: 7.0
+  end_s: 8.0
+sim: {duration_s: 45.0, plant_dt_s: 0.002, integrator: rk4, control_rate_hz: 100.0}   # the slack-cable arrival settles by ~27 s in the nominal run
+trim: {by: cable_angles, phi_t_deg: 0.0, theta_t_deg: 45.0}
+controls: {mode: autopilot}
+sensors: {include: ../sensors_nominal.yaml}
+autopilot:
+  include: ../autopilot_paper.yaml
+  roll: {compensator: unity}
+  stationkeeping:     # ASSUMPTION (extension): limits against the cable flutter (docs/autopilot.md)
+    tension_error_limit_below_N: 150.0
+    tension_error_limit_above_N: 80.0
+    derivative_limit_rad: 0.02
+  mission:
+    - {t_s: 0.0, mode: scas, nz_cmd_mps2: -9.80665}            # SCAS only while the cable pays out
+    - {t_s: 10.0, mode: stationkeep, phi_t_deg: 0.0, theta_t_deg: 45.0}
+perturbation: {body_rates_radps: [0.0, 0.0, 0.1], at_s: 0.5}   # a lateral disturbance, so that stationkeeping has work to do
+record: {cable_rate_hz: 20.0}
