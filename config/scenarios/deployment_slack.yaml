@@ -4,10 +4,11 @@ description: >
   8 s, SCAS during the pay-out, stationkeeping at Phi_T = 0, Theta_T = 45 deg from t = 10 s) with
   the slack-capable cable (cable.tension_model: unilateral): a real cable cannot push, and this
   pay-out outruns the vehicle's drag, so the cable goes slack and arrives crumpled; the chain then
-  keeps fluttering (inner masses 20-40 m/s relative to P for 30 s with the SCAS alone, with
-  2 ms or 0.5 ms steps, 5 m or 2.5 m segments; the bilateral run is quiet: not understood, see
-  docs/autopilot.md "Slack-cable deployment"). The SKA's flutter limits are on here (an
-  ASSUMPTION/extension, off in autopilot_paper.yaml). 45 s.
+  keeps fluttering (inner masses 20-40 m/s relative to P for 30 s with the SCAS alone) at these
+  5 m segments: an artefact of the segment drag lumping at coarse n, gone at n = 40 and in MoorDyn
+  (docs/physics.md "Flutter of a crumpled cable"). The SKA's flutter limits are on here (an
+  ASSUMPTION/extension, off in autopilot_paper.yaml; docs/autopilot.md "Slack-cable deployment").
+  45 s.
 atmosphere: {altitude_m: 0.0}
 tug: {include: ../tugs/generic_tug.yaml, initial_altitude_m: 1000.0}
 flow: {model: uniform, wind_ned_mps: [0.0, 0.0, 0.0]}
