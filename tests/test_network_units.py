@@ -168,6 +168,13 @@ def test_launcher_waits_for_the_recorder_and_every_consumer():
     assert x["plant"]["sub"][TP.SURFACE_CMD] == 1 and x["recorder"]["sub"][TP.SURFACE_CMD] == 1
     t = expectations(topology(False, True), external_fc=False, sensors=False)
     assert t["plant"]["pub"][TP.CLOCK] == 3                 # tug + autopilot + recorder
+    # with use_sim_time every node also has rclpy's TimeSource /clock reader: the count must
+    # include them, or it is reached before the explicit readers are matched (tick 0 lost)
+    u = expectations(topology(False, True), external_fc=False, sensors=False, use_sim_time=True)
+    assert u["plant"]["pub"][TP.CLOCK] == 3 + 4             # + plant, tug, autopilot, recorder
+    assert u["tug"]["sub"] == t["tug"]["sub"]               # reader side unchanged
+    u = expectations(topology(True, True), external_fc=False, sensors=True, use_sim_time=True)
+    assert u["plant"]["pub"][TP.CLOCK] == 2 + 5
 
 
 def test_published_rates_follow_the_record_section_unless_the_sensors_need_every_tick():

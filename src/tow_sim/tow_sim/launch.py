@@ -93,10 +93,17 @@ def canonical_topics(topo: dict) -> list:
     return sorted(ours - set(RCLPY_BUILT))
 
 
-def expectations(topo: dict, external_fc: bool, sensors: bool) -> dict:
+def expectations(topo: dict, external_fc: bool, sensors: bool, use_sim_time: bool = False) -> dict:
     """Per role, the matches to wait for: {"pub": {topic: #subscriptions}, "sub": {topic:
     #publishers}} (lower bounds; an external flight computer counts as one reader of the sensor
-    topics, or of /clock without sensors, and one writer of the surface command)."""
+    topics, or of /clock without sensors, and one writer of the surface command).
+
+    ``use_sim_time``: every node of ours then also has rclpy's own /clock reader (its
+    TimeSource), and a publisher's match count cannot tell those from the explicit ones.  They
+    are added to the /clock writer's count; without them the plant could start as soon as three
+    TimeSource readers had matched, before the writer knew the tug's or the trim-mode autopilot's
+    /clock reader, and tick 0 (VOLATILE) would never reach that reader: the lockstep run then
+    waited at tick 0 (seen once in CI, test_sigint_stops_cleanly_with_a_readable_bag)."""
     subs: dict[str, int] = {}
     pubs: dict[str, int] = {}
     for ent in topo.values():
@@ -104,6 +111,8 @@ def expectations(topo: dict, external_fc: bool, sensors: bool) -> dict:
             subs[x] = subs.get(x, 0) + 1
         for x in ent["pub"]:
             pubs[x] = pubs.get(x, 0) + 1
+    if use_sim_time:
+        subs[TP.CLOCK] = subs.get(TP.CLOCK, 0) + len(topo)
     if external_fc:
         for x in (TP.SENSOR_TOPICS if sensors else (TP.CLOCK,)):
             subs[x] = subs.get(x, 0) + 1
@@ -345,7 +354,7 @@ def run_network(cfg, args) -> dict:
     env["PYTHONUNBUFFERED"] = "1"
 
     topo = topology(sensors, not external)
-    expect = expectations(topo, external, sensors)
+    expect = expectations(topo, external, sensors, use_sim_time=bool(net.use_sim_time))
     trim_json = _trim_json(cfg) if (not external and cfg.controls.mode in ("trim", "autopilot")) else ""
     common = {"scenario": scenario, "overrides_json": json.dumps(overrides), "seed": seed,
               "mode": mode, "control": "stdio", "executor": net.executor, "out_dir": out_dir,
