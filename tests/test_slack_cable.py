@@ -20,18 +20,13 @@ from tow_sim.core.plant import Plant, quat_to_matrix
 from tow_sim.core.reference import reference_solve, reference_system
 from tow_sim.headless import run_headless
 
+from test_plant_physics import NO_AERO      # the no-aerodynamics overrides, shared
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCEN = os.path.join(ROOT, "config", "scenarios")
 BASE = os.path.join(SCEN, "towed_trim.yaml")
 G = 9.80665
 
-NO_AERO = [
-    "cable.aerodynamics=false",
-    "vehicle.CD0=0.0", "vehicle.CL_alpha=0.0", "vehicle.CL_de=0.0", "vehicle.CY_beta=0.0",
-    "vehicle.CY_dr=0.0", "vehicle.Cm_alpha=0.0", "vehicle.Cm_q=0.0", "vehicle.Cm_de=0.0",
-    "vehicle.Cn_beta=0.0", "vehicle.Cn_r=0.0", "vehicle.Cn_dr=0.0", "vehicle.Cl_p=0.0",
-    "vehicle.Cl_da=0.0",
-]
 # the tug pushes over into a 30 deg dive in 1 s: P accelerates downward at more than g for
 # 0.1 s < t < 0.95 s (peak ~8 g)
 DIVE = "tug.maneuvers=[{t_start_s: 0.0, kind: climb, transition_s: 1.0, climb_angle_deg: -30.0}]"
