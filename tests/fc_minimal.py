@@ -11,10 +11,12 @@ sign convention of the surfaces) around a fixed offset.  It also listens to
 Usage:  python fc_minimal.py [--gain K] [--offset A E R] [--stale-after N] [--bad-commands]
                              [--idle-exit S]
   --stale-after N   answer ticks 0..N-1, then go silent (a stale flight computer)
-  --bad-commands    at ticks 10, 20, 30, 40, 50 first send one malformed command (wrong names,
-                    wrong lengths, NaN, a past stamp, a future stamp), then the good one; at tick
-                    60 send a deflection of 5 rad (beyond any actuator limit) instead of the good
-                    one
+  --bad-commands    at ticks 10, 20, 30 send a malformed command (wrong names, wrong lengths,
+                    NaN) as the tick's one answer; at ticks 40, 50 first a command with a past,
+                    a future stamp, then the good one; at tick 60 a deflection of 5 rad (beyond
+                    any actuator limit) instead of the good one
+  --nan-every N     every N-th command (ticks N-1, 2N-1, ...) has a NaN deflection (prints
+                    "FC NAN <count>" at the end)
   --idle-exit S     exit S seconds after the last sensor message (default 5; 120 s if none
                     ever arrives)
 Prints "FC READY" when its subscriptions and its publisher are matched, "FC DONE <ticks>" at
@@ -55,6 +57,7 @@ def main():
     ap.add_argument("--stale-after", type=int, default=None)
     ap.add_argument("--bad-commands", action="store_true")
     ap.add_argument("--idle-exit", type=float, default=5.0)
+    ap.add_argument("--nan-every", type=int, default=0)
     ap.add_argument("--first-delay", type=float, default=0.0,
                     help="sleep this long (s) before answering tick 0 (a slow start-up)")
     args = ap.parse_args()
@@ -63,7 +66,8 @@ def main():
     node = Node("fc_minimal")
     pub = node.create_publisher(JointState, "/tow/autopilot/surface_cmd", LOCKSTEP)
     pending = {}          # stamp ns -> {topic: msg}
-    state = {"ticks": 0, "last_rx": None, "stop": False, "stamp_step": None, "prev": None}
+    state = {"ticks": 0, "last_rx": None, "stop": False, "stamp_step": None, "prev": None,
+             "nan": 0}
 
     def send(stamp, names, positions):
         m = JointState()
@@ -91,18 +95,24 @@ def main():
         cmd = [args.offset[0] - g * p, args.offset[1] - g * q, args.offset[2] - g * r]
         step = state["stamp_step"] or 10_000_000
         if args.bad_commands:
-            if k == 10:
-                send(stamp, ["aileron", "elevator", "rudderX"], cmd)
-            elif k == 20:
-                send(stamp, NAMES, cmd[:2])
-            elif k == 30:
-                send(stamp, NAMES, [math.nan, 0.0, 0.0])
-            elif k == 40:
+            if k in (10, 20, 30):       # a malformed answer is the tick's one command (§6)
+                if k == 10:
+                    send(stamp, ["aileron", "elevator", "rudderX"], cmd)
+                elif k == 20:
+                    send(stamp, NAMES, cmd[:2])
+                else:
+                    send(stamp, NAMES, [math.nan, 0.0, 0.0])
+                state["ticks"] += 1
+                return
+            if k == 40:
                 send(shifted(stamp, -step), NAMES, cmd)
             elif k == 50:
                 send(shifted(stamp, step), NAMES, cmd)
             elif k == 60:
                 cmd = [5.0, cmd[1], cmd[2]]
+        if args.nan_every > 0 and k % args.nan_every == args.nan_every - 1:
+            cmd = [cmd[0], math.nan, cmd[2]]
+            state["nan"] += 1
         send(stamp, NAMES, cmd)
         state["ticks"] += 1
 
@@ -152,6 +162,8 @@ def main():
                 break
         elif time.monotonic() - t_start > 120.0:
             break
+    if args.nan_every > 0:
+        print(f"FC NAN {state['nan']}", flush=True)
     print(f"FC DONE {state['ticks']}", flush=True)
     node.destroy_node()
     rclpy.try_shutdown()

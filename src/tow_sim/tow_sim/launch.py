@@ -604,6 +604,7 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "late_commands": int(cmds.get("late", 0)),
         "lockstep_timeouts": int(cmds.get("lockstep_timeouts", 0)),
         "failsafe_ticks": int(cmds.get("failsafe_ticks", 0)),
+        "held_command_ticks": int(cmds.get("held_ticks", 0)),
         "tug_trajectory": plant.get("tug_trajectory"),
         "timing": plant.get("timing"),
         "messages": rec.get("received"), "recorder_complete": rec.get("complete"),

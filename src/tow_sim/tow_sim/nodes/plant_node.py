@@ -136,7 +136,8 @@ def _main(argv) -> int:
         rt.publisher(t)
 
     st = SimpleNamespace(
-        tick_ns=0, cmd=None, traj=None, last_valid=None, last_valid_ns=-1,
+        tick_ns=0, cmd=None, traj=None, last_valid=None, last_valid_ns=-1, answered=False,
+        held_ticks=0,
         rejected={r: 0 for r in REJECT_REASONS}, stamp_past=0, stamp_future=0, clamped=0, late=0, missing=0, timeouts=0,
         failsafe_ticks=0, traj_missing=0, traj_mismatch=0, traj_max_dev=0.0,
         reported={}, error=None, overruns=0)
@@ -159,11 +160,28 @@ def _main(argv) -> int:
             d = D.parse_surface_cmd(msg)
         except C.SurfaceCmdError as exc:
             report_reject(exc.reason, str(exc))
+            # lockstep: a command stamped with the tick the plant waits for is that tick's
+            # answer even when its content is rejected (docs/interfaces.md 6.2): the wait ends
+            # at once and the held command is applied (not a timeout)
+            if rt.lockstep and not st.answered:
+                try:
+                    t_bad = D.decode_header_stamp_ns(msg)
+                except Exception:  # noqa: BLE001 - not even a header: no stamp, no answer
+                    t_bad = None
+                if t_bad == st.tick_ns:
+                    st.answered = True
             return
         except D.CdrDecodeError as exc:      # not a JointState at all (cannot come from rclpy)
             report("undecodable", f"undecodable surface command: {exc}", 1)
             return
         t_cmd = d["t_ns"]
+        if rt.lockstep and st.answered and t_cmd == st.tick_ns:
+            # a second command for a tick already answered: the plant no longer waits for
+            # that tick, so its stamp is a past one (the first answer decides, whatever the
+            # arrival timing: deterministic)
+            st.stamp_past += 1
+            report_reject("bad_stamp", f"stamp {t_cmd} ns of a tick already answered (past)")
+            return
         if t_cmd > st.tick_ns:
             st.stamp_future += 1
             report_reject("bad_stamp", f"stamp {t_cmd} ns ahead of the tick {st.tick_ns} ns (future)")
@@ -184,6 +202,7 @@ def _main(argv) -> int:
                 st.last_valid, st.last_valid_ns = defl, t_cmd
             return
         st.cmd = defl
+        st.answered = True
         st.last_valid, st.last_valid_ns = defl, t_cmd
 
     def on_traj(msg):
@@ -302,6 +321,8 @@ def _main(argv) -> int:
             rec.wait_s += time.perf_counter() - tw0
             wait_s += time.perf_counter() - tw0
         st.tick_ns = t_ns
+        st.cmd = None            # nothing stamped t_k can have been accepted before this point
+        st.answered = False
         rt.sim_ns = t_ns
         out = loop.observe()
         stats.update(out)
@@ -336,13 +357,18 @@ def _main(argv) -> int:
             # start-up (imports, first-call caches) -- wait up to the start-up timeout once
             wait_limit = (net.lockstep_timeout_s if k > 0
                           else max(net.lockstep_timeout_s, net.startup_timeout_s))
-            ok = rt.spin_until(lambda: st.cmd is not None and (st.traj is not None or not need_traj),
+            ok = rt.spin_until(lambda: st.answered and (st.traj is not None or not need_traj),
                                wait_limit)
             wait_s += time.perf_counter() - tw0
             if rt.stopping and not ok:
                 interrupted = True
                 break
-            if st.cmd is None:
+            if st.cmd is None and st.answered:
+                # the tick's command was rejected for its content: the held command (the last
+                # valid one, the trim deflections before the first), whatever network.failsafe
+                st.held_ticks += 1
+                cmd = (st.last_valid if st.last_valid is not None else trim_cmd).copy()
+            elif st.cmd is None:
                 st.timeouts += 1
                 st.missing += 1
                 st.failsafe_ticks += 1
@@ -398,7 +424,8 @@ def _main(argv) -> int:
     cmds = {"rejected": {**st.rejected, "bad_stamp_past": st.stamp_past,
                          "bad_stamp_future": st.stamp_future},
             "rejected_total": sum(st.rejected.values()), "out_of_range": st.clamped, "late": st.late, "missing": st.missing,
-            "lockstep_timeouts": st.timeouts, "failsafe_ticks": st.failsafe_ticks}
+            "lockstep_timeouts": st.timeouts, "failsafe_ticks": st.failsafe_ticks,
+            "held_ticks": st.held_ticks}
     timing = {"lockstep_wait_s": wait_s, "plant_busy_s": wall - wait_s} if rt.lockstep else None
     if jit is not None and len(jit):
         timing = {"jitter_ms_p50": float(np.percentile(jit, 50)),
