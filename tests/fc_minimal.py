@@ -17,6 +17,7 @@ Usage:  python fc_minimal.py [--gain K] [--offset A E R] [--stale-after N] [--ba
                     any actuator limit) instead of the good one
   --nan-every N     every N-th command (ticks N-1, 2N-1, ...) has a NaN deflection (prints
                     "FC NAN <count>" at the end)
+  --exit-after N    answer ticks 0..N-1, then leave (node destroyed: its writer disappears)
   --idle-exit S     exit S seconds after the last sensor message (default 5; 120 s if none
                     ever arrives)
 Prints "FC READY" when its subscriptions and its publisher are matched, "FC DONE <ticks>" at
@@ -58,6 +59,7 @@ def main():
     ap.add_argument("--bad-commands", action="store_true")
     ap.add_argument("--idle-exit", type=float, default=5.0)
     ap.add_argument("--nan-every", type=int, default=0)
+    ap.add_argument("--exit-after", type=int, default=None)
     ap.add_argument("--first-delay", type=float, default=0.0,
                     help="sleep this long (s) before answering tick 0 (a slow start-up)")
     args = ap.parse_args()
@@ -115,6 +117,8 @@ def main():
             state["nan"] += 1
         send(stamp, NAMES, cmd)
         state["ticks"] += 1
+        if args.exit_after is not None and state["ticks"] >= args.exit_after:
+            state["stop"] = True
 
     def on_sensor(topic):
         def cb(msg):
@@ -165,6 +169,8 @@ def main():
     if args.nan_every > 0:
         print(f"FC NAN {state['nan']}", flush=True)
     print(f"FC DONE {state['ticks']}", flush=True)
+    from rclpy.duration import Duration
+    pub.wait_for_all_acked(Duration(seconds=2))     # the last command reaches the bench
     node.destroy_node()
     rclpy.try_shutdown()
     return 0

@@ -55,3 +55,186 @@ def test_rejected_command_answers_its_tick_without_a_timeout(tmp_path):
     assert s["rejected_by_reason"]["non_finite"] == 42 and s["rejected_commands"] == 42
     assert s["held_command_ticks"] == 42
     assert s["lockstep_timeouts"] == 0 and s["failsafe_ticks"] == 0 and s["missed_deadlines"] == 0
+
+
+def test_flight_computer_that_disappears_fails_the_run_loudly(tmp_path):
+    """An outside flight computer that leaves after tick 49 (its node destroyed: the writer of
+    /tow/autopilot/surface_cmd disappears): an ERROR on /diagnostics, a console line, ok false,
+    flight_computer_lost in summary.json; with network.on_timeout=continue the run goes on with
+    the failsafe and without waiting a timeout per tick for a writer that is gone."""
+    lease, launcher, fc = _external_run(tmp_path, 1.0, ["--exit-after", "50"])
+    r = _finish(lease, launcher, fc)
+    s = summary(tmp_path)
+    assert r["rc"] == 1
+    assert "error: flight computer lost" in r["stderr"]
+    assert not s["ok"] and "flight computer lost" in s["error"]
+    # declared once DDS has seen the writer go (the participant's removal: usually at tick 50;
+    # later on a loaded machine); ticks 50..99 fly on the failsafe either way
+    assert 50 <= s["flight_computer_lost"]["tick"] <= 60
+    assert s["sim_time_s"] == pytest.approx(1.0) and s["failsafe_ticks"] == 50
+    bag = rosbags_read(s["bag"])
+    errs = [st.message for _t, m in bag[TP.DIAGNOSTICS] for st in m.status
+            if st.level in (2, b"\x02") and "flight computer lost" in st.message]
+    assert len(errs) == 1
+
+
+# ----------------------------------------------------------------------------- signals to nodes
+def _signal_run(out_dir, role, results):
+    proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out_dir,
+                         "--set", "sim.duration_s=60", "--set", "network.lockstep_timeout_s=0.05")
+    try:
+        info = node_pids(out_dir, timeout=120)
+        assert wait_for_file_text(out_dir / "logs" / "plant.log", '"event": "progress"', 120, proc)
+        os.kill(info["nodes"][role], signal.SIGTERM)
+        t_sig = time.monotonic()
+        out, err = proc.communicate(timeout=120)
+        results[role] = {"rc": proc.returncode, "stderr": err, "summary": summary(out_dir),
+                         "end_s": time.monotonic() - t_sig}
+    except Exception as exc:  # noqa: BLE001 - reported by the tests
+        proc.kill()
+        results[role] = {"exception": repr(exc)}
+
+
+@pytest.fixture(scope="module")
+def sigterm_runs(tmp_path_factory):
+    import threading
+    base = tmp_path_factory.mktemp("sigterm")
+    results = {}
+    threads = [threading.Thread(target=_signal_run, args=(base / r, r, results))
+               for r in ("plant", "tug", "autopilot", "recorder")]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=300)
+    return results
+
+
+@pytest.mark.parametrize("role", ["plant", "tug", "autopilot", "recorder"])
+def test_node_stopped_by_sigterm_mid_run_fails_the_run(sigterm_runs, role):
+    """SIGTERM to one node of a 60 s run (lockstep timeout 0.05 s, so a run without its
+    autopilot would race on through the failsafe): before, the plant's and the recorder's ended
+    the run ok, the autopilot's let it continue on the failsafe and end ok.  Now the run fails at
+    once, naming the node and the signal; the bag is readable."""
+    r = sigterm_runs[role]
+    assert "exception" not in r, r.get("exception")
+    s = r["summary"]
+    assert r["rc"] == 1, r["stderr"][-2000:]
+    assert not s["ok"] and s["failed_node"] == role
+    assert f"node {role}" in s["error"] and "signal 15 (SIGTERM)" in s["error"]
+    assert s["nodes"][role]["exit_code"] == -signal.SIGTERM
+    assert f"error: node {role}" in r["stderr"] and "run failed" in r["stderr"]
+    assert 0 < s["sim_time_s"] < 30
+    # the run ended at once: not flown on to the end on the failsafe
+    assert s["failsafe_ticks"] < 20
+    if role != "recorder":
+        assert s["recorder_complete"] is True
+        bag = rosbags_read(s["bag"])
+        assert len(bag[TP.CLOCK]) == round(s["sim_time_s"] * 100) + 1
+
+
+# ----------------------------------------------------------------------------- launcher killed
+def _alive(pid: int) -> bool:
+    """Running (a zombie waiting for its reaper counts as gone)."""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False
+
+
+BURST = 30
+
+
+def _kill_launcher_after_match(out_dir, results, key):
+    proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out_dir,
+                         "--set", "sim.duration_s=60")
+    try:
+        end = time.monotonic() + 180
+        for line in proc.stderr:                         # blocks until the launcher says it
+            if "all nodes matched" in line or time.monotonic() > end:
+                break
+        pids = node_pids(out_dir, timeout=10)["nodes"]
+        time.sleep(0.6)                                  # the fault's timing: mid-run
+        proc.kill()
+        proc.wait(timeout=10)
+        t_kill = time.monotonic()
+        # and what a user does next to a network that lost its launcher: SIGTERM, repeatedly
+        # (a signal arriving while the handler of the previous one runs must not deadlock it)
+        for _ in range(BURST):
+            for pid in pids.values():
+                try:
+                    os.kill(pid, signal.SIGTERM)
+                except OSError:
+                    pass
+        left = dict(pids)
+        while left and time.monotonic() - t_kill < 15.0:
+            left = {r: p for r, p in left.items() if _alive(p)}
+            time.sleep(0.1)
+        results[key] = {"left": left, "stacks": {}}
+        for role, pid in left.items():
+            try:
+                results[key]["stacks"][role] = Path(f"/proc/{pid}/stack").read_text()[:500]
+            except OSError:
+                pass
+            try:
+                os.kill(pid, signal.SIGKILL)             # never leave an orphan on the machine
+            except OSError:
+                pass
+    except Exception as exc:  # noqa: BLE001
+        proc.kill()
+        results[key] = {"exception": repr(exc)}
+
+
+def test_no_node_outlives_its_sigkilled_launcher(tmp_path):
+    """SIGKILL the launcher 0.6 s after "all nodes matched", 10 times (2 waves of 5 runs at
+    once), then SIGTERM every node 30 times in a row: every node process ends within 15 s
+    (parent-death SIGTERM, stdin closing, a re-entrant-safe signal handler and the SIGALRM
+    backstop).  Before, 3 of 12 plants were left
+    deadlocked in their signal handler (Event.set re-entered)."""
+    import threading
+    results = {}
+    for wave in range(2):
+        threads = [threading.Thread(target=_kill_launcher_after_match,
+                                    args=(tmp_path / f"r{wave}{i}", results, f"{wave}{i}"))
+                   for i in range(5)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(timeout=300)
+    assert len(results) == 10
+    for key, r in sorted(results.items()):
+        assert "exception" not in r, (key, r)
+    left = {k: r for k, r in results.items() if r["left"]}
+    assert not left, left
+
+
+def test_node_deadlocked_when_its_launcher_dies_is_ended(tmp_path):
+    """The orphans' state, made on purpose: the tug's main thread waits forever on a lock (a
+    futex, the GIL free: its signal handler runs but cannot end the wait) when the launcher is
+    SIGKILLed.  Before, such a node lived on (only SIGKILL ended it); now stdin's end of file
+    arms the SIGALRM backstop: every node is gone within 15 s."""
+    env = dict(os.environ, TOW_SIL_FAULT_DEADLOCK_AFTER_GO="tow_tug")
+    proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", tmp_path / "run",
+                         "--set", "sim.duration_s=60", env=env)
+    pids = {}
+    try:
+        assert wait_for_file_text(tmp_path / "run" / "logs" / "plant.log", '"event": "started"',
+                                  180, proc)
+        pids = node_pids(tmp_path / "run", timeout=10)["nodes"]
+        time.sleep(0.6)                                  # the fault's timing: mid-run
+        proc.kill()
+        proc.wait(timeout=10)
+        t_kill = time.monotonic()
+        left = dict(pids)
+        while left and time.monotonic() - t_kill < 15.0:
+            left = {r: p for r, p in left.items() if _alive(p)}
+            time.sleep(0.1)
+        assert not left, left
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for pid in pids.values():
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass

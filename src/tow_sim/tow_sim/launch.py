@@ -145,7 +145,7 @@ def published_rates(cfg, sensors: bool) -> dict:
 
 
 # --------------------------------------------------------------------------- processes
-def _preexec(rt_priority: int = 0):
+def _preexec(rt_priority: int = 0, launcher_pid: int = 0):
     """In the child: its own session, SIGTERM when the launcher dies; with ``rt_priority`` > 0
     SCHED_FIFO at that priority (inherited by every thread the node creates: the DDS receive
     threads too), else nice -10, else unchanged (the launcher reads back what took effect)."""
@@ -155,6 +155,8 @@ def _preexec(rt_priority: int = 0):
         libc.prctl(1, signal.SIGTERM)          # PR_SET_PDEATHSIG
     except OSError:
         pass
+    if launcher_pid and os.getppid() != launcher_pid:
+        os._exit(1)        # the launcher died before PDEATHSIG was set: it would never come
     if rt_priority > 0:
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
@@ -203,11 +205,13 @@ class NodeProc:
         self.ready = False
         self.error = None
         self.exit_code = None
+        self.signalled: set = set()      # signals the launcher itself sent (shutdown)
         self._log = open(log_path, "w", buffering=1, encoding="utf-8")
+        launcher = os.getpid()
         self.proc = subprocess.Popen(_command(role) + ["--ros-args", "--params-file", params_file],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, env=env,
-                                     preexec_fn=lambda: _preexec(rt_priority),
+                                     preexec_fn=lambda: _preexec(rt_priority, launcher),
                                      text=True, bufsize=1)
         self._reader = threading.Thread(target=self._read, name=f"log-{role}", daemon=True)
         self._reader.start()
@@ -215,6 +219,14 @@ class NodeProc:
     @property
     def pid(self) -> int:
         return self.proc.pid
+
+    def stopped_by_signal(self) -> int | None:
+        """The signal that stopped this node before it reported 'done' (its 'done' says so),
+        unless the launcher sent it itself; else None."""
+        sig = (self.done or {}).get("signal")
+        if sig is None or int(sig) in self.signalled:
+            return None
+        return int(sig)
 
     def _read(self):
         for line in self.proc.stdout:
@@ -239,6 +251,7 @@ class NodeProc:
 
     def signal(self, sig) -> None:
         if self.proc.poll() is None:
+            self.signalled.add(int(sig))
             try:
                 self.proc.send_signal(sig)
             except ProcessLookupError:
@@ -290,6 +303,13 @@ class NodeProc:
                 return [ln.rstrip("\n") for ln in fh.readlines()[-n:]]
         except OSError:
             return []
+
+
+def _signame(sig: int) -> str:
+    try:
+        return signal.Signals(sig).name
+    except ValueError:
+        return f"signal {sig}"
 
 
 def _write_params(path: str, params: dict) -> None:
@@ -424,6 +444,19 @@ def run_network(cfg, args) -> dict:
                 status["error"] = (f"node {role} (pid {p.pid}) exited with code {p.exit_code}"
                                    + (f": {p.error}" if p.error else ""))
 
+        def node_signalled(role: str, p: NodeProc, sig: int) -> None:
+            """A node stopped by a signal (not the launcher's) before the end of the run."""
+            if status["error"] is None:
+                status["failed_node"] = role
+                t = (p.done.get("physics") or {}).get("sim_time_s") if role == "plant" else None
+                if t is None:
+                    t = p.done.get("ros_time_s")
+                at = f" at t = {t:.2f} s" if isinstance(t, (int, float)) else ""
+                status["error"] = (f"node {role} (pid {p.pid}) was stopped by signal {sig} "
+                                   f"({_signame(sig)}){at}, before the end of the scenario "
+                                   f"({cfg.sim.duration_s:g} s)")
+                say(f"error: {status['error']}")
+
         def pump(timeout: float) -> None:
             """Handle control lines and process exits for up to ``timeout`` s."""
             try:
@@ -437,8 +470,14 @@ def run_network(cfg, args) -> dict:
                     p.ready = True
                 elif kind == "done":
                     p.done = ev
+                    sig = p.stopped_by_signal()
+                    if sig is not None and not stop_flag.is_set():
+                        node_signalled(role, p, sig)
                 elif kind == "error":
                     p.error = ev.get("message")
+                elif kind == "fc_lost":
+                    status["fc_lost"] = ev
+                    print(f"tow-sil: error: {ev.get('message')}", file=sys.stderr, flush=True)
                 elif kind == "progress" and not quiet and sys.stderr.isatty():
                     print(f"\r{cfg.name}: t = {ev.get('t', 0):7.2f} / {cfg.sim.duration_s:.2f} s",
                           end="", file=sys.stderr, flush=True)
@@ -453,6 +492,9 @@ def run_network(cfg, args) -> dict:
                         r2, e2 = events.get_nowait()
                         if e2.get("event") == "done":
                             procs[r2].done = e2
+                            sig = procs[r2].stopped_by_signal()
+                            if sig is not None and not stop_flag.is_set():
+                                node_signalled(r2, procs[r2], sig)
                         elif e2.get("event") == "error":
                             procs[r2].error = e2.get("message")
                     if p.done is None:
@@ -520,6 +562,9 @@ def run_network(cfg, args) -> dict:
         for r in roles:
             if procs[r].done is None and procs[r].poll() is not None and status["error"] is None:
                 node_died(r, procs[r])
+            sig = procs[r].stopped_by_signal()
+            if sig is not None and not status["interrupted"]:
+                node_signalled(r, procs[r], sig)
     finally:
         for p in procs.values():
             if p.poll() is None:
@@ -541,6 +586,11 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
     phys = plant.get("physics") or {}
     cmds = plant.get("commands") or {}
     error = status["error"] or plant.get("error")
+    lost = plant.get("flight_computer_lost") or status.get("fc_lost")
+    if lost and error is None:
+        # the run may have gone on (network.on_timeout=continue), but without its controller
+        error = (f"flight computer lost at t = {lost.get('t_s', lost.get('t', 0.0)):.2f} s (no "
+                 f"writer of {TP.SURFACE_CMD}); the rest of the run flew on the failsafe")
     warnings = []
     if rec and not rec.get("complete", False) and error is None:
         if mode == "lockstep":
@@ -555,7 +605,8 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
     # own SIGALRM backstop, when rclpy/Fast DDS hung in the DDS release) has lost nothing: that
     # is a warning.  Any other non-zero exit makes the run not ok.
     killed_after_done = [r for r in roles if procs[r].done is not None
-                         and procs[r].exit_code is not None and procs[r].exit_code < 0]
+                         and procs[r].exit_code is not None and procs[r].exit_code < 0
+                         and procs[r].stopped_by_signal() is None]
     for r in killed_after_done:
         warnings.append(f"node {r} was ended by signal {-procs[r].exit_code} at shutdown, after "
                         f"reporting done (DDS release hung; its results are in)")
@@ -580,7 +631,8 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
             nodes[r]["last_log_lines"] = p.tail()
     if failed:
         lines = "\n  ".join(nodes[failed]["last_log_lines"])
-        print(f"tow-sil: node {failed} died (exit {procs[failed].exit_code}); last lines of "
+        how = "died" if procs[failed].done is None else "was stopped"
+        print(f"tow-sil: node {failed} {how} (exit {procs[failed].exit_code}); last lines of "
               f"{procs[failed].log_path}:\n  {lines}", file=sys.stderr)
     wall = time.perf_counter() - t0
     loop_wall = phys.get("loop_wall_time_s")
@@ -605,6 +657,7 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "lockstep_timeouts": int(cmds.get("lockstep_timeouts", 0)),
         "failsafe_ticks": int(cmds.get("failsafe_ticks", 0)),
         "held_command_ticks": int(cmds.get("held_ticks", 0)),
+        "flight_computer_lost": plant.get("flight_computer_lost"),
         "tug_trajectory": plant.get("tug_trajectory"),
         "timing": plant.get("timing"),
         "messages": rec.get("received"), "recorder_complete": rec.get("complete"),

@@ -38,9 +38,13 @@ NAMES = {"plant": "tow_plant", "tug": "tow_tug", "sensors": "tow_sensors",
 
 
 def emit(event: str, **fields) -> None:
-    """One control line on stdout for the launcher (``@towsil {json}``)."""
-    sys.stdout.write(CTRL_PREFIX + json.dumps({"event": event, **fields}, default=_jsonable) + "\n")
-    sys.stdout.flush()
+    """One control line on stdout for the launcher (``@towsil {json}``).  A launcher that is
+    gone (broken pipe) is no error here: stdin's end-of-file stops the node."""
+    try:
+        sys.stdout.write(CTRL_PREFIX + json.dumps({"event": event, **fields}, default=_jsonable) + "\n")
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        pass
 
 
 def _jsonable(o):
@@ -52,8 +56,55 @@ def _jsonable(o):
 
 
 def log(msg: str) -> None:
-    sys.stderr.write(msg.rstrip("\n") + "\n")
-    sys.stderr.flush()
+    try:
+        sys.stderr.write(msg.rstrip("\n") + "\n")
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        pass
+
+
+class StopFlag:
+    """A stop flag a signal handler may set: a plain attribute.  ``threading.Event.set`` takes a
+    lock, and a signal arriving while the main thread is inside it re-enters the handler, which
+    then waits forever on that lock (seen: plants left deadlocked with 3-4 nested handler frames
+    after their launcher was SIGKILLed, ignoring every later SIGTERM)."""
+    __slots__ = ("_set",)
+
+    def __init__(self):
+        self._set = False
+
+    def set(self) -> None:
+        self._set = True
+
+    def is_set(self) -> bool:
+        return self._set
+
+
+#: monotonic time by which the process must be gone (SIGALRM at its default action), or None
+_HARD_DEADLINE = [None]
+
+
+def hard_deadline(seconds: float) -> None:
+    """Make sure the process ends within ``seconds`` from now, whatever it is doing (a C call
+    holding the GIL included): SIGALRM at its default action (set to SIG_DFL by Runtime in the
+    main thread; setitimer itself works from any thread).  Only ever moves the deadline earlier;
+    ``_arm_exit_backstop`` respects it."""
+    now = time.monotonic()
+    d = now + max(0.001, float(seconds))
+    if _HARD_DEADLINE[0] is None or d < _HARD_DEADLINE[0]:
+        _HARD_DEADLINE[0] = d
+    try:
+        signal.setitimer(signal.ITIMER_REAL, max(0.001, _HARD_DEADLINE[0] - now))
+    except (ValueError, OSError, AttributeError):
+        pass
+
+
+#: the launcher is gone (stdin closed): every node ends within this many seconds
+LAUNCHER_LOST_EXIT_S = 5.0
+#: a node that got SIGINT/SIGTERM ends within this many seconds (it first reports 'done' and,
+#: under a live launcher, waits for 'exit' so its last samples stay deliverable); a second
+#: signal: within 1 s
+SIGNAL_EXIT_S = 30.0
 
 
 def fail(msg: str, code: int = 2) -> None:
@@ -76,6 +127,7 @@ class Control:
         self.exit = threading.Event()
         self.expect = None
         self.expect_evt = threading.Event()
+        self.lost = False
         if not enabled:
             self.go.set()
         else:
@@ -96,8 +148,11 @@ class Control:
                     self.expect_evt.set()
         except (OSError, ValueError):
             pass
+        # end of file: the launcher is gone (or closed the pipe); end soon whatever happens
+        self.lost = True
         self.stop.set()
         self.exit.set()
+        hard_deadline(LAUNCHER_LOST_EXIT_S)
 
 
 class Runtime:
@@ -144,10 +199,15 @@ class Runtime:
         if not self.p["scenario"]:
             fail("parameter scenario: required (the scenario YAML file)")
         self.lockstep = self.p["mode"] == "lockstep"
-        self.stop = threading.Event()
-        self.control = Control(self.p["control"] == "stdio")
+        self.stop = StopFlag()
+        #: the first SIGINT/SIGTERM received (reported in 'done': a node stopped by a signal
+        #: before the end of the scenario fails the run), and how many came
+        self.signal_num = None
+        self.signal_count = 0
+        signal.signal(signal.SIGALRM, signal.SIG_DFL)     # the backstop (hard_deadline)
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._on_signal)
+        self.control = Control(self.p["control"] == "stdio")
         self._ws = None
         if self.p["executor"] not in ("waitset", "events", "single_threaded"):
             fail(f"parameter executor: waitset, events or single_threaded (got {self.p['executor']!r})")
@@ -175,7 +235,12 @@ class Runtime:
             self._in_cb = False
 
     def _on_signal(self, signum, _frame):
+        """Re-entrant safe: plain attribute writes and a setitimer, no lock."""
+        self.signal_count += 1
+        if self.signal_num is None:
+            self.signal_num = signum
         self.stop.set()
+        hard_deadline(SIGNAL_EXIT_S if self.signal_count == 1 else 1.0)
 
     @property
     def stopping(self) -> bool:
@@ -331,6 +396,8 @@ class Runtime:
             fail(f"not matched after {self.p['startup_timeout_s']} s: {missing}", code=3)
         emit("ready")
         ok = self.spin_until(self.control.go.is_set, None) if not self.stopping else False
+        if ok and os.environ.get("TOW_SIL_FAULT_DEADLOCK_AFTER_GO") == self.node.get_name():
+            _deadlock_releasing_the_gil()   # fault injection for tests/test_network_reliability.py
         # start-up garbage (imports, numba, config) collected once and frozen: the collector's
         # full passes during the run then scan only what the run allocates (shorter pauses)
         gc.collect()
@@ -371,10 +438,17 @@ class Runtime:
             fields["profile"] = {**self.prof, "main_thread_run_s":
                                  time.thread_time() - getattr(self, "thread_cpu_at_go", 0.0),
                                  "gc_collections": [g["collections"] for g in gc.get_stats()]}
+        if self.signal_num is not None:
+            fields["signal"] = self.signal_num     # stopped by a signal before 'done'
+        n_signals = self.signal_count
         if self.control.enabled:
             emit("done", sent=self.sent, **fields)
+            # wait for 'exit' (the recorder must get what this node published), also after a
+            # signal while the launcher is there; a (further) signal after 'done' or the
+            # launcher gone (stdin closed: exit is set) end the wait
             end = time.monotonic() + 120.0
-            while not self.control.exit.is_set() and not self.stop.is_set() and time.monotonic() < end:
+            while not self.control.exit.is_set() and self.signal_count == n_signals \
+                    and time.monotonic() < end:
                 _arm_exit_backstop(10.0)    # dead-man switch: fires only if this loop stalls 10 s
                 self.control.exit.wait(0.05)
         else:
@@ -397,8 +471,11 @@ class Runtime:
         _arm_exit_backstop(4.0)
         if os.environ.get("TOW_SIL_FAULT_HANG_AFTER_DONE") == self.node.get_name():
             _hang_holding_the_gil()     # fault injection for the test of this path only
+        # a signal after 'done' ends the process by that signal (exit -N: the launcher's
+        # "ended by a signal after done", a warning); one before 'done' too (reported in 'done')
+        sig = self.signal_num if self.signal_count else None
         if self.control.enabled:
-            _leave(code)
+            _leave(code, sig)
         def _force_exit():
             try:
                 log(f"{self.node.get_name()}: DDS shutdown hung for 3 s after 'done'; exiting")
@@ -423,12 +500,16 @@ class Runtime:
 
 def _arm_exit_backstop(seconds: float) -> None:
     """SIGALRM at its default action (terminate) after ``seconds`` (0 disarms): ends the process
-    from the kernel even when a C call holds the GIL.  Main thread only (signal module rule)."""
+    from the kernel even when a C call holds the GIL.  Main thread only (signal module rule).
+    Never later than a :func:`hard_deadline` already set."""
     if threading.current_thread() is not threading.main_thread():
         return
     try:
         signal.signal(signal.SIGALRM, signal.SIG_DFL)
-        signal.setitimer(signal.ITIMER_REAL, max(0.0, float(seconds)))
+        s = max(0.0, float(seconds))
+        if _HARD_DEADLINE[0] is not None:
+            s = max(0.001, min(s if s > 0 else float("inf"), _HARD_DEADLINE[0] - time.monotonic()))
+        signal.setitimer(signal.ITIMER_REAL, s)
     except (ValueError, OSError, AttributeError):
         pass
 
@@ -447,12 +528,37 @@ def _hang_holding_the_gil() -> None:
     libc.pthread_mutex_lock(mutex)
 
 
-def _leave(code: int) -> None:
-    """Flush stdio and leave now (os._exit: no entity release, no interpreter teardown)."""
+def _deadlock_releasing_the_gil() -> None:
+    """The state of the plants found orphaned after their launcher was SIGKILLed: the main
+    thread waits forever on a lock (a futex; the GIL is free, so the other threads run, and a
+    caught signal's handler runs but cannot end the wait).  A lock acquired twice by one thread.
+    Used by tests/test_network_reliability.py through TOW_SIL_FAULT_DEADLOCK_AFTER_GO=<node
+    name>; nothing else sets it."""
+    lock = threading.Lock()
+    lock.acquire()
+    while True:
+        lock.acquire()
+
+
+def _leave(code: int, sig: int | None = None) -> None:
+    """Flush stdio and leave now (os._exit: no entity release, no interpreter teardown); with
+    ``sig``, by that signal at its default action (exit status -sig, as if not caught)."""
     try:
         sys.stdout.flush()
         sys.stderr.flush()
+    except (OSError, ValueError):
+        pass
     finally:
+        if sig:
+            try:
+                signal.setitimer(signal.ITIMER_REAL, 0)
+                signal.signal(sig, signal.SIG_DFL)
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, [sig])
+                os.kill(os.getpid(), sig)
+                time.sleep(1.0)
+            except (OSError, ValueError):
+                pass
+            os._exit(128 + sig)
         os._exit(code)
 
 

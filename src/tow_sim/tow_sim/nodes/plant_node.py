@@ -137,7 +137,7 @@ def _main(argv) -> int:
 
     st = SimpleNamespace(
         tick_ns=0, cmd=None, traj=None, last_valid=None, last_valid_ns=-1, answered=False,
-        held_ticks=0,
+        held_ticks=0, fc_lost=None, had_writer=False,
         rejected={r: 0 for r in REJECT_REASONS}, stamp_past=0, stamp_future=0, clamped=0, late=0, missing=0, timeouts=0,
         failsafe_ticks=0, traj_missing=0, traj_mismatch=0, traj_max_dev=0.0,
         reported={}, error=None, overruns=0)
@@ -259,6 +259,24 @@ def _main(argv) -> int:
                 rt.diag("WARN", f"no tow point trajectory for t={k / rate:.3f} s; the plant uses "
                                 f"its own tug core (same prescription)")
 
+    FC_CHECK_S = 0.25
+    cmd_sub = rt.subs[TP.SURFACE_CMD]
+
+    def cmd_writers() -> int:
+        try:
+            return cmd_sub.get_publisher_count()
+        except Exception:  # noqa: BLE001
+            return 0
+
+    def fc_lost(k: int) -> None:
+        """The flight computer's writer is gone (its process ended or lost its DDS
+        participant): loud, once; network.on_timeout decides whether the run goes on."""
+        st.fc_lost = {"t_s": k / rate, "tick": k}
+        msg = (f"flight computer lost: no writer of {TP.SURFACE_CMD} matched at t={k / rate:.3f} s; "
+               f"failsafe '{net.failsafe}', network.on_timeout={net.on_timeout}")
+        rt.diag("ERROR", msg, {"tick": k})
+        emit("fc_lost", t=k / rate, tick=k, message=msg)
+
     def failsafe_cmd():
         if net.failsafe == "neutral":
             return np.zeros(3)
@@ -357,11 +375,28 @@ def _main(argv) -> int:
             # start-up (imports, first-call caches) -- wait up to the start-up timeout once
             wait_limit = (net.lockstep_timeout_s if k > 0
                           else max(net.lockstep_timeout_s, net.startup_timeout_s))
-            ok = rt.spin_until(lambda: st.answered and (st.traj is not None or not need_traj),
-                               wait_limit)
+            gone = st.fc_lost is not None and cmd_writers() == 0   # still lost: no wait for it
+            have = (lambda: (st.answered or gone) and (st.traj is not None or not need_traj))
+            # the first slice is the normal case; past it, also watch the flight computer's
+            # writer: one that is gone (unmatched) cannot answer, waiting for it is pointless
+            ok = rt.spin_until(have, min(wait_limit, FC_CHECK_S))
+            while not ok and not rt.stopping and time.perf_counter() - tw0 < wait_limit:
+                if not gone and st.had_writer and cmd_writers() == 0:
+                    gone = True
+                    fc_lost(k)
+                ok = rt.spin_until(have, min(FC_CHECK_S, wait_limit - (time.perf_counter() - tw0)))
+            if not st.had_writer:
+                st.had_writer = cmd_writers() > 0
             wait_s += time.perf_counter() - tw0
             if rt.stopping and not ok:
                 interrupted = True
+                break
+            if st.cmd is None and st.fc_lost is not None and net.on_timeout == "stop":
+                st.timeouts += 1
+                st.missing += 1
+                st.failsafe_ticks += 1
+                st.error = (f"flight computer lost at t={st.fc_lost['t_s']:.3f} s (no writer of "
+                            f"{TP.SURFACE_CMD} matched); stopped (network.on_timeout=stop)")
                 break
             if st.cmd is None and st.answered:
                 # the tick's command was rejected for its content: the held command (the last
@@ -435,6 +470,7 @@ def _main(argv) -> int:
         timing.update({"recorder_waits": rec.waits, "recorder_wait_s": rec.wait_s,
                        "recorder_gave_up": rec.gave_up})
     return rt.finish(0, interrupted=interrupted, error=st.error, physics=phys, commands=cmds,
+                     flight_computer_lost=st.fc_lost,
                      tug_trajectory={"missing": st.traj_missing, "mismatch": st.traj_mismatch,
                                      "max_deviation": st.traj_max_dev},
                      timing=timing)
