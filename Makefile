@@ -14,7 +14,7 @@ export FASTRTPS_DEFAULT_PROFILES_FILE := $(abspath config/dds/fastdds_loopback.x
 export ROS_AUTOMATIC_DISCOVERY_RANGE := SYSTEM_DEFAULT
 export NUMBA_CACHE_DIR := $(abspath $(VENV)/numba_cache)
 
-.PHONY: venv demo test bench clean
+.PHONY: venv demo test bench mutation clean
 
 $(STAMP): requirements.txt src/tow_sim/setup.py src/tow_autopilot/setup.py src/tow_msgs_py/setup.py
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -36,6 +36,17 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py
+
+# mutation testing of the pure cores (not part of make test; hours for all modules on 2 cores):
+#   make mutation MODULES="tow_autopilot/core/scas.py tow_sim/core/reel.py" JOBS=2
+MODULES ?=
+JOBS ?= 2
+$(VENV)/.mutation: $(STAMP) requirements-mutation.txt
+	$(BIN)/python -m pip install --quiet -r requirements-mutation.txt
+	touch $@
+
+mutation: $(VENV)/.mutation
+	$(BIN)/python tools/mutation.py --jobs $(JOBS) $(MODULES)
 
 clean:
 	rm -rf $(VENV) runs build install log

@@ -71,6 +71,6 @@ class ReelProfile:
 
         Uses the plain-Python body of the kernel: config validation must not pay numba's
         dispatch/cache-load cost in every process that loads a scenario."""
-        f = reel_eval.py_func
+        f = getattr(reel_eval, "py_func", reel_eval)   # plain Python under NUMBA_DISABLE_JIT=1
         vals = [f(self.params, 0.0)[0], f(self.params, float(duration_s))[0]]
         return min(vals), max(vals)

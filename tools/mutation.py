@@ -1,0 +1,166 @@
+"""Mutation testing of the pure cores with mutmut (pinned in requirements-mutation.txt).
+
+    python tools/mutation.py [MODULE ...] [--jobs N] [--keep]
+    make mutation [MODULES="tow_autopilot/core/scas.py tow_sim/core/reel.py"] [JOBS=2]
+
+MODULE is a path under src/<package>/ (``tow_autopilot/core/scas.py``) or a glob
+(``tow_autopilot/core/*``); the default is every core module of MODULES below.  For each module
+a work tree is built under build/mutation/<name>/ (the three packages flattened into src/ so that
+mutmut's ``mutants/src`` import path finds them before the editable installs, plus tests/ and
+config/), mutmut runs the module's test files (TESTS below; mutmut narrows them further to the
+tests that call each mutated function) and the kill rate is printed:
+
+    module                             mutants  killed  survived  timeout  other  kill%   time
+
+Numba kernels: mutmut 3 skips decorated functions, so the work tree's copy of a module has its
+``@njit(...)`` lines removed and the run sets NUMBA_DISABLE_JIT=1 (the kernels then run as Python:
+slow, which is why dynamics.py has a narrow test list).  ``@property`` functions stay unmutated
+(mutmut cannot trampoline them).  Survivors are listed per module (``mutmut show NAME`` in the
+work tree's directory prints a mutant's diff); docs/testing.md records them with their test or the
+reason they are equivalent.  Not part of ``make test``.
+"""
+from __future__ import annotations
+
+import argparse
+import fnmatch
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+PACKAGES = ("tow_autopilot", "tow_sim", "tow_msgs_py")
+
+# module -> test files that exercise it (fast, pure: no network, no long plant runs)
+AUTOPILOT_TESTS = ["test_autopilot_config.py", "test_autopilot_discrete.py", "test_autopilot_margins.py",
+                   "test_autopilot_modes.py", "test_autopilot_pitch_fig7.py", "test_autopilot_roll_fig5.py",
+                   "test_ska_tension_integral.py", "test_ska_flutter_limits.py", "test_autopilot_core_units.py"]
+TESTS = {
+    "tow_autopilot/core/*": AUTOPILOT_TESTS,
+    "tow_msgs_py/frames.py": ["test_msgs_frames.py", "test_msgs_convert.py"],
+    "tow_msgs_py/convert.py": ["test_msgs_convert.py", "test_msgs_frames.py", "test_bad_commands.py"],
+    "tow_sim/core/atmosphere.py": ["test_plant_components.py", "test_core_units.py"],
+    "tow_sim/core/reel.py": ["test_plant_components.py", "test_core_units.py"],
+    "tow_sim/core/tug.py": ["test_plant_components.py", "test_core_units.py"],
+    "tow_sim/core/sensors.py": ["test_sensors.py", "test_core_units.py"],
+    "tow_sim/core/dynamics.py": ["test_plant_components.py", "test_wake_biot_savart.py", "test_core_units.py"],
+}
+MODULES = ["tow_autopilot/core/discrete.py", "tow_autopilot/core/scas.py", "tow_autopilot/core/maneuver.py",
+           "tow_autopilot/core/stationkeeping.py", "tow_autopilot/core/autopilot.py",
+           "tow_autopilot/core/trimtable.py", "tow_autopilot/core/design.py", "tow_autopilot/core/config.py",
+           "tow_msgs_py/frames.py", "tow_msgs_py/convert.py",
+           "tow_sim/core/atmosphere.py", "tow_sim/core/reel.py", "tow_sim/core/tug.py",
+           "tow_sim/core/sensors.py", "tow_sim/core/dynamics.py"]
+NJIT = re.compile(r"^\s*@njit(\(.*\))?\s*$")
+
+
+def tests_for(module: str) -> list:
+    for pat, tests in TESTS.items():
+        if fnmatch.fnmatch(module, pat):
+            return [t for t in tests if (REPO / "tests" / t).exists()]
+    raise SystemExit(f"mutation: no test list for {module} (add it to TESTS in {__file__})")
+
+
+def expand(args: list) -> list:
+    out = []
+    for a in args or MODULES:
+        every = sorted(f"{pk}/{p.relative_to(REPO / 'src' / pk / pk)}"
+                       for pk in PACKAGES for p in (REPO / "src" / pk / pk).rglob("*.py"))
+        hits = [m for m in every if fnmatch.fnmatch(m, a)]
+        if not hits:
+            raise SystemExit(f"mutation: no module matches {a!r}")
+        out += [h for h in hits if h not in out]
+    return out
+
+
+def build_tree(module: str, work: Path) -> None:
+    if work.exists():
+        shutil.rmtree(work)
+    (work / "src").mkdir(parents=True)
+    for pk in PACKAGES:
+        shutil.copytree(REPO / "src" / pk / pk, work / "src" / pk,
+                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    shutil.copytree(REPO / "tests", work / "tests", ignore=shutil.ignore_patterns("__pycache__", ".pytest_cache"))
+    shutil.copytree(REPO / "config", work / "config")
+    target = work / "src" / module
+    text = target.read_text()
+    jit = "@njit" in text
+    if jit:
+        target.write_text("\n".join("" if NJIT.match(line) else line for line in text.split("\n")))
+    tests = "".join(f"\n    tests/{t}" for t in tests_for(module))
+    (work / "setup.cfg").write_text(
+        "[mutmut]\n"
+        "source_paths = src\n"
+        f"only_mutate = src/{module}\n"
+        "also_copy = config\n"
+        f"pytest_add_cli_args_test_selection ={tests}\n"
+        "pytest_add_cli_args =\n    -p\n    no:cacheprovider\n    -m\n    not network\n"
+        "use_git_change_detection = false\n")
+    return jit
+
+
+def results(work: Path) -> dict:
+    r = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"], cwd=work,
+                       capture_output=True, text=True)
+    status = {}
+    for line in r.stdout.splitlines():
+        m = re.match(r"\s*(\S+__mutmut_\d+): (.+)$", line)
+        if m:
+            status[m.group(1)] = m.group(2).strip()
+    return status
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("modules", nargs="*", help="modules under src/<package>/ (globs allowed); default: all core modules")
+    ap.add_argument("--jobs", type=int, default=2, help="parallel mutant runs (mutmut --max-children)")
+    ap.add_argument("--out", default=str(REPO / "build" / "mutation"), help="work trees and results")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for module in expand(args.modules):
+        name = module.replace("/", "_").removesuffix(".py")
+        work = out / name
+        jit = build_tree(module, work)
+        env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+        if jit:
+            env["NUMBA_DISABLE_JIT"] = "1"     # the module's kernels are plain Python: so must their callers be
+        t0 = time.monotonic()
+        r = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(args.jobs)],
+                           cwd=work, env=env, capture_output=True, text=True)
+        wall = time.monotonic() - t0
+        (work / "mutmut_run.log").write_text(r.stdout + r.stderr)
+        st = results(work)
+        n = len(st)
+        count = lambda *keys: sum(1 for v in st.values() if v in keys)
+        killed, survived, timeout = count("killed"), count("survived"), count("timeout")
+        other = n - killed - survived - timeout
+        tested = killed + survived + timeout
+        rate = 100.0 * (killed + timeout) / tested if tested else float("nan")
+        row = {"module": module, "mutants": n, "killed": killed, "survived": survived, "timeout": timeout,
+               "other": other, "kill_pct": rate, "wall_s": wall, "returncode": r.returncode,
+               "survivors": sorted(k for k, v in st.items() if v == "survived"),
+               "others": {k: v for k, v in st.items() if v not in ("killed", "survived", "timeout")}}
+        rows.append(row)
+        (work / "result.json").write_text(json.dumps(row, indent=1))
+        print(f"{module:36s} {n:5d} {killed:6d} {survived:6d} {timeout:6d} {other:5d} {rate:6.1f}% {wall:7.0f} s",
+              flush=True)
+        for s_ in row["survivors"]:
+            print(f"    survived: {s_}")
+        if r.returncode != 0 and not n:
+            print(r.stdout[-3000:], r.stderr[-3000:], sep="\n")
+    print(f"{'module':36s} {'mut':>5s} {'kill':>6s} {'surv':>6s} {'tout':>6s} {'oth':>5s} {'kill%':>7s} {'time':>9s}")
+    for row in rows:
+        print(f"{row['module']:36s} {row['mutants']:5d} {row['killed']:6d} {row['survived']:6d} {row['timeout']:6d} "
+              f"{row['other']:5d} {row['kill_pct']:6.1f}% {row['wall_s']:7.0f} s")
+    (out / "summary.json").write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
