@@ -91,6 +91,16 @@ class CableConfig:
     tension_model: Literal["bilateral", "unilateral"] = spec(
         "bilateral", doc="bilateral (default, the paper's model): inextensible segments, a tension may come out negative (the model's cable pushing; counted in summary.json); unilateral: tensions >= 0, a segment may be shorter than its length (slack) but never longer, slack-taut transitions are inelastic (docs/physics.md, 'Slack cable')",
         assumption="unilateral is not in the paper: a slack segment is a straight chord (no sag or bending), it snaps taut inelastically (no restitution)")
+    drag_lumping: Literal["paper", "midpoint", "node"] = spec(
+        doc="where Eq. (10)'s drag of a segment acts (docs/physics.md, 'Lumping'). paper: Eqs. (4), (10) as written, "
+            "the whole drag of segment j evaluated with the velocity of its lower mass m_j (relative to the air there) "
+            "and acting on m_j (segment 1's on the vehicle mass, none on P: the force on the tug is the top segment's "
+            "tension); midpoint: evaluated with the mean of the two end velocities relative to the air at the "
+            "segment's midpoint, half on each end (the top segment's upper half on the tug); node: MoorDyn's, each "
+            "end carries half of the segment, evaluated with that end's own velocity and air",
+        assumption="paper: segment 1's drag is added to the vehicle's aerodynamic force A_1 (the text also calls A_1 "
+                   "'the aerodynamic force on the towed vehicle' and does not say whether the drag of segment 1 is "
+                   "included); midpoint and node are not the paper's")
 
     def validate(self):
         if self.drag_model == "constant" and (self.crossflow_cd is None or self.tangential_picf is None):

@@ -61,8 +61,12 @@ V_RHOX, V_RHOY, V_RHOZ = 23, 24, 25
 V_THRUST = 26
 NVEH = 27
 # cable
-C_D, C_MU, C_MODEL, C_CC, C_PICF, C_AERO, C_ATTACHED, C_TENSION = 0, 1, 2, 3, 4, 5, 6, 7
-NCAB = 8
+C_D, C_MU, C_MODEL, C_CC, C_PICF, C_AERO, C_ATTACHED, C_TENSION, C_LUMP = 0, 1, 2, 3, 4, 5, 6, 7, 8
+NCAB = 9
+# C_LUMP: where Eq. (10)'s drag of a segment acts (cable.drag_lumping, docs/physics.md 'Lumping')
+LUMP_MIDPOINT = 0.0       # mean end velocity, air at the midpoint, half to each end (P's half on the tug)
+LUMP_PAPER = 1.0          # Eqs. (4), (10): velocity and air of the lower mass m_j, all of it on m_j
+LUMP_NODE = 2.0           # MoorDyn's: each end carries half, with its own velocity and air
 # C_TENSION: 0 bilateral (the paper's model); 1 unilateral, deriv classifies the segments from
 # its state; 2 unilateral with the classification given in wk[:, WK_TAUT] (RK4 stages 2-4)
 WK_COLS = 24              # deriv's workspace columns, bilateral
@@ -388,24 +392,51 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
         rs = wk[s, 15]
         # e . d_ddot = (r rddot + rdot^2 - |d_dot|^2) / |d|
         wk[s, 8] = (rs * wk[s, 17] + wk[s, 16] * wk[s, 16] - (ddx * ddx + ddy * ddy + ddz * ddz)) / dn
+        # segment aero: wk 18-20 the share on the lower end, 21-23 the share on the upper end
+        # (21-23 are reused for the tridiagonal system below, after the external forces are summed)
         if cablep[C_AERO] != 0.0:
-            ax_, ay_, az_ = _air(flowp, tug, 0.5 * (bx + ux), 0.5 * (by + uy), 0.5 * (bz + uz))
-            wk[s, 18], wk[s, 19], wk[s, 20] = _segment_aero(
-                cablep, envp, wk[s, 0], wk[s, 1], wk[s, 2],
-                0.5 * (bvx + uvx) - ax_, 0.5 * (bvy + uvy) - ay_, 0.5 * (bvz + uvz) - az_, rs)
+            lump = cablep[C_LUMP]
+            if lump == LUMP_MIDPOINT:
+                ax_, ay_, az_ = _air(flowp, tug, 0.5 * (bx + ux), 0.5 * (by + uy), 0.5 * (bz + uz))
+                fax, fay, faz = _segment_aero(
+                    cablep, envp, wk[s, 0], wk[s, 1], wk[s, 2],
+                    0.5 * (bvx + uvx) - ax_, 0.5 * (bvy + uvy) - ay_, 0.5 * (bvz + uvz) - az_, rs)
+                wk[s, 18] = 0.5 * fax
+                wk[s, 19] = 0.5 * fay
+                wk[s, 20] = 0.5 * faz
+                wk[s, 21] = 0.5 * fax
+                wk[s, 22] = 0.5 * fay
+                wk[s, 23] = 0.5 * faz
+            elif lump == LUMP_PAPER:
+                ax_, ay_, az_ = _air(flowp, tug, bx, by, bz)
+                wk[s, 18], wk[s, 19], wk[s, 20] = _segment_aero(
+                    cablep, envp, wk[s, 0], wk[s, 1], wk[s, 2], bvx - ax_, bvy - ay_, bvz - az_, rs)
+                wk[s, 21] = 0.0
+                wk[s, 22] = 0.0
+                wk[s, 23] = 0.0
+            else:
+                ax_, ay_, az_ = _air(flowp, tug, bx, by, bz)
+                wk[s, 18], wk[s, 19], wk[s, 20] = _segment_aero(
+                    cablep, envp, wk[s, 0], wk[s, 1], wk[s, 2], bvx - ax_, bvy - ay_, bvz - az_, 0.5 * rs)
+                ax_, ay_, az_ = _air(flowp, tug, ux, uy, uz)
+                wk[s, 21], wk[s, 22], wk[s, 23] = _segment_aero(
+                    cablep, envp, wk[s, 0], wk[s, 1], wk[s, 2], uvx - ax_, uvy - ay_, uvz - az_, 0.5 * rs)
         else:
-            wk[s, 18] = 0.0
-            wk[s, 19] = 0.0
-            wk[s, 20] = 0.0
-    # external forces on the masses: gravity + half the aero of the adjacent segments
+            for i in range(18, 24):
+                wk[s, i] = 0.0
+    # the top segment's upper share acts on the tug at P
+    ptx = wk[n - 1, 21]
+    pty = wk[n - 1, 22]
+    ptz = wk[n - 1, 23]
+    # external forces on the masses: gravity + the aero shares of the adjacent segments
     for j in range(n):
-        fx = 0.5 * wk[j, 18]
-        fy = 0.5 * wk[j, 19]
-        fz = 0.5 * wk[j, 20] + wk[j, 4] * g
+        fx = wk[j, 18]
+        fy = wk[j, 19]
+        fz = wk[j, 20] + wk[j, 4] * g
         if j > 0:
-            fx += 0.5 * wk[j - 1, 18]
-            fy += 0.5 * wk[j - 1, 19]
-            fz += 0.5 * wk[j - 1, 20]
+            fx += wk[j - 1, 21]
+            fy += wk[j - 1, 22]
+            fz += wk[j - 1, 23]
         wk[j, 5] = fx
         wk[j, 6] = fy
         wk[j, 7] = fz
@@ -554,8 +585,8 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
             aux[X_ACC0 + i] = dy[3 * n + i]
             aux[X_PPOS + i] = tug[18 + i]
             aux[X_PVEL + i] = tug[21 + i]
-            # force on the tug: -T e_top plus the P-end half of the top segment's aero
-            aux[X_FTUG + i] = -T[n - 1] * wk[n - 1, i] + 0.5 * wk[n - 1, 18 + i]
+            # force on the tug: -T e_top plus the P-end share of the top segment's aero
+            aux[X_FTUG + i] = -T[n - 1] * wk[n - 1, i] + (ptx if i == 0 else (pty if i == 1 else ptz))
             aux[X_FVEH + i] = T[0] * wk[0, i]
         aux[X_WDOT] = pd
         aux[X_WDOT + 1] = qd

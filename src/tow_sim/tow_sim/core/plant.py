@@ -65,6 +65,7 @@ def cable_params(c) -> np.ndarray:
     p[dyn.C_AERO] = 1.0 if c.aerodynamics else 0.0
     p[dyn.C_ATTACHED] = 1.0 if c.attached else 0.0
     p[dyn.C_TENSION] = 1.0 if c.tension_model == "unilateral" else 0.0
+    p[dyn.C_LUMP] = {"midpoint": dyn.LUMP_MIDPOINT, "paper": dyn.LUMP_PAPER, "node": dyn.LUMP_NODE}[c.drag_lumping]
     return p
 
 

@@ -73,13 +73,27 @@ def reference_system(plant, t: float, y: np.ndarray, cmd=None) -> dict:
     for s in range(n):
         e = (upper[s] - lower[s]) / np.linalg.norm(upper[s] - lower[s])
         if p.cablep[dyn.C_AERO] != 0.0:
-            mid = 0.5 * (upper[s] + lower[s])
-            dyn.air_velocity(p.flowp, tug, mid[0], mid[1], mid[2], air)
-            rv = 0.5 * (upper_v[s] + lower_v[s]) - air
-            dyn.segment_aero(p.cablep, p.envp, e[0], e[1], e[2], rv[0], rv[1], rv[2], r[s], A)
-            F[s] += 0.5 * A
-            if s + 1 < n:
-                F[s + 1] += 0.5 * A
+            lump = p.cablep[dyn.C_LUMP]
+            if lump == dyn.LUMP_MIDPOINT:      # mean velocity at the midpoint, half to each end
+                mid = 0.5 * (upper[s] + lower[s])
+                dyn.air_velocity(p.flowp, tug, mid[0], mid[1], mid[2], air)
+                rv = 0.5 * (upper_v[s] + lower_v[s]) - air
+                dyn.segment_aero(p.cablep, p.envp, e[0], e[1], e[2], rv[0], rv[1], rv[2], r[s], A)
+                shares = ((lower, lower_v, 0.5 * A), (upper, upper_v, 0.5 * A))
+            else:
+                # paper: the whole segment at its lower end; node: half a segment at each end
+                ends = ((lower, lower_v, 1.0),) if lump == dyn.LUMP_PAPER else ((lower, lower_v, 0.5), (upper, upper_v, 0.5))
+                shares = []
+                for pts, vel, frac in ends:
+                    dyn.air_velocity(p.flowp, tug, pts[s][0], pts[s][1], pts[s][2], air)
+                    rv = vel[s] - air
+                    dyn.segment_aero(p.cablep, p.envp, e[0], e[1], e[2], rv[0], rv[1], rv[2], frac * r[s], A)
+                    shares.append((pts, vel, A.copy()))
+            for pts, _vel, force in shares:
+                if pts is lower:
+                    F[s] += force
+                elif s + 1 < n:
+                    F[s + 1] += force
     dyn.air_velocity(p.flowp, tug, X[0, 0], X[0, 1], X[0, 2], air)
     vb = R.T @ (V[0] - air)
     da = np.clip(act[0] + p.actp[dyn.A_EPS] * cmd[0], -p.actp[dyn.A_MAX], p.actp[dyn.A_MAX])

@@ -141,6 +141,31 @@ class TrimSolver:
         dyn.segment_aero(self.p.cablep, self.p.envp, e[0], e[1], e[2], rv[0], rv[1], rv[2], length, out)
         return out
 
+    def _lower_share(self, e, lower, length) -> np.ndarray:
+        """The aero force of a segment (direction e from its lower end at ``lower``) on its lower
+        end, per ``cable.drag_lumping`` (the kernel's, dynamics.deriv)."""
+        lump = self.p.cablep[dyn.C_LUMP]
+        if lump == dyn.LUMP_MIDPOINT:
+            return 0.5 * self._seg_aero(e, lower + 0.5 * length * e, length)
+        if lump == dyn.LUMP_PAPER:
+            return self._seg_aero(e, lower, length)
+        return self._seg_aero(e, lower, 0.5 * length)
+
+    def _vehicle_share(self, e0, x_cg) -> np.ndarray:
+        """Segment 0's share on the vehicle in the moment trim (flow evaluated at the c.g.; the
+        march below places it exactly)."""
+        f = 1.0 if self.p.cablep[dyn.C_LUMP] == dyn.LUMP_PAPER else 0.5
+        return f * self._seg_aero(e0, x_cg, self.r[0])
+
+    def _upper_share(self, e, lower, length) -> np.ndarray:
+        """... and on its upper end (zero in the paper's lumping)."""
+        lump = self.p.cablep[dyn.C_LUMP]
+        if lump == dyn.LUMP_MIDPOINT:
+            return 0.5 * self._seg_aero(e, lower + 0.5 * length * e, length)
+        if lump == dyn.LUMP_PAPER:
+            return np.zeros(3)
+        return self._seg_aero(e, lower + length * e, 0.5 * length)
+
     def _vehicle(self, alpha, beta, roll, x_cg):
         """Attitude, deflections and aero force (NED) of the trimmed vehicle at position x_cg."""
         p = self.p
@@ -165,7 +190,7 @@ class TrimSolver:
         e0 = np.array([-1.0, 0.0, 0.0])
         for _ in range(50):
             A, M = forces(defl, e0)
-            F0 = A + m0 * g + 0.5 * self._seg_aero(e0, x_cg, self.r[0])
+            F0 = A + m0 * g + self._vehicle_share(e0, x_cg)
             Tvec = -F0
             e0 = Tvec / np.linalg.norm(Tvec)
             res = M + np.cross(rho, R.T @ Tvec)
@@ -177,7 +202,7 @@ class TrimSolver:
                 d2 = defl.copy()
                 d2[k] += hdef
                 A2, M2 = forces(d2, e0)
-                F2 = A2 + m0 * g + 0.5 * self._seg_aero(e0, x_cg, self.r[0])
+                F2 = A2 + m0 * g + self._vehicle_share(e0, x_cg)
                 J[:, k] = ((M2 + np.cross(rho, R.T @ (-F2))) - res) / hdef
             try:
                 defl = defl - np.linalg.solve(J, res)
@@ -206,22 +231,22 @@ class TrimSolver:
             # vehicle node: T0 e0 = -(A + m0 g + 1/2 A_seg0(e0))
             att_guess = pos[0] + R @ rho_b
             Tv = _balance(A + self.m[0] * g,
-                          lambda e: 0.5 * self._seg_aero(e, att_guess + 0.5 * r[0] * e, r[0]),
+                          lambda e: self._lower_share(e, att_guess, r[0]),
                           -(A + self.m[0] * g))
             e = Tv / np.linalg.norm(Tv)
             E[0] = e
             T[0] = np.linalg.norm(Tv)
-            half_below = 0.5 * self._seg_aero(E[0], att_guess + 0.5 * r[0] * E[0], r[0])
+            share_below = self._upper_share(E[0], att_guess, r[0])
             pts = [att_guess, att_guess + r[0] * E[0]]
             for j in range(1, n):
                 base = pts[j]
-                Tv = _balance(self.m[j] * g + half_below - T[j - 1] * E[j - 1],
-                              lambda e: 0.5 * self._seg_aero(e, base + 0.5 * r[j] * e, r[j]),
-                              T[j - 1] * E[j - 1] - self.m[j] * g - half_below)
+                Tv = _balance(self.m[j] * g + share_below - T[j - 1] * E[j - 1],
+                              lambda e: self._lower_share(e, base, r[j]),
+                              T[j - 1] * E[j - 1] - self.m[j] * g - share_below)
                 e = Tv / np.linalg.norm(Tv)
                 E[j] = e
                 T[j] = np.linalg.norm(Tv)
-                half_below = 0.5 * self._seg_aero(E[j], base + 0.5 * r[j] * E[j], r[j])
+                share_below = self._upper_share(E[j], base, r[j])
                 pts.append(base + r[j] * E[j])
             # place the chain so that its top end is at P
             pts = np.array(pts)
@@ -282,7 +307,7 @@ def trim_for_cable_angles(plant: Plant, phi_t: float, theta_t: float, roll: floa
         # uniform flow: only the vehicle-node balance sets the cable direction at the vehicle
         eul, q, R, defl, A, e0, va = solver._vehicle(a, b, roll, plant.X[0] if plant.n else solver.P)
         gvec = np.array([0.0, 0.0, plant.g])
-        Tv = _balance(A + solver.m[0] * gvec, lambda e: 0.5 * solver._seg_aero(e, solver.P, solver.r[0]),
+        Tv = _balance(A + solver.m[0] * gvec, lambda e: solver._lower_share(e, solver.P, solver.r[0]),
                       -(A + solver.m[0] * gvec))
         d = -Tv / np.linalg.norm(Tv)
         c, s = math.cos(solver.psi_tug), math.sin(solver.psi_tug)

@@ -52,7 +52,10 @@ def maneuvers(problem: TowProblem) -> list[dict]:
 
 
 def overrides(problem: TowProblem, n: int, dt: float, integrator: str = "rk4",
-              project: bool = True) -> list[str]:
+              project: bool = True, drag_lumping: str = "midpoint") -> list[str]:
+    """Scenario overrides of the peer problem.  ``drag_lumping`` is tow_sim's discretisation of
+    Eq. (10) (``cable.drag_lumping``); the peer tests and the crumpled-cable study keep
+    ``midpoint`` (their figures were measured with it), bench_moordyn --lumpings compares all three."""
     p = problem
     man = "[" + ", ".join("{" + ", ".join(f"{k}: {v if isinstance(v, str) else _fmt(v)}" for k, v in d.items()) + "}"
                           for d in maneuvers(p)) + "]"
@@ -65,6 +68,7 @@ def overrides(problem: TowProblem, n: int, dt: float, integrator: str = "rk4",
         f"cable.diameter_m={_fmt(p.diameter_m)}", f"cable.mass_per_length_kg_per_m={_fmt(p.mass_per_length_kg_m)}",
         "cable.drag_model=constant", f"cable.crossflow_cd={_fmt(p.normal_cd)}",
         f"cable.tangential_picf={_fmt(p.tangential_picf)}", f"cable.aerodynamics={'true' if p.cable_drag else 'false'}",
+        f"cable.drag_lumping={drag_lumping}",
         f"vehicle.mass_kg={_fmt(p.end_mass_kg)}", "vehicle.aero_model=linear",
         "vehicle.attach_point_body_m=[0.0, 0.0, 0.0]",
         "reel.profile=hold", f"reel.min_length_m={_fmt(0.5 * p.length_m)}", f"reel.max_length_m={_fmt(2.0 * p.length_m)}",
@@ -76,9 +80,10 @@ def overrides(problem: TowProblem, n: int, dt: float, integrator: str = "rk4",
     return ov
 
 
-def build(problem: TowProblem, n: int, dt: float, integrator: str = "rk4", project: bool = True):
+def build(problem: TowProblem, n: int, dt: float, integrator: str = "rk4", project: bool = True,
+          drag_lumping: str = "midpoint"):
     """(cfg, plant) at tow_sim's discrete equilibrium for the initial straight tow."""
-    cfg = load_scenario(BASE_SCENARIO, overrides(problem, n, dt, integrator, project))
+    cfg = load_scenario(BASE_SCENARIO, overrides(problem, n, dt, integrator, project, drag_lumping))
     plant = Plant(cfg, g=problem.gravity_mps2)
     if abs(plant.rho - problem.air_density) > 1e-12:
         raise RuntimeError("tow_sim air density differs from the problem's")
@@ -98,9 +103,9 @@ class Trajectory:
 
 
 def run(problem: TowProblem, n: int, dt: float, sample_dt: float = 0.01, t_end: float | None = None,
-        integrator: str = "rk4", project: bool = True) -> Trajectory:
+        integrator: str = "rk4", project: bool = True, drag_lumping: str = "midpoint") -> Trajectory:
     import time
-    _cfg, plant = build(problem, n, dt, integrator, project)
+    _cfg, plant = build(problem, n, dt, integrator, project, drag_lumping)
     t_end = problem.duration_s if t_end is None else t_end
     per = int(round(sample_dt / dt))
     if abs(per * dt - sample_dt) > 1e-9 * sample_dt or per < 1:
