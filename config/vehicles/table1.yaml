@@ -24,3 +24,10 @@ CD0: 0.40          # ASSUMPTION axial force coefficient on S = 0.0324 m^2 (about
 induced_drag_k: 0.02   # ASSUMPTION nonlinear model only
 CN_max: 2.0        # ASSUMPTION nonlinear model only: normal/side force coefficient saturation
 aero_model: linear
+# --- ZERO in the model (ASSUMPTION: not in Table 1, not in the paper's text; the model has no
+# term for them; list = tow_sim.core.config.ZERO_DERIVATIVES, docs/physics.md 'Assumptions'):
+#   rate/unsteady: CL_q, CL_alphadot, Cm_alphadot, CY_p, CY_r, CY_betadot, Cn_betadot, Cn_p, Cl_r,
+#                  Cl_q, Cm_p, Cm_r
+#   cross-axis:    Cl_alpha, Cm_beta, Cn_alpha, CX_alpha, CX_beta (linear model; the nonlinear
+#                  option's induced drag is the only alpha/beta dependence of CX)
+#   cross-control: Cl_dr, Cl_de, Cn_da, Cm_da, CY_da, CL_da, Cn_de, Cm_dr, CY_de, CL_dr

@@ -111,6 +111,22 @@ class CableConfig:
         return self.deploy_segment_length_m or self.length_m / self.n_segments
 
 
+# Stability derivatives the model does not have (structurally zero): not in Table 1 and not
+# given elsewhere in the paper.  ASSUMPTION, labelled in config/vehicles/table1.yaml and
+# docs/physics.md; tests/test_zero_derivatives.py holds that the aerodynamics indeed do not
+# respond to them.  name -> (input, output coefficient) of dynamics.vehicle_aero.
+ZERO_DERIVATIVES = {
+    "CL_q": ("q", "CZ"), "CL_alphadot": ("alpha_dot", "CZ"), "Cm_alphadot": ("alpha_dot", "Cm"),
+    "CY_p": ("p", "CY"), "CY_r": ("r", "CY"), "CY_betadot": ("beta_dot", "CY"), "Cn_betadot": ("beta_dot", "Cn"),
+    "Cn_p": ("p", "Cn"), "Cl_r": ("r", "Cl"), "Cl_q": ("q", "Cl"), "Cm_p": ("p", "Cm"), "Cm_r": ("r", "Cm"),
+    "Cl_alpha": ("alpha", "Cl"), "Cm_beta": ("beta", "Cm"), "Cn_alpha": ("alpha", "Cn"),
+    "CX_alpha": ("alpha", "CX"), "CX_beta": ("beta", "CX"),
+    "Cl_dr": ("rudder", "Cl"), "Cl_de": ("elevator", "Cl"), "Cn_da": ("aileron", "Cn"), "Cm_da": ("aileron", "Cm"),
+    "CY_da": ("aileron", "CY"), "CL_da": ("aileron", "CZ"), "Cn_de": ("elevator", "Cn"), "Cm_dr": ("rudder", "Cm"),
+    "CY_de": ("elevator", "CY"), "CL_dr": ("rudder", "CZ"),
+}
+
+
 @dataclass(frozen=True, kw_only=True)
 class VehicleConfig:
     mass_kg: float = spec(gt=0.0, doc="Table 1: m = 30.91 kg")
