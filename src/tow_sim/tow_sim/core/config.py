@@ -91,6 +91,16 @@ class CableConfig:
     tension_model: Literal["bilateral", "unilateral"] = spec(
         "bilateral", doc="bilateral (default, the paper's model): inextensible segments, a tension may come out negative (the model's cable pushing; counted in summary.json); unilateral: tensions >= 0, a segment may be shorter than its length (slack) but never longer, slack-taut transitions are inelastic (docs/physics.md, 'Slack cable')",
         assumption="unilateral is not in the paper: a slack segment is a straight chord (no sag or bending), it snaps taut inelastically (no restitution)")
+    drag_lumping: Literal["paper", "midpoint", "node"] = spec(
+        doc="where Eq. (10)'s drag of a segment acts (docs/physics.md, 'Lumping'). paper: Eqs. (4), (10) as written, "
+            "the whole drag of segment j evaluated with the velocity of its lower mass m_j (relative to the air there) "
+            "and acting on m_j (segment 1's on the vehicle mass, none on P: the force on the tug is the top segment's "
+            "tension); midpoint: evaluated with the mean of the two end velocities relative to the air at the "
+            "segment's midpoint, half on each end (the top segment's upper half on the tug); node: MoorDyn's, each "
+            "end carries half of the segment, evaluated with that end's own velocity and air",
+        assumption="paper: segment 1's drag is added to the vehicle's aerodynamic force A_1 (the text also calls A_1 "
+                   "'the aerodynamic force on the towed vehicle' and does not say whether the drag of segment 1 is "
+                   "included); midpoint and node are not the paper's")
 
     def validate(self):
         if self.drag_model == "constant" and (self.crossflow_cd is None or self.tangential_picf is None):
@@ -99,6 +109,22 @@ class CableConfig:
     @property
     def segment_length_m(self) -> float:
         return self.deploy_segment_length_m or self.length_m / self.n_segments
+
+
+# Stability derivatives the model does not have (structurally zero): not in Table 1 and not
+# given elsewhere in the paper.  ASSUMPTION, labelled in config/vehicles/table1.yaml and
+# docs/physics.md; tests/test_zero_derivatives.py holds that the aerodynamics indeed do not
+# respond to them.  name -> (input, output coefficient) of dynamics.vehicle_aero.
+ZERO_DERIVATIVES = {
+    "CL_q": ("q", "CZ"), "CL_alphadot": ("alpha_dot", "CZ"), "Cm_alphadot": ("alpha_dot", "Cm"),
+    "CY_p": ("p", "CY"), "CY_r": ("r", "CY"), "CY_betadot": ("beta_dot", "CY"), "Cn_betadot": ("beta_dot", "Cn"),
+    "Cn_p": ("p", "Cn"), "Cl_r": ("r", "Cl"), "Cl_q": ("q", "Cl"), "Cm_p": ("p", "Cm"), "Cm_r": ("r", "Cm"),
+    "Cl_alpha": ("alpha", "Cl"), "Cm_beta": ("beta", "Cm"), "Cn_alpha": ("alpha", "Cn"),
+    "CX_alpha": ("alpha", "CX"), "CX_beta": ("beta", "CX"),
+    "Cl_dr": ("rudder", "Cl"), "Cl_de": ("elevator", "Cl"), "Cn_da": ("aileron", "Cn"), "Cm_da": ("aileron", "Cm"),
+    "CY_da": ("aileron", "CY"), "CL_da": ("aileron", "CZ"), "Cn_de": ("elevator", "Cn"), "Cm_dr": ("rudder", "Cm"),
+    "CY_de": ("elevator", "CY"), "CL_dr": ("rudder", "CZ"),
+}
 
 
 @dataclass(frozen=True, kw_only=True)
