@@ -65,6 +65,9 @@ def contract_messages(k: int) -> dict:
                                                      theta_t_rad=1.1),
         T.DIAGNOSTICS: C.diagnostic_array_msg(t, [{"name": "plant", "level": "WARN",
                                                    "message": "late"}]),
+        T.FAULTS: C.diagnostic_array_msg(t, [{"name": "vg_bias", "level": "WARN", "message": "active",
+                                              "hardware_id": "sensors.vertical_gyro",
+                                              "values": {"kind": "bias", "value": 0.01}}]),
     }
 
 

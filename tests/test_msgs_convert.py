@@ -290,7 +290,7 @@ def test_diagnostics_round_trip():
 
 # --------------------------------------------------------------------------- table / package
 def test_topic_table_types_load_and_frames():
-    assert len(T.TOPICS) == 18 and len(set(T.CONTRACT_TOPICS)) == 18
+    assert len(T.TOPICS) == 19 and len(set(T.CONTRACT_TOPICS)) == 19
     for t in T.TOPICS:
         cls = t.msg_class
         pkg, _, name = T.split_type(t.type)

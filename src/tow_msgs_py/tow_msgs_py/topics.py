@@ -24,7 +24,7 @@ __all__ = [
     "CLOCK", "TUG_ODOM", "TUG_TRAJECTORY", "TARGET_ODOM", "TARGET_ACCEL", "CABLE_POINTS",
     "CABLE_TENSION", "REEL_STATE", "TARGET_SURFACES", "SCENE", "SENSOR_IMU",
     "SENSOR_VERTICAL_GYRO", "SENSOR_TENSION", "SENSOR_CABLE_ANGLE", "SURFACE_CMD",
-    "AUTOPILOT_STATUS", "AUTOPILOT_COMMAND", "DIAGNOSTICS",
+    "AUTOPILOT_STATUS", "AUTOPILOT_COMMAND", "DIAGNOSTICS", "FAULTS",
     "ROLE_PLANT", "ROLE_TUG", "ROLE_SENSORS", "ROLE_FLIGHT_COMPUTER", "ROLE_OPERATOR", "ROLE_ANY",
 ]
 
@@ -125,6 +125,10 @@ TOPICS: tuple[Topic, ...] = (
           False, False, doc="JSON object: mode and target (see docs/interfaces.md)"),
     Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", ROLE_ANY, "status", "", 1.0,
           False, False, doc="health, failsafe events, rejected commands"),
+    Topic("/tow/faults", "diagnostic_msgs/msg/DiagnosticArray", ROLE_PLANT, "status", "", 1.0,
+          False, False, doc="the scenario's fault schedule (only when it has faults): one status per "
+                            "fault, name = fault id, WARN while active, OK before/after; 1 Hz and at "
+                            "every start/end"),
 )
 
 CONTRACT_TOPICS: tuple[str, ...] = tuple(t.name for t in TOPICS)
@@ -148,6 +152,7 @@ SURFACE_CMD = "/tow/autopilot/surface_cmd"
 AUTOPILOT_STATUS = "/tow/autopilot/status"
 AUTOPILOT_COMMAND = "/tow/autopilot/command"
 DIAGNOSTICS = "/diagnostics"
+FAULTS = "/tow/faults"
 
 #: the four sensor topics the flight computer waits for each tick
 SENSOR_TOPICS = (SENSOR_IMU, SENSOR_VERTICAL_GYRO, SENSOR_TENSION, SENSOR_CABLE_ANGLE)

@@ -67,6 +67,8 @@ class TickRecord:
 
 #: /tow/autopilot/status rate of the contract (headless.py records it at this rate)
 STATUS_RATE_HZ = 10.0
+#: /tow/faults: at this rate, and at every tick where a fault starts or ends
+FAULTS_RATE_HZ = 1.0
 
 
 class ClosedLoop:
@@ -88,7 +90,7 @@ class ClosedLoop:
         self.autopilot = None
         if cfg.sensors is not None:
             from .core.sensors import Sensors
-            self.sensors = Sensors(cfg.sensors, self.rate, self.seed)
+            self.sensors = Sensors(cfg.sensors, self.rate, self.seed, faults=cfg.faults)
         mode = cfg.controls.mode
         if mode == "autopilot":
             if cfg.autopilot is None:
@@ -105,6 +107,17 @@ class ClosedLoop:
             self.fixed_cmd = np.asarray(cfg.controls.fixed_rad, float)
         self._perturbed = False
         self.status_every = max(1, int(round(self.rate / STATUS_RATE_HZ)))
+        # fault schedule (tow_sim.core.faults): the actuator and reel faults act here on the
+        # plant core, the sensor faults in the Sensors core; ``faults`` is the schedule of the
+        # whole list (/tow/faults, summary.json)
+        self.faults = None
+        self.plant_faults = None
+        if cfg.faults:
+            from .core.faults import FaultSchedule, PlantFaults
+            self.faults = FaultSchedule(cfg.faults, self.rate)
+            pf = PlantFaults(cfg.faults, self.rate, self.plant)
+            self.plant_faults = pf if pf else None
+        self.faults_every = max(1, int(round(self.rate / FAULTS_RATE_HZ)))
 
     @property
     def t(self) -> float:
@@ -122,6 +135,15 @@ class ClosedLoop:
             self._perturbed = True
         d = cfg.disturbance
         self.plant.extm[0] = d.roll_moment_Nm if t >= d.start_s - 1e-12 else 0.0
+        if self.plant_faults is not None:
+            self.plant_faults.apply(self.k, self.plant)
+
+    def fault_statuses(self):
+        """The /tow/faults statuses due at this tick (``FaultSchedule.statuses``), or None."""
+        f = self.faults
+        if f is None or not f.status_due(self.k, self.faults_every):
+            return None
+        return f.statuses(self.k)
 
     def observe(self):
         self.apply_schedule()
@@ -144,6 +166,10 @@ class ClosedLoop:
         return cmd, (ap.status().as_flat_dict() if with_status else None)
 
     def advance(self, cmd) -> None:
+        if self.faults is not None:
+            self.faults.note(self.k)
+            if self.plant_faults is not None:
+                cmd = self.plant_faults.command(self.k, cmd)
         self.plant.step(self.nsub, cmd)
         self.k += 1
         if abs(self.plant.t - self.t) > 1e-9:

@@ -67,6 +67,9 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
                 raise
             rec.tick(out, meas, cmd, t_ns, clock=every_clock(k), state=every_state(k),
                      cable=every_cable(k))
+            fst = loop.fault_statuses()
+            if fst is not None:
+                rec.faults(fst, t_ns)
             if status is not None and every_status(k):
                 rec.status(status, t_ns)
             loop.advance(cmd)
@@ -89,6 +92,7 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
     except Exception as exc:  # a state that cannot even be evaluated: report, keep the bag
         error = error or f"{type(exc).__name__}: {exc}"
         o = out
+    fault_rows, warnings = loop.faults.summary() if loop.faults is not None else ([], [])
     summary = {
         "scenario": cfg.name, "scenario_file": scenario_path, "overrides": list(overrides or []),
         "mode": "headless", "seed": loop.seed, "controls_mode": cfg.controls.mode,
@@ -110,6 +114,7 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
         "final_phi_t_deg": math.degrees(o.cable_phi_t), "final_theta_t_deg": math.degrees(o.cable_theta_t),
         "trim": loop.trim.to_json(), "messages": dict(rec.counts),
         "rejected_commands": 0, "missed_deadlines": 0,
+        "faults": fault_rows, "warnings": warnings,
         "bag": bag_path,
     }
     with open(os.path.join(out_dir, "summary.json"), "w") as fh:

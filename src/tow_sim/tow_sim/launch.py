@@ -57,9 +57,10 @@ class NetworkError(RuntimeError):
 
 
 # --------------------------------------------------------------------------- topology
-def topology(sensors: bool, autopilot_internal: bool) -> dict:
+def topology(sensors: bool, autopilot_internal: bool, faults: bool = False) -> dict:
     """{role: {"pub": [topics], "sub": [topics]}} of the network's nodes (explicit entities only;
-    the /clock subscription rclpy makes for use_sim_time is not counted)."""
+    the /clock subscription rclpy makes for use_sim_time is not counted).  ``faults``: the
+    scenario has a fault schedule (the plant publishes /tow/faults)."""
     t = {
         "plant": {"pub": [TP.CLOCK, TP.TARGET_ODOM, TP.TARGET_ACCEL, TP.CABLE_POINTS,
                           TP.CABLE_TENSION, TP.REEL_STATE, TP.TARGET_SURFACES, TP.SCENE,
@@ -68,6 +69,8 @@ def topology(sensors: bool, autopilot_internal: bool) -> dict:
         "tug": {"pub": [TP.TUG_ODOM, TP.TUG_TRAJECTORY, TP.DIAGNOSTICS], "sub": [TP.CLOCK]},
         "recorder": {"pub": [TP.DIAGNOSTICS], "sub": list(TP.CONTRACT_TOPICS)},
     }
+    if faults:
+        t["plant"]["pub"].append(TP.FAULTS)
     if sensors:
         t["sensors"] = {"pub": list(TP.SENSOR_TOPICS) + [TP.DIAGNOSTICS],
                         "sub": list(TP.SENSED_TRUTH_TOPICS)}
@@ -300,6 +303,21 @@ def _write_params(path: str, params: dict) -> None:
         fh.write("\n".join(lines) + "\n")
 
 
+def dropout_windows(cfg) -> list:
+    """[[sensor topic, first tick, end tick (exclusive)], ...] of the scenario's sensor dropout
+    faults: the ticks at which the sensors node does not publish the topic (the autopilot node's
+    parameter dropouts_json)."""
+    from .core.faults import SENSOR_TARGETS, SENSOR_TOPIC_KEYS, FaultSchedule
+    sched = FaultSchedule(cfg.faults, cfg.sim.control_rate_hz)
+    by_key = dict(zip(SENSOR_TOPIC_KEYS, TP.SENSOR_TOPICS))
+    n = int(round(cfg.sim.duration_s * cfg.sim.control_rate_hz))
+    out = []
+    for i, f in enumerate(sched.faults):
+        if f.kind == "dropout" and f.target in SENSOR_TARGETS:
+            out.append([by_key[SENSOR_TARGETS[f.target][2]], sched.k_on[i], min(sched.k_off[i], n + 1)])
+    return out
+
+
 def _trim_json(cfg) -> str:
     from .closedloop import build_plant
     _plant, tr = build_plant(cfg)
@@ -353,7 +371,7 @@ def run_network(cfg, args) -> dict:
                                                      os.path.join(sys.prefix, "numba_cache")))
     env["PYTHONUNBUFFERED"] = "1"
 
-    topo = topology(sensors, not external)
+    topo = topology(sensors, not external, faults=bool(cfg.faults))
     expect = expectations(topo, external, sensors, use_sim_time=bool(net.use_sim_time))
     trim_json = _trim_json(cfg) if (not external and cfg.controls.mode in ("trim", "autopilot")) else ""
     common = {"scenario": scenario, "overrides_json": json.dumps(overrides), "seed": seed,
@@ -363,7 +381,8 @@ def run_network(cfg, args) -> dict:
               "diagnostics_rate_hz": net.diagnostics_rate_hz,
               # the protocol uses message stamps only; use_sim_time (default true, the
               # contract) makes the nodes' ROS clocks follow /clock
-              "use_sim_time": bool(net.use_sim_time)}
+              "use_sim_time": bool(net.use_sim_time),
+              "faults_json": json.dumps(list(getattr(args, "fault", None) or []))}
     extra = {
         "plant": {"tug_node": True, "truth_every_tick": sensors,
                   "recorder_lag_ticks": net.recorder_lag_ticks, "end_timeout_s": net.end_timeout_s},
@@ -373,7 +392,8 @@ def run_network(cfg, args) -> dict:
                       "controls_mode": cfg.controls.mode,
                       "fixed_cmd_json": json.dumps([float(x) for x in cfg.controls.fixed_rad]),
                       "trim_json": trim_json, "sensors": sensors,
-                      "status_rate_hz": net.status_rate_hz},
+                      "status_rate_hz": net.status_rate_hz,
+                      "dropouts_json": json.dumps(dropout_windows(cfg))},
     }
     roles = [r for r in ROLES if r in topo]
     events: queue.Queue = queue.Queue()
@@ -607,7 +627,9 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "tug_trajectory": plant.get("tug_trajectory"),
         "timing": plant.get("timing"),
         "messages": rec.get("received"), "recorder_complete": rec.get("complete"),
-        "warnings": warnings, "notes": list(status.get("notes") or []),
+        "faults": phys.get("faults", []),
+        "warnings": warnings + list(phys.get("fault_warnings") or []),
+        "notes": list(status.get("notes") or []),
         "scheduling": status.get("scheduling"),
         "published_rates_hz": published_rates(cfg, sensors),
         "nodes": nodes, "bag": bag, "logs": os.path.join(out_dir, "logs"),

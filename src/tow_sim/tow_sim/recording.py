@@ -27,6 +27,7 @@ from tow_msgs_py import fastcdr_block as B
 from tow_msgs_py import topics as TP
 
 from .core import dynamics as dyn
+from .core.faults import SENSOR_TOPIC_KEYS
 
 __all__ = ["Recorder"]
 
@@ -35,6 +36,8 @@ _ODOM, _ACC, _TEN, _REEL, _SURF = (TP.TARGET_ODOM, TP.TARGET_ACCEL, TP.CABLE_TEN
                                    TP.REEL_STATE, TP.TARGET_SURFACES)
 _IMU, _VG, _STEN, _ANG = (TP.SENSOR_IMU, TP.SENSOR_VERTICAL_GYRO, TP.SENSOR_TENSION,
                           TP.SENSOR_CABLE_ANGLE)
+#: Measurements.missing keys of the four sensor topics, in the order above
+_SENSOR_KEYS = SENSOR_TOPIC_KEYS
 
 
 class Recorder:
@@ -114,13 +117,24 @@ class Recorder:
                     t_ns)
 
     def sensors(self, meas, t_ns: int) -> None:
-        """The four sensor topics (wire.sensor_messages)."""
-        self._write((
+        """The four sensor topics (wire.sensor_messages); a topic in ``meas.missing`` (a
+        dropout fault) is not written."""
+        items = (
             (_IMU, X.imu_cdr(t_ns, (meas.p, meas.q, meas.r), (meas.fx, meas.fy, meas.fz))),
             (_VG, X.vertical_gyro_cdr(t_ns, meas.phi, meas.theta)),
             (_STEN, X.wrench_cdr(t_ns, meas.tension_body_N, None, TP.TUG_BASE)),
             (_ANG, X.cable_angle_cdr(t_ns, meas.phi_t, meas.theta_t)),
-        ), t_ns)
+        )
+        missing = getattr(meas, "missing", ())
+        if missing:
+            items = tuple(it for it, key in zip(items, _SENSOR_KEYS) if key not in missing)
+            if not items:
+                return
+        self._write(items, t_ns)
+
+    def faults(self, statuses: list, t_ns: int) -> None:
+        """/tow/faults (one DiagnosticStatus per fault: ``FaultSchedule.statuses``)."""
+        self._write(((TP.FAULTS, X.diagnostic_array_cdr(t_ns, statuses)),), t_ns)
 
     def surface_cmd(self, cmd3, t_ns: int) -> None:
         """/tow/autopilot/surface_cmd (wire.surface_cmd_message)."""
@@ -184,7 +198,8 @@ class Recorder:
         enc = self._enc
         if enc is None:
             enc = self._enc = B.TickEncoder(self.writer.channel_id, n)
-        key = (bool(clock), bool(state), bool(cable), meas is not None)
+        key = (bool(clock), bool(state), bool(cable), meas is not None,
+               () if meas is None else meas.missing)
         combo = self._combos.get(key)
         if combo is None:
             combo = self._combos[key] = _combo(*key)
@@ -256,14 +271,15 @@ def _flat_imap(n: int) -> np.ndarray:
         nodes=dyn.O_FIXED)
 
 
-def _combo(clock: bool, state: bool, cable: bool, sensors: bool):
-    """(slot flags, topics written in slot order) of one tick."""
+def _combo(clock: bool, state: bool, cable: bool, sensors: bool, missing: tuple = ()):
+    """(slot flags, topics written in slot order) of one tick; ``missing``: sensor topic keys
+    not written (dropout)."""
     f = np.zeros(B.NSLOT, np.uint8)
     f[B.S_CLOCK] = clock
     for s in B.TRUTH_SLOTS:
         f[s] = state
     f[B.S_PTS] = cable
-    for s in B.SENSOR_SLOTS:
-        f[s] = sensors
+    for s, key in zip(B.SENSOR_SLOTS, _SENSOR_KEYS):
+        f[s] = sensors and key not in missing
     f[B.S_CMD] = 1
     return f, tuple(B.SLOT_TOPICS[s] for s in range(B.NSLOT) if f[s])

@@ -69,6 +69,9 @@ class Autopilot:
         self.last = SurfaceCommand()
         self.delta_c1 = np.zeros(3)
         self._notes: dict = {}
+        self._last_ok: Optional[Measurements] = None     # the last sample with every value valid
+        self._held: Optional[dict] = None                # per value: the last valid one (after an invalid sample)
+        self._invalid: dict = {}                         # sensor topic -> periods with a value held
         if initial_trim_rad is not None:
             self.delta_c2 = np.asarray(initial_trim_rad, dtype=float).copy()
             self.delta_trim = self.delta_c2.copy()
@@ -184,10 +187,57 @@ class Autopilot:
             self._log(t, "mode", old, cmd.mode, reason)
         self.mode = cmd.mode
 
+    # ------------------------------------------------------------------ input screening
+    _FIELDS = {"imu": ("p", "q", "r", "fx", "fy", "fz"), "vertical_gyro": ("phi", "theta"),
+               "tension": ("tension_N",), "cable_angle": ("phi_t", "theta_t")}
+
+    def _screen(self, meas: Measurements) -> Measurements:
+        """A sample with every value finite and no sensor missing is used as it is.  Otherwise
+        (a dropout: ``meas.missing``, or NaN/inf values) each invalid value is replaced by the
+        last valid value of the same quantity (0 before any), and the period is counted per
+        sensor topic (status ``held_samples_<topic>``)."""
+        tb = meas.tension_body_N
+        s = (meas.p + meas.q + meas.r + meas.fx + meas.fy + meas.fz + meas.phi + meas.theta
+             + meas.tension_N + meas.phi_t + meas.theta_t + float(tb[0] + tb[1] + tb[2]))
+        if s - s == 0.0 and not meas.missing:
+            self._last_ok = meas
+            self._held = None
+            return meas
+        held = self._held
+        if held is None:
+            last = self._last_ok
+            held = {}
+            for names in self._FIELDS.values():
+                for nm in names:
+                    held[nm] = 0.0 if last is None else getattr(last, nm)
+            held["tension_body_N"] = (np.zeros(3) if last is None else np.asarray(last.tension_body_N, float)).copy()
+        kw = {}
+        for topic, names in self._FIELDS.items():
+            bad = False
+            for nm in names:
+                v = getattr(meas, nm)
+                if math.isfinite(v):
+                    held[nm] = v
+                else:
+                    bad = True
+                kw[nm] = held[nm]
+            if topic == "tension":
+                tbv = np.asarray(tb, float)
+                if np.all(np.isfinite(tbv)):
+                    held["tension_body_N"] = tbv.copy()
+                else:
+                    bad = True
+                kw["tension_body_N"] = held["tension_body_N"].copy()
+            if bad:
+                self._invalid[topic] = self._invalid.get(topic, 0) + 1
+        self._held = held
+        return Measurements(t=meas.t, **kw)
+
     # ------------------------------------------------------------------ step
     def step(self, t: float, meas: Measurements, cmd: Optional[AutopilotCommand] = None) -> SurfaceCommand:
         if not isinstance(meas, Measurements):
             raise TypeError(f"Autopilot.step needs Measurements, got {type(meas).__name__}")
+        meas = self._screen(meas)
         self.t = float(t)
         if not self._trim_initialised:
             self._init_trim(meas)
@@ -284,4 +334,6 @@ class Autopilot:
         v["n_transitions"] = float(len(self.transitions))
         for k, x in self._notes.items():
             v[k] = str(x)
+        for topic, nheld in self._invalid.items():      # only after a sensor fault
+            v[f"held_samples_{topic}"] = float(nheld)
         return AutopilotStatus(t=self.t, mode=self.mode, values=v, transitions=list(self.transitions))

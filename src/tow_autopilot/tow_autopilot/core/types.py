@@ -35,6 +35,9 @@ class Measurements:
     # cable angle sensor at the vehicle (see tow_sim.core.types.cable_angles_from_direction)
     phi_t: float = 0.0                # cable azimuth Phi_T (rad)
     theta_t: float = 0.0              # cable elevation Theta_T (rad)
+    # sensor topics without a sample this period (dropout): "imu", "vertical_gyro", "tension",
+    # "cable_angle"; their values are NaN.  The autopilot holds the last valid value.
+    missing: tuple = ()
 
     @property
     def rates(self) -> np.ndarray:

@@ -107,7 +107,8 @@ class Runtime:
       scenario (str), overrides_json (JSON list of --set strings), seed (int, -1 = scenario),
       mode (lockstep|realtime), control (none|stdio), expect_json ({"pub": {topic: n},
       "sub": {topic: n}}: matches to wait for before starting), executor, out_dir,
-      lockstep_timeout_s, startup_timeout_s, diagnostics_rate_hz, use_sim_time.
+      lockstep_timeout_s, startup_timeout_s, diagnostics_rate_hz, use_sim_time, faults_json
+      (JSON list of ``tow-sil run --fault`` strings).
     """
 
     def __init__(self, role: str, argv=None, extra_params: dict | None = None):
@@ -126,7 +127,7 @@ class Runtime:
         base = {"scenario": "", "overrides_json": "[]", "seed": -1, "mode": "lockstep",
                 "control": "none", "expect_json": "{}", "executor": "waitset",
                 "out_dir": "", "lockstep_timeout_s": 2.0, "startup_timeout_s": 60.0,
-                "diagnostics_rate_hz": 1.0}
+                "diagnostics_rate_hz": 1.0, "faults_json": "[]"}
         base.update(extra_params or {})
         self.p = {}
         for k, v in base.items():
@@ -139,8 +140,9 @@ class Runtime:
         try:
             self.overrides = list(json.loads(self.p["overrides_json"]))
             self.expect = json.loads(self.p["expect_json"]) or {}
+            self.fault_options = list(json.loads(self.p["faults_json"]))    # tow-sil run --fault
         except ValueError as exc:
-            fail(f"parameter overrides_json/expect_json: not JSON ({exc})")
+            fail(f"parameter overrides_json/expect_json/faults_json: not JSON ({exc})")
         if not self.p["scenario"]:
             fail("parameter scenario: required (the scenario YAML file)")
         self.lockstep = self.p["mode"] == "lockstep"
@@ -490,18 +492,28 @@ class Every:
 
 
 # ============================================================================ autopilot node
-def measurement_from_messages(t: float, imu: dict, vg: dict, ten: dict, ang: dict):
+def measurement_from_messages(t: float, imu: dict, vg: dict, ten: dict, ang: dict,
+                              missing: tuple = ()):
     """The autopilot core's Measurements from the four parsed sensor messages (inverse of
-    tow_sim.wire.sensor_messages: only the wire-axis maps of tow_msgs_py, no model)."""
+    tow_sim.wire.sensor_messages: only the wire-axis maps of tow_msgs_py, no model).
+    ``missing``: the sensor topic keys without a message this tick (their dicts are NaN)."""
     from tow_autopilot.core.types import Measurements
     g = imu["gyro_frd"]
     f = imu["specific_force_frd"]
     F = np.asarray(ten["force"], float)
+    tn = float(np.linalg.norm(F))
     return Measurements(t=t, p=float(g[0]), q=float(g[1]), r=float(g[2]),
                         fx=float(f[0]), fy=float(f[1]), fz=float(f[2]),
                         phi=float(vg["phi"]), theta=float(vg["theta"]),
-                        tension_body_N=F, tension_N=float(np.linalg.norm(F)),
-                        phi_t=float(ang["phi_t"]), theta_t=float(ang["theta_t"]))
+                        tension_body_N=F, tension_N=tn,
+                        phi_t=float(ang["phi_t"]), theta_t=float(ang["theta_t"]), missing=missing)
+
+
+_N3 = np.full(3, np.nan)
+_NAN_IMU = {"gyro_frd": _N3, "specific_force_frd": _N3}
+_NAN_VG = {"phi": np.nan, "theta": np.nan}
+_NAN_TEN = {"force": _N3}
+_NAN_ANG = {"phi_t": np.nan, "theta_t": np.nan}
 
 
 def operator_command(d: dict):
@@ -553,7 +565,7 @@ def main(argv=None) -> int:
 def _main(argv) -> int:
     rt = Runtime("autopilot", argv, extra_params={
         "control_rate_hz": 100.0, "n_ticks": 0, "controls_mode": "", "fixed_cmd_json": "",
-        "trim_json": "", "sensors": True, "status_rate_hz": 10.0})
+        "trim_json": "", "sensors": True, "status_rate_hz": 10.0, "dropouts_json": "[]"})
     from tow_msgs_py import convert as C
     from tow_msgs_py import fastcdr as X
     from tow_msgs_py import fastcdr_decode as D
@@ -606,6 +618,22 @@ def _main(argv) -> int:
                TP.SENSOR_TENSION: D.parse_wrench, TP.SENSOR_CABLE_ANGLE: D.parse_cable_angle}
     state = SimpleNamespace(next_k=0, buf={}, pending=None, done=False, dropped=0,
                             commands_ok=0, commands_bad=0, last_status=None)
+    # sensor dropout faults (the launcher's dropouts_json: [[topic, first tick, end tick]]): the
+    # topics the sensors node does not publish at a tick; the tick is complete without them and
+    # the autopilot core gets them as missing (NaN values, Measurements.missing), as headless
+    try:
+        dropouts = [(str(tp), int(a), int(b)) for tp, a, b in json.loads(p["dropouts_json"])]
+    except (ValueError, TypeError) as exc:
+        fail(f"parameter dropouts_json: [[topic, first tick, end tick], ...] ({exc})")
+    for tp, _a, _b in dropouts:
+        if tp not in TP.SENSOR_TOPICS:
+            fail(f"parameter dropouts_json: {tp!r} is not a sensor topic")
+    topic_key = dict(zip(TP.SENSOR_TOPICS, ("imu", "vertical_gyro", "tension", "cable_angle")))
+
+    def dropped_at(k: int) -> tuple:
+        if not dropouts:
+            return ()
+        return tuple(dict.fromkeys(tp for tp, a, b in dropouts if a <= k < b))
 
     def process(k: int, t_ns: int, meas) -> None:
         rt.sim_ns = t_ns
@@ -642,16 +670,24 @@ def _main(argv) -> int:
                 return                       # a tick already given up
             slot = state.buf.setdefault(t_ns, {})
             slot[topic] = d
-            if len(slot) == 4:
+            gone = dropped_at(k)
+            if len(slot) == 4 - len(gone):
                 # ticks older than this one can never complete (reliable, in-order topics)
                 for old in [s for s in state.buf if s < t_ns]:
                     del state.buf[old]
                     state.dropped += 1
                 del state.buf[t_ns]
-                meas = measurement_from_messages(k / rate, slot[TP.SENSOR_IMU],
-                                                 slot[TP.SENSOR_VERTICAL_GYRO],
-                                                 slot[TP.SENSOR_TENSION],
-                                                 slot[TP.SENSOR_CABLE_ANGLE])
+                if gone:
+                    meas = measurement_from_messages(
+                        k / rate, slot.get(TP.SENSOR_IMU, _NAN_IMU),
+                        slot.get(TP.SENSOR_VERTICAL_GYRO, _NAN_VG), slot.get(TP.SENSOR_TENSION, _NAN_TEN),
+                        slot.get(TP.SENSOR_CABLE_ANGLE, _NAN_ANG),
+                        missing=tuple(topic_key[tp] for tp in TP.SENSOR_TOPICS if tp in gone))
+                else:
+                    meas = measurement_from_messages(k / rate, slot[TP.SENSOR_IMU],
+                                                     slot[TP.SENSOR_VERTICAL_GYRO],
+                                                     slot[TP.SENSOR_TENSION],
+                                                     slot[TP.SENSOR_CABLE_ANGLE])
                 process(k, t_ns, meas)
         return cb
 

@@ -15,6 +15,10 @@ def add_arguments(p):
     p.add_argument("--out", required=True, help="output directory (run.mcap, summary.json, logs)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config value (dotted key), validated like the file")
+    p.add_argument("--fault", action="append", default=[], metavar="K=V,K=V,...",
+                   help="add one entry to the scenario's faults list, e.g. "
+                        "id=vg,target=sensors.vertical_gyro,kind=bias,axis=phi,value=0.0175,start_s=2 "
+                        "(repeatable; docs/faults.md)")
     p.add_argument("--seed", type=int, default=None, help="seed of all random numbers (default: scenario seed)")
     p.add_argument("--autopilot", choices=["internal", "external"], default="internal",
                    help="network modes: run our autopilot node, or leave the slot to an external flight computer")
@@ -26,8 +30,15 @@ def add_arguments(p):
 def run(args) -> int:
     from tow_sim.core.config import load_scenario
 
-    cfg = load_scenario(args.scenario, args.set)
+    cfg = load_scenario(args.scenario, args.set, args.fault)
     if args.mode == "headless":
+        from tow_msgs_py.config import ConfigError
+        from tow_sim.core.faults import SIL_ONLY_GROUPS, group_of
+        for i, f in enumerate(cfg.faults):
+            if group_of(f.target) in SIL_ONLY_GROUPS:
+                raise ConfigError(args.scenario, f"faults[{i}].target",
+                                  f"fault {f.id!r}: {f.target} faults act on the SIL node network "
+                                  f"only (--mode lockstep|realtime), a headless run has no links or nodes")
         from tow_sim.headless import run_headless
         s = run_headless(cfg, args.out, seed=args.seed, progress=not args.quiet, scenario_path=args.scenario,
                          overrides=args.set)

@@ -14,6 +14,8 @@ from typing import Any, Literal, Optional
 
 from tow_msgs_py.config import ConfigError, spec, load_yaml_tree, apply_overrides, build, _build
 
+from .faults import FaultConfig, check_schedule, parse_fault_option
+
 Vec3 = tuple[float, ...]
 
 
@@ -228,6 +230,7 @@ class ScenarioConfig:
     disturbance: DisturbanceConfig = spec(default_factory=DisturbanceConfig)
     record: RecordConfig = spec(default_factory=RecordConfig)
     seed: int = spec(0, ge=0, doc="seed of every random number generator of the run")
+    faults: tuple[FaultConfig, ...] = spec(default_factory=tuple, doc="fault schedule (docs/faults.md); --fault adds entries")
     # Sections owned by other modules; validated by their own schemas (see load_scenario).
     sensors: Any = spec(None, doc="tow_sim.core.sensors.SensorsConfig")
     autopilot: Any = spec(None, doc="tow_autopilot.core.config.AutopilotConfig")
@@ -261,17 +264,41 @@ _SECTION_BUILDERS: dict[str, tuple[str, str]] = {
 }
 
 
-def load_scenario(path: str, overrides: list[str] | None = None) -> ScenarioConfig:
-    """Load and validate a scenario file (with includes and ``--set`` overrides).
+def add_fault_options(tree, fault_options: list[str] | None) -> None:
+    """Append the ``--fault`` entries (``faults.parse_fault_option`` syntax) to the tree's
+    ``faults`` list; their keys' origin is ``--fault``."""
+    if not fault_options:
+        return
+    lst = tree.data.get("faults")
+    if lst is None:
+        lst = tree.data["faults"] = []
+    if not isinstance(lst, list):
+        raise ConfigError(tree.origin("faults"), "faults", "must be a list", lst)
+    for text in fault_options:
+        i = len(lst)
+        try:
+            entry = parse_fault_option(text)
+        except ValueError as exc:
+            raise ConfigError("--fault", f"faults[{i}]", str(exc), text) from None
+        lst.append(entry)
+        tree.origins[f"faults[{i}]"] = "--fault"
+
+
+def load_scenario(path: str, overrides: list[str] | None = None,
+                  fault_options: list[str] | None = None) -> ScenarioConfig:
+    """Load and validate a scenario file (with includes, ``--set`` overrides and ``--fault``
+    entries).
 
     The ``sensors``, ``autopilot`` and ``network`` sections are built into their owners'
-    dataclasses; a section that is present is validated like the rest.
+    dataclasses; a section that is present is validated like the rest.  The fault schedule is
+    checked against the run (windows inside it, targets it has).
     """
     import dataclasses
     import importlib
 
     tree = load_yaml_tree(path)
     apply_overrides(tree, overrides)
+    add_fault_options(tree, fault_options)
     cfg = build(ScenarioConfig, tree)
     repl = {}
     for key, (mod, cls) in _SECTION_BUILDERS.items():
@@ -294,4 +321,7 @@ def load_scenario(path: str, overrides: list[str] | None = None) -> ScenarioConf
             repl[key] = dataclasses.replace(repl[key], trim_table=p)
     if repl:
         cfg = dataclasses.replace(cfg, **repl)
+    for i, key, problem in check_schedule(cfg.faults, cfg):
+        k = f"faults[{i}].{key}"
+        raise ConfigError(tree.origin(k), k, problem)
     return cfg

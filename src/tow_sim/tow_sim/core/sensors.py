@@ -156,7 +156,9 @@ _Measurements = None
 
 
 class Sensors:
-    def __init__(self, cfg: SensorsConfig, control_rate_hz: float, seed: int = 0):
+    def __init__(self, cfg: SensorsConfig, control_rate_hz: float, seed: int = 0, faults=()):
+        """``faults``: the scenario's fault list (``tow_sim.core.faults.FaultConfig``); the
+        ``sensors.*`` entries act on this model's outputs (``faults.SensorFaults``)."""
         self.cfg = cfg
         self.rate = float(control_rate_hz)
         self.dt = 1.0 / self.rate
@@ -181,6 +183,12 @@ class Sensors:
         g = cfg.cable_angle
         self._c = (1 + g.scale_error, tuple(_floats(g.bias_rad)), g.noise_std_rad, self.rng["cable_angle"])
         self._chs = tuple(self.ch[name] for name in SENSOR_ORDER)
+        self.k = 0
+        self._fx = None
+        if faults:
+            from .faults import SensorFaults
+            fx = SensorFaults(faults, self.rate, seed)
+            self._fx = fx if fx else None
 
     @property
     def acc_state(self) -> Optional[np.ndarray]:
@@ -271,8 +279,35 @@ class Sensors:
         v = cv.push(self._vgyro, self._v, out)
         T = ct.push(self._tension, self._t, out)
         an = cc.push(self._cable, self._c, out)
+        k = self.k
+        self.k = k + 1
+        if self._fx is not None:
+            return self._faulted(k, out, w, f, v, T, an)
         return _Measurements(t=float(out.t), p=w[0], q=w[1], r=w[2],
                              fx=f[0], fy=f[1], fz=f[2],
                              phi=v[0], theta=v[1],
                              tension_body_N=np.array(T[:3]), tension_N=T[3],
                              phi_t=an[0], theta_t=an[1])
+
+    def _faulted(self, k, out, w, f, v, T, an):
+        """The outputs with the sensor faults active at tick k (``faults.SensorFaults``); a
+        dropped-out sensor's values are NaN and its topic key is in ``Measurements.missing``."""
+        vals = {"rate_gyro": w, "accelerometer": f, "vertical_gyro": v, "tension": T, "cable_angle": an}
+        vals, missing = self._fx.apply(k, vals)
+        w, f, v, T, an = (vals["rate_gyro"], vals["accelerometer"], vals["vertical_gyro"], vals["tension"],
+                          vals["cable_angle"])
+        nan = math.nan
+        if missing:
+            if "imu" in missing:
+                w, f = (nan, nan, nan), (nan, nan, nan)
+            if "vertical_gyro" in missing:
+                v = (nan, nan)
+            if "tension" in missing:
+                T = (nan, nan, nan, nan)
+            if "cable_angle" in missing:
+                an = (nan, nan)
+        return _Measurements(t=float(out.t), p=w[0], q=w[1], r=w[2],
+                             fx=f[0], fy=f[1], fz=f[2],
+                             phi=v[0], theta=v[1],
+                             tension_body_N=np.array(T[:3]), tension_N=T[3],
+                             phi_t=an[0], theta_t=an[1], missing=missing)

@@ -31,7 +31,7 @@ def load_cfg(rt: Runtime):
 
     from ..core.config import load_scenario
     try:
-        cfg = load_scenario(rt.p["scenario"], rt.overrides)
+        cfg = load_scenario(rt.p["scenario"], rt.overrides, getattr(rt, "fault_options", None))
     except ConfigError as exc:
         fail(f"config error: {exc}")
     except FileNotFoundError as exc:

@@ -134,6 +134,8 @@ def _main(argv) -> int:
     for t in (TP.CLOCK, TP.TARGET_ODOM, TP.TARGET_ACCEL, TP.CABLE_POINTS, TP.CABLE_TENSION,
               TP.REEL_STATE, TP.TARGET_SURFACES, TP.SCENE, TP.DIAGNOSTICS):
         rt.publisher(t)
+    if loop.faults is not None:
+        rt.publisher(TP.FAULTS)
 
     st = SimpleNamespace(
         tick_ns=0, cmd=None, traj=None, last_valid=None, last_valid_ns=-1,
@@ -257,6 +259,10 @@ def _main(argv) -> int:
             rt.publish(topic, data)
         if every_scene(k):
             rt.publish(TP.SCENE, scene_cdr(out, t_ns, cfg.vehicle.length_m))
+        if loop.faults is not None and not loop.done():
+            fst = loop.fault_statuses()           # the ticks the headless runner records it
+            if fst is not None:
+                rt.publish(TP.FAULTS, X.diagnostic_array_cdr(t_ns, fst))
 
     def periodic_diag(k: int) -> None:
         rt.diag("OK", "running", {
@@ -395,6 +401,8 @@ def _main(argv) -> int:
         "final_vehicle_pos_ned_m": o.veh_pos_ned.tolist(),
         "trim": loop.trim.to_json(),
     }
+    if loop.faults is not None:
+        phys["faults"], phys["fault_warnings"] = loop.faults.summary()
     cmds = {"rejected": {**st.rejected, "bad_stamp_past": st.stamp_past,
                          "bad_stamp_future": st.stamp_future},
             "rejected_total": sum(st.rejected.values()), "out_of_range": st.clamped, "late": st.late, "missing": st.missing,

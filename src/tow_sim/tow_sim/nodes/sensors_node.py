@@ -62,7 +62,9 @@ def _main(argv) -> int:
     from ..core.sensors import Sensors
     rate = cfg.sim.control_rate_hz
     last = n_ticks(cfg)
-    sensors = Sensors(cfg.sensors, rate, cfg.seed)
+    sensors = Sensors(cfg.sensors, rate, cfg.seed, faults=cfg.faults)
+    from ..core.faults import SENSOR_TOPIC_KEYS
+    topic_key = dict(zip(TP.SENSOR_TOPICS, SENSOR_TOPIC_KEYS))
     tug = Tug(cfg.tug, G0)
     attach = cfg.vehicle.attach_point_body_m
     every_diag = Every(net.diagnostics_rate_hz, rate)
@@ -85,8 +87,10 @@ def _main(argv) -> int:
                                     slot[TP.CABLE_TENSION], slot[TP.CABLE_POINTS],
                                     unsensed_reel, unsensed_surf, attach, G0)
         meas = sensors.sample(truth)
+        missing = meas.missing          # dropout faults: the topic is not published this tick
         for topic, data in sensor_cdr(meas, t_ns):
-            rt.publish(topic, data)
+            if not missing or topic_key[topic] not in missing:
+                rt.publish(topic, data)
         if every_diag(k):
             rt.diag("OK", "running", {"tick": k, "dropped_ticks": st.dropped})
         st.next_k = k + 1

@@ -1,0 +1,506 @@
+"""Fault injection: the scenario's ``faults:`` schedule and the fault models (no rclpy, no I/O).
+
+A fault is ``{id, target, kind, start_s, end_s (optional: open-ended), ...parameters}``.  The
+table :data:`KINDS` (target group, kind) -> (required, optional parameters) is the one source of
+truth of what exists; the schema (:class:`FaultConfig`), the ``--fault`` parser, the docs table
+(docs/faults.md) and the tests are derived from it.
+
+Timing: a fault acts on the control ticks t_k = k / f_c with ``start_s <= t_k < end_s``
+(first tick at or after start_s, up to the last tick before end_s); the schedule is a pure
+function of the simulation time, so every process of a SIL run (plant, sensors, autopilot node)
+and the headless runner see the same active set at the same tick.
+
+Where each group acts (the same core code in headless and SIL runs):
+  * ``sensors.*``: :class:`SensorFaults`, called by ``tow_sim.core.sensors.Sensors.sample`` on
+    the output of the sensor pipeline (after scale, bias, noise, hold, latency);
+  * ``actuators.*``, ``reel``: :class:`PlantFaults`, called by ``tow_sim.closedloop.ClosedLoop``
+    at each tick (the surface command into the actuator model, the actuator state, the vehicle's
+    control derivatives, the reel profile parameters);
+  * ``link.<topic>``, ``node.<name>``: SIL runs only, applied by the nodes / the launcher.
+"""
+from __future__ import annotations
+
+import math
+import zlib
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from tow_msgs_py.config import spec
+
+# ----------------------------------------------------------------------------- the table
+#: sensor targets -> (Sensors channel, axis names, sensor topic key)
+SENSOR_TARGETS = {
+    "sensors.imu.gyro": ("rate_gyro", ("p", "q", "r"), "imu"),
+    "sensors.imu.accel": ("accelerometer", ("x", "y", "z"), "imu"),
+    "sensors.vertical_gyro": ("vertical_gyro", ("phi", "theta"), "vertical_gyro"),
+    "sensors.tension": ("tension", ("x", "y", "z"), "tension"),
+    "sensors.cable_angle": ("cable_angle", ("phi_t", "theta_t"), "cable_angle"),
+}
+#: the four sensor topics by key (Measurements.missing holds these keys)
+SENSOR_TOPIC_KEYS = ("imu", "vertical_gyro", "tension", "cable_angle")
+ACTUATOR_TARGETS = {"actuators.aileron": 0, "actuators.elevator": 1, "actuators.rudder": 2}
+#: node names a ``node.<name>`` fault may kill (the flight-computer slot and the sensors, tug)
+KILLABLE_NODES = ("autopilot", "sensors", "tug")
+
+#: (group, kind) -> (required parameters, optional parameters)
+KINDS: dict[tuple[str, str], tuple[tuple[str, ...], tuple[str, ...]]] = {
+    ("sensors", "bias"): (("value",), ("axis",)),
+    ("sensors", "drift"): (("rate",), ("axis",)),
+    ("sensors", "scale"): (("factor",), ("axis",)),
+    ("sensors", "stuck"): ((), ("axis",)),
+    ("sensors", "noise"): (("sigma",), ("axis",)),
+    ("sensors", "dropout"): ((), ()),
+    ("sensors", "delay"): (("ticks",), ("axis",)),
+    ("sensors", "nan"): ((), ("axis",)),
+    ("actuators", "stuck"): ((), ("position_rad",)),
+    ("actuators", "hardover"): (("direction",), ()),
+    ("actuators", "effectiveness"): (("factor",), ()),
+    ("actuators", "bias"): (("value",), ()),
+    ("reel", "jam"): ((), ()),
+    ("reel", "runaway"): (("rate_m_s",), ()),
+    ("cable", "break"): ((), ()),
+    ("link", "drop"): (("probability",), ()),
+    ("link", "delay"): (("ticks",), ()),
+    ("link", "duplicate"): ((), ()),
+    ("node", "kill"): ((), ()),
+}
+PARAMS = ("value", "rate", "factor", "sigma", "ticks", "axis", "position_rad", "direction",
+          "rate_m_s", "probability")
+#: groups applied by the SIL nodes only (a headless run does not have them)
+SIL_ONLY_GROUPS = ("link", "node")
+#: groups implemented in this build (a valid entry of another group is refused with exit 2)
+IMPLEMENTED_GROUPS = ("sensors", "actuators", "reel")
+
+
+def group_of(target: str) -> str:
+    if target in SENSOR_TARGETS:
+        return "sensors"
+    if target in ACTUATOR_TARGETS:
+        return "actuators"
+    if target in ("reel", "cable"):
+        return target
+    if target.startswith("link./"):
+        return "link"
+    if target.startswith("node."):
+        return "node"
+    return ""
+
+
+def target_names() -> list[str]:
+    return [*SENSOR_TARGETS, *ACTUATOR_TARGETS, "reel", "cable", "link./<topic>", "node.<name>"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class FaultConfig:
+    """One entry of the scenario's ``faults:`` list (docs/faults.md)."""
+
+    id: str = spec(doc="name of the fault (unique; the status name on /tow/faults)")
+    target: str = spec(doc="what fails: sensors.imu.gyro, sensors.imu.accel, sensors.vertical_gyro, sensors.tension, "
+                           "sensors.cable_angle, actuators.aileron|elevator|rudder, reel, cable, link./<topic>, node.<name>")
+    kind: str = spec(doc="failure mode (depends on the target; docs/faults.md)")
+    start_s: float = spec(ge=0.0, doc="simulation time the fault starts (s): from the first control tick t_k >= start_s")
+    end_s: Optional[float] = spec(None, gt=0.0, doc="simulation time it ends (s; ticks t_k < end_s); absent = to the end of the run")
+    value: Optional[float] = spec(None, doc="bias: offset in the signal's SI unit (rad, rad/s, m/s^2, N)")
+    rate: Optional[float] = spec(None, doc="drift: rate of the offset (signal unit per s)")
+    factor: Optional[float] = spec(None, doc="scale: gain factor of the signal; effectiveness: factor on the surface's aerodynamic derivatives")
+    sigma: Optional[float] = spec(None, ge=0.0, doc="noise: std of the extra white noise per sample (signal unit)")
+    ticks: Optional[int] = spec(None, ge=1, le=100000, doc="delay: control periods")
+    axis: Optional[str] = spec(None, doc="sensor axis (gyro p|q|r, accel x|y|z, vertical gyro phi|theta, tension x|y|z in tug body FRD, "
+                                         "cable angle phi_t|theta_t); absent = every axis")
+    position_rad: Optional[float] = spec(None, doc="actuator stuck: the position it sticks at (rad); absent = where it is at start_s")
+    direction: Optional[int] = spec(None, doc="hardover: +1 or -1, the limit the surface runs to")
+    rate_m_s: Optional[float] = spec(None, doc="reel runaway: reel rate (m/s, + pays out) until the reel's length bound")
+    probability: Optional[float] = spec(None, ge=0.0, le=1.0, doc="link drop: probability a message is dropped (seeded)")
+
+    def validate(self):
+        who = f"fault {self.id!r}"
+        if not self.id or not self.id.strip():
+            raise ValueError(f"id: {who}: must be a non-empty name ({self.id!r})")
+        grp = group_of(self.target)
+        if not grp:
+            raise ValueError(f"target: {who}: unknown target (known: {', '.join(target_names())}) ({self.target!r})")
+        kinds = sorted(k for g, k in KINDS if g == grp)
+        if (grp, self.kind) not in KINDS:
+            raise ValueError(f"kind: {who}: target {self.target} has the kinds {kinds} ({self.kind!r})")
+        req, opt = KINDS[(grp, self.kind)]
+        for p in PARAMS:
+            v = getattr(self, p)
+            if p in req and v is None:
+                raise ValueError(f"{p}: {who}: {self.target} {self.kind} needs {p} (missing)")
+            if v is not None and p not in req and p not in opt:
+                allowed = ", ".join(req + opt) or "no parameters"
+                raise ValueError(f"{p}: {who}: {self.target} {self.kind} takes {allowed} ({v!r})")
+        if self.end_s is not None and not self.end_s > self.start_s:
+            raise ValueError(f"end_s: {who}: must be after start_s = {self.start_s} ({self.end_s})")
+        if self.axis is not None:
+            axes = SENSOR_TARGETS[self.target][1]
+            if self.axis not in axes:
+                raise ValueError(f"axis: {who}: {self.target} has the axes {list(axes)} ({self.axis!r})")
+        if self.direction is not None and self.direction not in (-1, 1):
+            raise ValueError(f"direction: {who}: must be +1 or -1 ({self.direction})")
+        if self.rate_m_s is not None and self.rate_m_s == 0.0:
+            raise ValueError(f"rate_m_s: {who}: a runaway needs a non-zero rate ({self.rate_m_s})")
+        if grp == "link":
+            from tow_msgs_py import topics as TP
+            name = self.target[len("link."):]
+            if name not in TP.CONTRACT_TOPICS:
+                raise ValueError(f"target: {who}: link.<topic> needs a contract topic ({self.target!r})")
+        if grp == "node" and self.target[len("node."):] not in KILLABLE_NODES:
+            raise ValueError(f"target: {who}: node.<name> may kill {list(KILLABLE_NODES)} ({self.target!r})")
+
+
+def parse_fault_option(text: str) -> dict:
+    """``--fault`` text -> the mapping of one ``faults:`` entry.
+
+    Syntax: comma-separated ``key=value`` pairs, values parsed as YAML scalars, e.g.
+    ``id=vg,target=sensors.vertical_gyro,kind=bias,axis=phi,value=0.0175,start_s=2``."""
+    import yaml
+    out: dict = {}
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        if "=" not in part:
+            raise ValueError(f"expected key=value, got {part!r}")
+        k, _, v = part.partition("=")
+        k = k.strip()
+        if not k:
+            raise ValueError(f"empty key in {part!r}")
+        if k in out:
+            raise ValueError(f"key {k!r} given twice")
+        try:
+            val = yaml.safe_load(v) if v.strip() else ""
+        except yaml.YAMLError:
+            raise ValueError(f"value of {k!r} is not a YAML scalar ({v!r})") from None
+        if isinstance(val, (dict, list)):
+            raise ValueError(f"value of {k!r} must be a scalar ({v!r})")
+        out[k] = val
+    if not out:
+        raise ValueError("empty fault")
+    return out
+
+
+def check_schedule(faults, cfg) -> list[tuple[int, str, str]]:
+    """Cross-checks of the whole schedule against the run: [(index, key, problem)]:
+    unique ids, windows inside the run, targets the run has."""
+    errs = []
+    seen = set()
+    dur = cfg.sim.duration_s
+    for i, f in enumerate(faults):
+        who = f"fault {f.id!r}"
+        if f.id in seen:
+            errs.append((i, "id", f"{who}: id used twice"))
+        seen.add(f.id)
+        if not f.start_s < dur:
+            errs.append((i, "start_s", f"{who}: starts at or after the end of the run (sim.duration_s = {dur}) ({f.start_s})"))
+        if f.end_s is not None and f.end_s > dur + 1e-9:
+            errs.append((i, "end_s", f"{who}: ends after the end of the run (sim.duration_s = {dur}) ({f.end_s})"))
+        grp = group_of(f.target)
+        if grp == "sensors" and cfg.sensors is None:
+            errs.append((i, "target", f"{who}: the scenario has no sensors section ({f.target})"))
+        if grp == "cable" and not cfg.cable.attached:
+            errs.append((i, "target", f"{who}: the run has no cable (cable.attached = false) ({f.target})"))
+        if grp == "actuators" and f.kind == "stuck" and f.position_rad is not None \
+                and abs(f.position_rad) > cfg.actuator.max_deflection_rad:
+            errs.append((i, "position_rad", f"{who}: beyond actuator.max_deflection_rad = "
+                                            f"{cfg.actuator.max_deflection_rad} ({f.position_rad})"))
+        if grp == "reel" and f.kind == "runaway":
+            pass
+        if grp not in IMPLEMENTED_GROUPS and grp not in SIL_ONLY_GROUPS:
+            errs.append((i, "kind", f"{who}: {f.target} {f.kind} is not implemented in this build"))
+    return errs
+
+
+# ----------------------------------------------------------------------------- schedule
+def tick_on(t_s: float, rate_hz: float) -> int:
+    """First tick k with k / rate >= t_s (up to 1e-9 s of round-off)."""
+    return max(0, int(math.ceil(t_s * rate_hz - 1e-6)))
+
+
+class FaultSchedule:
+    """The active windows of a fault list in control ticks: fault i is active on the ticks
+    ``k_on[i] <= k < k_off[i]`` (k_off = a huge number for an open-ended fault)."""
+
+    OPEN = 1 << 62
+
+    def __init__(self, faults, rate_hz: float):
+        self.faults = tuple(faults)
+        self.rate = float(rate_hz)
+        self.k_on = [tick_on(f.start_s, self.rate) for f in self.faults]
+        self.k_off = [self.OPEN if f.end_s is None else tick_on(f.end_s, self.rate) for f in self.faults]
+        # first/last tick a fault was seen active (run bookkeeping: summary.json)
+        self.first_active = [None] * len(self.faults)
+        self.last_active = [None] * len(self.faults)
+
+    def __len__(self):
+        return len(self.faults)
+
+    def active(self, i: int, k: int) -> bool:
+        return self.k_on[i] <= k < self.k_off[i]
+
+    def changes_at(self, k: int) -> bool:
+        return any(k == a or k == b for a, b in zip(self.k_on, self.k_off))
+
+    def note(self, k: int) -> None:
+        """Record that tick k ran (for the activation/end times of the summary)."""
+        for i in range(len(self.faults)):
+            if self.k_on[i] <= k < self.k_off[i]:
+                if self.first_active[i] is None:
+                    self.first_active[i] = k
+                self.last_active[i] = k
+
+    # -- /tow/faults
+    def status_due(self, k: int, every: int) -> bool:
+        return k % every == 0 or self.changes_at(k)
+
+    def statuses(self, k: int) -> list[dict]:
+        """One DiagnosticStatus per fault (tow_msgs_py.fastcdr.diagnostic_array_cdr dicts):
+        WARN while active, OK before ('scheduled') and after ('ended')."""
+        out = []
+        for i, f in enumerate(self.faults):
+            if k < self.k_on[i]:
+                lvl, msg = "OK", "scheduled"
+            elif k < self.k_off[i]:
+                lvl, msg = "WARN", "active"
+            else:
+                lvl, msg = "OK", "ended"
+            out.append({"name": f.id, "level": lvl, "message": msg, "hardware_id": f.target,
+                        "values": describe(f)})
+        return out
+
+    def summary(self) -> tuple[list[dict], list[str]]:
+        """(summary.json 'faults' list, warnings): each fault with its activation and end times
+        (simulation s, tick resolution); a fault that never became active is a warning."""
+        rows, warns = [], []
+        for i, f in enumerate(self.faults):
+            a, b = self.first_active[i], self.last_active[i]
+            row = {"id": f.id, "target": f.target, "kind": f.kind, "start_s": f.start_s, "end_s": f.end_s,
+                   "parameters": {p: getattr(f, p) for p in PARAMS if getattr(f, p) is not None},
+                   "activated_s": None if a is None else a / self.rate,
+                   "ended_s": None if (b is None or self.k_off[i] == self.OPEN or b + 1 < self.k_off[i])
+                   else self.k_off[i] / self.rate,
+                   "active_ticks": 0 if a is None else b - a + 1}
+            rows.append(row)
+            if a is None:
+                warns.append(f"fault {f.id!r} ({f.target} {f.kind}) never became active "
+                             f"(window [{f.start_s}, {f.end_s}) s)")
+        return rows, warns
+
+
+def describe(f) -> dict:
+    d = {"target": f.target, "kind": f.kind, "start_s": f.start_s,
+         "end_s": "open" if f.end_s is None else f.end_s}
+    for p in PARAMS:
+        v = getattr(f, p)
+        if v is not None:
+            d[p] = v
+    return d
+
+
+def fault_rng(seed: int, fault_id: str) -> np.random.Generator:
+    """The random numbers of one fault: from the run's seed and the fault's id (not its place in
+    the list), independent of the sensors' own noise streams."""
+    return np.random.default_rng(np.random.SeedSequence(entropy=int(seed),
+                                                        spawn_key=(0xFA17, zlib.crc32(fault_id.encode()))))
+
+
+# ----------------------------------------------------------------------------- sensors
+_NAN = float("nan")
+
+
+class SensorFaults:
+    """Sensor faults on the outputs of the sensor pipeline (``Sensors.sample``), tick by tick.
+
+    ``apply(k, t, vals)`` with ``vals`` = {channel: tuple} (rate_gyro (p, q, r), accelerometer
+    (fx, fy, fz), vertical_gyro (phi, theta), tension (Fx, Fy, Fz, |F|), cable_angle (phi_t,
+    theta_t)) returns the faulted tuples and the sensor topic keys without a sample this tick
+    (dropout).  Faults of one channel act in the order of the list."""
+
+    def __init__(self, faults, rate_hz: float, seed: int):
+        self.sched = FaultSchedule(faults, rate_hz)
+        self.rate = float(rate_hz)
+        self.items = []          # (index, fault, channel, axis indices, topic key, rng)
+        self.hist: dict[str, list] = {}      # channel -> ring of the last outputs (delay faults)
+        self.hist_len: dict[str, int] = {}
+        for i, f in enumerate(self.sched.faults):
+            if f.target not in SENSOR_TARGETS:
+                continue
+            ch, axes, topic = SENSOR_TARGETS[f.target]
+            idx = tuple(range(len(axes))) if f.axis is None else (axes.index(f.axis),)
+            rng = fault_rng(seed, f.id) if f.kind == "noise" else None
+            self.items.append([i, f, ch, idx, topic, rng, None])
+            if f.kind == "delay":
+                self.hist_len[ch] = max(self.hist_len.get(ch, 0), int(f.ticks) + 1)
+        for ch in self.hist_len:
+            self.hist[ch] = []
+
+    def __bool__(self):
+        return bool(self.items)
+
+    def apply(self, k: int, vals: dict):
+        for ch, n in self.hist_len.items():          # the nominal outputs, for delay faults
+            h = self.hist[ch]
+            h.append(vals[ch])
+            if len(h) > n:
+                del h[0]
+        missing = ()
+        sched = self.sched
+        t = k / self.rate
+        for it in self.items:
+            i, f, ch, idx, topic, rng, held = it
+            if not sched.active(i, k):
+                continue
+            kind = f.kind
+            if kind == "dropout":
+                if topic not in missing:
+                    missing = missing + (topic,)
+                continue
+            x = list(vals[ch])
+            if kind == "bias" or kind == "drift":
+                off = f.value if kind == "bias" else f.rate * (t - sched.k_on[i] / self.rate)
+                if ch == "tension" and f.axis is None:      # along the measured force
+                    mag = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+                    if mag > 0:
+                        for j in range(3):
+                            x[j] += off * x[j] / mag
+                else:
+                    for j in idx:
+                        x[j] += off
+            elif kind == "scale":
+                for j in idx:
+                    x[j] *= f.factor
+            elif kind == "stuck":
+                if held is None or k == sched.k_on[i]:
+                    it[6] = held = tuple(x)
+                for j in idx:
+                    x[j] = held[j]
+            elif kind == "noise":
+                n = rng.normal(0.0, f.sigma, len(idx)).tolist() if f.sigma > 0 else [0.0] * len(idx)
+                for j, e in zip(idx, n):
+                    x[j] += e
+            elif kind == "delay":
+                h = self.hist[ch]
+                old = h[max(0, len(h) - 1 - int(f.ticks))]
+                for j in idx:
+                    x[j] = old[j]
+            elif kind == "nan":
+                for j in idx:
+                    x[j] = _NAN
+            if ch == "tension":
+                x[3] = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+            vals[ch] = tuple(x)
+        return vals, missing
+
+
+# ----------------------------------------------------------------------------- plant
+class PlantFaults:
+    """Actuator and reel faults, applied by ``ClosedLoop`` at every tick on the plant core.
+
+    * actuators: ``stuck`` holds the surface at ``position_rad`` (or where it is at the first
+      active tick): the actuator's filter state is put at rest at that position and the command
+      into the actuator model is replaced by the one that keeps it there; ``hardover`` replaces
+      the command by ``direction`` x the position limit (the surface runs there with the
+      actuator model's dynamics and rate limit); ``bias`` adds ``value`` to the command;
+      ``effectiveness`` multiplies the surface's control derivatives (aileron Cl_da; elevator
+      CL_de, Cm_de; rudder CY_dr, Cn_dr) by ``factor`` (the surface moves as commanded, its
+      aerodynamic effect is scaled).  The FC's command on the wire is unchanged; the actual
+      deflections on /tow/target/surfaces show the fault.
+    * reel: ``jam`` freezes the deployed length from the first active tick (the profile
+      resumes afterwards where it stopped, i.e. shifted in time by the jam's duration);
+      ``runaway`` pays out (or reels in, rate < 0) at ``rate_m_s`` from the length it had, up
+      to the reel's length bound, and holds the length it reached when the window ends (the
+      brake), the profile is not resumed.
+    """
+
+    _EFF = {0: ("V_CLDA",), 1: ("V_CLDE", "V_CMDE"), 2: ("V_CYDR", "V_CNDR")}
+
+    def __init__(self, faults, rate_hz: float, plant):
+        from . import dynamics as dyn
+        self.sched = FaultSchedule(faults, rate_hz)
+        self.rate = float(rate_hz)
+        self.act = []     # [index, fault, surface, hold command]
+        self.reel = []    # [index, fault]
+        for i, f in enumerate(self.sched.faults):
+            if f.target in ACTUATOR_TARGETS:
+                self.act.append([i, f, ACTUATOR_TARGETS[f.target], None])
+            elif f.target == "reel":
+                self.reel.append([i, f])
+        self.vehp0 = plant.vehp.copy()
+        self.reel0 = plant.reel.params.copy()
+        self.reel_jam_s = 0.0
+        self.lim = float(plant.actp[dyn.A_MAX])
+        self.has_cmd = any(f.kind in ("stuck", "hardover", "bias") for _i, f, _s, _h in self.act)
+
+    def __bool__(self):
+        return bool(self.act or self.reel)
+
+    def apply(self, k: int, plant) -> None:
+        """State and parameter changes at tick k (before the plant's outputs of t_k)."""
+        from . import dynamics as dyn
+        sched = self.sched
+        if not sched.changes_at(k):
+            return
+        eff = [1.0, 1.0, 1.0]
+        for it in self.act:
+            i, f, s, _ = it
+            if f.kind == "effectiveness" and sched.active(i, k):
+                eff[s] *= f.factor
+            if f.kind == "stuck" and k == sched.k_on[i]:
+                ap = plant.actp
+                ia = 6 * plant.n + 7
+                if f.position_rad is None:
+                    d = plant.y[ia + s] + ap[dyn.A_EPS] * plant.cmd[s]
+                    pos = max(-self.lim, min(self.lim, float(d)))
+                else:
+                    pos = float(f.position_rad)
+                c = pos / (ap[dyn.A_K] + ap[dyn.A_EPS])
+                it[3] = c
+                plant.y[ia + s] = ap[dyn.A_K] * c        # at rest: K c - x = 0 exactly
+                plant.y[ia + 3 + s] = 0.0
+        vp = plant.vehp
+        for s, names in self._EFF.items():
+            for nm in names:
+                j = getattr(dyn, nm)
+                vp[j] = self.vehp0[j] * eff[s]
+        for i, f in self.reel:
+            t = k / self.rate
+            if k == sched.k_on[i]:
+                L = float(plant.reel(plant.t)[0])
+                if f.kind == "jam":
+                    self._jam_params = plant.reel.params.copy()
+                    plant.reel.params[:] = [0.0, L, 0.0, 0.0, 0.0, 0.0, 0.0]
+                else:
+                    cfg = plant.cfg.reel
+                    R = float(f.rate_m_s)
+                    bound = cfg.max_length_m if R > 0 else cfg.min_length_m
+                    dur = max(0.0, (bound - L) / R)
+                    plant.reel.params[:] = [1.0, L, t, R, 0.0, 0.0, dur]
+            elif k == sched.k_off[i]:
+                if f.kind == "jam":
+                    p = self._jam_params.copy()
+                    p[2] += (sched.k_off[i] - sched.k_on[i]) / self.rate
+                    plant.reel.params[:] = p
+                else:
+                    L = float(plant.reel(plant.t)[0])
+                    plant.reel.params[:] = [0.0, L, 0.0, 0.0, 0.0, 0.0, 0.0]
+
+    def command(self, k: int, cmd: np.ndarray) -> np.ndarray:
+        """The command into the actuator model at tick k (the FC's command, faulted)."""
+        if not self.has_cmd:
+            return cmd
+        sched = self.sched
+        out = None
+        for i, f, s, hold in self.act:
+            if f.kind == "effectiveness" or not sched.active(i, k):
+                continue
+            if out is None:
+                out = np.array(cmd, dtype=float)
+            if f.kind == "bias":
+                out[s] = max(-self.lim, min(self.lim, out[s] + f.value))
+            elif f.kind == "hardover":
+                out[s] = f.direction * self.lim
+            else:
+                out[s] = hold
+        return cmd if out is None else out
