@@ -89,3 +89,24 @@ def test_cli_exit_code_2_one_line(args, tmp_path):
     assert p.returncode == 2, p.stderr
     lines = [l for l in p.stderr.splitlines() if l.strip()]
     assert len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
+
+
+def test_set_list_element():
+    """--set name[i]=v sets one element of a list (the campaign's dispersions use it)."""
+    cfg = load_scenario(BASE, ["vehicle.inertia_kg_m2[1]=2.5", "flow.wind_ned_mps[1]=3"])
+    base = load_scenario(BASE)
+    assert cfg.vehicle.inertia_kg_m2 == (base.vehicle.inertia_kg_m2[0], 2.5, base.vehicle.inertia_kg_m2[2])
+    assert cfg.flow.wind_ned_mps == (0.0, 3.0, 0.0)
+
+
+@pytest.mark.parametrize("override,text", [
+    ("vehicle.inertia_kg_m2[3]=1", "no [3]"),
+    ("vehicle.inertia_kg_m2[1]=-1", "> 0"),
+    ("vehicle.mass_kg[0]=1", "not a list"),
+    ("vehicle.inertia_kg_m2[x]=1", "malformed key"),
+])
+def test_set_list_element_errors(override, text):
+    with pytest.raises(ConfigError) as ei:
+        load_scenario(BASE, [override])
+    msg = str(ei.value)
+    assert msg.startswith("--set: " + override.split("=")[0]) and text in msg, msg

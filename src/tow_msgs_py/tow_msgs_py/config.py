@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 import types
 import typing
 from dataclasses import MISSING, dataclass, field, fields, is_dataclass
@@ -31,6 +32,7 @@ __all__ = [
     "spec",
     "load_yaml_tree",
     "apply_overrides",
+    "split_key",
     "build",
     "load_config",
     "to_dict",
@@ -159,8 +161,27 @@ def load_yaml_tree(path: str) -> _Tree:
     return _Tree(data, origins, path)
 
 
+_PART = re.compile(r"^([^\[\]]+)((?:\[\d+\])*)$")
+
+
+def split_key(key: str) -> list:
+    """``'a.b[1].c'`` -> ``['a', 'b', 1, 'c']``; ConfigError ('--set') for a malformed key."""
+    out: list = []
+    for p in key.split("."):
+        m = _PART.match(p.strip()) if p.strip() else None
+        if not m:
+            raise ConfigError("--set", key, "malformed key (dotted names, list elements as name[i])")
+        out.append(m.group(1))
+        out.extend(int(i) for i in re.findall(r"\[(\d+)\]", m.group(2)))
+    return out
+
+
 def apply_overrides(tree: _Tree, overrides: list[str] | None) -> _Tree:
-    """Apply ``dotted.key=value`` strings (value parsed as YAML) to the tree."""
+    """Apply ``dotted.key=value`` strings (value parsed as YAML) to the tree.
+
+    A list element is addressed as ``name[i]`` (``flow.wind_ned_mps[1]=3.0``,
+    ``autopilot.mission[1].t_s=2.5``); the list must exist (in the file or an earlier override)
+    and hold element i."""
     for item in overrides or []:
         if "=" not in item:
             raise ConfigError("--set", item, "expected dotted.key=value")
@@ -168,21 +189,42 @@ def apply_overrides(tree: _Tree, overrides: list[str] | None) -> _Tree:
         key = key.strip()
         if not key or any(not p for p in key.split(".")):
             raise ConfigError("--set", key or item, "empty key")
+        parts = split_key(key)
         try:
             value = yaml.safe_load(raw) if raw.strip() != "" else ""
         except yaml.YAMLError:
             raise ConfigError("--set", key, "value is not valid YAML", raw) from None
         node = tree.data
-        parts = key.split(".")
-        for p in parts[:-1]:
-            nxt = node.get(p) if isinstance(node, dict) else None
-            if nxt is None:
-                nxt = {}
-                node[p] = nxt
-            if not isinstance(nxt, dict):
+        for j, p in enumerate(parts[:-1]):
+            if isinstance(p, int):
+                if not isinstance(node, list) or p >= len(node):
+                    raise ConfigError("--set", key, f"no list element [{p}] there")
+                nxt = node[p]
+            else:
+                if not isinstance(node, dict):
+                    raise ConfigError("--set", key, f"'{parts[j - 1]}' is not a section")
+                nxt = node.get(p)
+                if nxt is None:
+                    if isinstance(parts[j + 1], int):
+                        raise ConfigError("--set", key, f"'{p}' is not a list")
+                    nxt = {}
+                    node[p] = nxt
+            if isinstance(parts[j + 1], int) and not isinstance(nxt, list):
+                raise ConfigError("--set", key, f"'{p}' is not a list")
+            if not isinstance(nxt, (dict, list)):
                 raise ConfigError("--set", key, f"'{p}' is not a section")
             node = nxt
-        node[parts[-1]] = value
+        last = parts[-1]
+        if isinstance(last, int):
+            if not isinstance(node, list):
+                raise ConfigError("--set", key, "not a list")
+            if last >= len(node):
+                raise ConfigError("--set", key, f"list has {len(node)} elements, no [{last}]")
+            node[last] = value
+        else:
+            if not isinstance(node, dict):
+                raise ConfigError("--set", key, "not a section")
+            node[last] = value
         tree.origins[key] = "--set"
     return tree
 

@@ -11,7 +11,7 @@ import importlib
 import sys
 
 COMMANDS = ["run", "trim", "trim_table", "linearize", "margins", "report", "stability_boundary",
-            "play", "demo"]
+            "play", "demo", "campaign", "campaign_report"]
 
 
 def _load(name):

@@ -26,9 +26,13 @@ class _Every:
 
 
 def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = True,
-                 scenario_path: str | None = None, overrides: list[str] | None = None) -> dict:
+                 scenario_path: str | None = None, overrides: list[str] | None = None,
+                 wall_limit_s: float | None = None) -> dict:
+    """Run ``cfg`` to DIR/run.mcap + DIR/summary.json.  ``wall_limit_s``: stop the run (error
+    'TimeoutError: ...', the bag kept readable) once it has taken that long on the wall clock."""
     os.makedirs(out_dir, exist_ok=True)
     t_wall0 = time.perf_counter()
+    deadline = t_wall0 + wall_limit_s if wall_limit_s is not None else None
     t_cpu0 = time.process_time()
     loop = ClosedLoop(cfg, seed)
     t_setup = time.perf_counter() - t_wall0
@@ -70,6 +74,9 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
             if status is not None and every_status(k):
                 rec.status(status, t_ns)
             loop.advance(cmd)
+            if deadline is not None and time.perf_counter() > deadline:
+                raise TimeoutError(f"wall-clock limit of {wall_limit_s:g} s reached at t = {loop.t:.2f} s "
+                                   f"of {cfg.sim.duration_s:g} s")
             if progress and sys.stderr.isatty():
                 now = time.perf_counter()
                 if now - last_print > 0.5:
@@ -93,6 +100,7 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
         "scenario": cfg.name, "scenario_file": scenario_path, "overrides": list(overrides or []),
         "mode": "headless", "seed": loop.seed, "controls_mode": cfg.controls.mode,
         "ok": error is None, "error": error,
+        **({"wall_limit_s": wall_limit_s} if wall_limit_s is not None else {}),
         "sim_time_s": loop.t, "wall_time_s": wall, "setup_time_s": t_setup,
         "real_time_factor": loop.t / max(wall - t_setup, 1e-9),
         # the same on this process's CPU time: what the code costs when other processes

@@ -9,7 +9,8 @@ import sys
 import time
 
 
-def main() -> int:
+def warm() -> float:
+    """Load (or compile into the cache) every numba kernel of a run; returns the seconds it took."""
     t0 = time.perf_counter()
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
     scen = os.path.join(root, "config", "scenarios", "case2_retrieval.yaml")
@@ -30,7 +31,11 @@ def main() -> int:
     enc = B.TickEncoder(lambda topic: 1, out.n_masses)
     enc.encode(_combo(True, True, True, True)[0], 0, out.flat, _flat_imap(out.n_masses),
                out.n_masses, B.np.zeros(len(B.MEAS)), B.np.zeros(3))
-    print(f"tow_sim.warmup: numba kernels ready in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return time.perf_counter() - t0
+
+
+def main() -> int:
+    print(f"tow_sim.warmup: numba kernels ready in {warm():.1f} s", file=sys.stderr)
     return 0
 
 

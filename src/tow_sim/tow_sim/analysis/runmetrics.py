@@ -15,7 +15,7 @@ import numpy as np
 from . import metrics as M
 from .run import Run, scas_state
 
-__all__ = ["Metric", "run_metrics", "PAPER_REF", "PHI_T_BAND_RAD", "DEFAULT_PHI_T_TARGET_RAD",
+__all__ = ["Metric", "run_metrics", "METRIC_KEYS", "PAPER_REF", "PHI_T_BAND_RAD", "DEFAULT_PHI_T_TARGET_RAD",
            "roll_event_time", "nz_step_time", "retrieval_window"]
 
 PHI_T_BAND_RAD = math.radians(5.0)          # Sec. IV Case 1: within +-5 deg
@@ -31,6 +31,24 @@ PAPER_REF = {
     "retrieval_stop_s": "8 after start (Case 2)",
     "q_growth_ratio": "> 1 SCAS off, < 1 SCAS on (Fig. 11)",
 }
+
+
+#: every numeric metric key run_metrics can emit (what a campaign's ``metrics:`` may name;
+#: tests/test_campaign.py checks that run_metrics emits no numeric key outside this list)
+METRIC_KEYS = (
+    "duration_s", "rejected_commands", "missed_deadlines",
+    "peak_tension_tug_N", "final_tension_tug_N", "peak_tension_vehicle_N",
+    "alpha_min_deg", "alpha_max_deg", "beta_min_deg", "beta_max_deg",
+    "max_cmd_aileron_deg", "max_cmd_elevator_deg", "max_cmd_rudder_deg",
+    "final_phi_t_deg", "final_theta_t_deg",
+    "phi_t_target_deg", "maneuver_start_s", "phi_t_within_s", "phi_t_entry_s", "phi_t_overshoot_deg",
+    "phi_t_final_error_deg",
+    "roll_peak_deg", "roll_settling_s", "roll_final_error_deg", "vg_final_deg",
+    "nz_step_time_s", "nz_step_mps2", "nz_overshoot_pct", "nz_rise_s", "nz_settling_s", "nz_cmd_mps2",
+    "nz_final_error_mps2",
+    "reel_initial_m", "reel_final_m", "retrieval_start_s", "retrieval_stop_s",
+    "q_peak_after_stop_degps", "r_peak_after_stop_degps", "q_growth_ratio", "r_growth_ratio",
+)
 
 
 @dataclass
