@@ -310,10 +310,9 @@ def _stack(rows: list, keys: tuple) -> Series | None:
 def load_run(path: str, summary_path: str | None = None, label: str | None = None) -> Run:
     """Read one run (see module doc).  ``summary_path`` defaults to ``summary.json`` next to the bag."""
     from tow_msgs_py import convert as C
+    from tow_msgs_py import fastcdr_decode as D
     from tow_msgs_py import topics as TP
-    from rclpy.serialization import deserialize_message
     from tow_msgs_py.bag import read_raw
-    from tow_msgs_py.topics import msg_class
 
     bag = find_bag(path)
     if summary_path is None:
@@ -337,75 +336,72 @@ def load_run(path: str, summary_path: str | None = None, label: str | None = Non
     def add(name, d):
         rows.setdefault(name, []).append(d)
 
-    wanted = {TP.TARGET_ODOM, TP.TUG_ODOM, TP.TARGET_ACCEL, TP.CABLE_TENSION, TP.SENSOR_TENSION,
-              TP.REEL_STATE, TP.TARGET_SURFACES, TP.SURFACE_CMD, TP.SENSOR_IMU,
-              TP.SENSOR_VERTICAL_GYRO, TP.SENSOR_CABLE_ANGLE, TP.CABLE_POINTS, TP.AUTOPILOT_STATUS,
-              TP.AUTOPILOT_COMMAND, TP.DIAGNOSTICS, *VEHICLE_TENSION_TOPICS}
+    # the direct CDR parsers of tow_msgs_py.fastcdr_decode: the dicts of convert.parse_*(
+    # deserialize_message(...)) bit for bit (tests/test_fastcdr_decode.py), 5-10x faster
+    parsers = {TP.TARGET_ODOM: D.parse_odometry, TP.TUG_ODOM: D.parse_odometry, TP.TARGET_ACCEL: D.parse_accel,
+               TP.CABLE_TENSION: D.parse_wrench, TP.SENSOR_TENSION: D.parse_wrench,
+               TP.REEL_STATE: D.parse_reel_state, TP.TARGET_SURFACES: D.parse_surfaces,
+               TP.SURFACE_CMD: D.parse_surface_cmd, TP.SENSOR_IMU: D.parse_imu,
+               TP.SENSOR_VERTICAL_GYRO: D.parse_vertical_gyro, TP.SENSOR_CABLE_ANGLE: D.parse_cable_angle,
+               TP.CABLE_POINTS: D.parse_cable_points, TP.AUTOPILOT_STATUS: D.parse_diagnostic_array,
+               TP.AUTOPILOT_COMMAND: D.parse_autopilot_command, TP.DIAGNOSTICS: lambda data: None,
+               **{t: D.parse_wrench for t in VEHICLE_TENSION_TOPICS}}
+
     def messages():
-        """One pass: count every topic, deserialise only the ones analysed (not /tow/scene...)."""
-        for topic, tstr, log_ns, _pub, data in read_raw(bag):
+        """One pass: count every topic, parse only the ones analysed (not /tow/scene...)."""
+        for topic, _tstr, log_ns, _pub, data in read_raw(bag):
             counts[topic] = counts.get(topic, 0) + 1
-            if topic in wanted:
-                yield topic, log_ns, deserialize_message(data, msg_class(tstr))
+            p = parsers.get(topic)
+            if p is None:
+                continue
+            if topic in (TP.SURFACE_CMD, TP.AUTOPILOT_COMMAND):
+                try:
+                    yield topic, log_ns, p(data)
+                except (C.SurfaceCmdError, C.CommandError) as exc:
+                    yield topic, log_ns, exc
+                continue
+            yield topic, log_ns, p(data)
 
     try:
-        for topic, _log_ns, msg in messages():
+        for topic, _log_ns, d in messages():
             if topic == TP.TARGET_ODOM:
-                d = C.parse_odometry(msg)
                 add("target", {"t_ns": d["t_ns"], "pos": d["pos_ned"], "quat": d["quat_ned_frd"],
                                "vel_frd": d["vel_frd"], "omega": d["omega_frd"]})
             elif topic == TP.TUG_ODOM:
-                d = C.parse_odometry(msg)
                 add("tug", {"t_ns": d["t_ns"], "pos": d["pos_ned"], "quat": d["quat_ned_frd"]})
             elif topic == TP.TARGET_ACCEL:
-                d = C.parse_accel(msg)
                 add("accel", {"t_ns": d["t_ns"], "acc_ned": d["acc_ned"]})
             elif topic == TP.CABLE_TENSION:
-                d = C.parse_wrench(msg)
                 add("tension", {"t_ns": d["t_ns"], "force": d["force"]})
             elif topic in VEHICLE_TENSION_TOPICS:
-                d = C.parse_wrench(msg)
                 add("tension_vehicle", {"t_ns": d["t_ns"], "force": d["force"]})
             elif topic == TP.SENSOR_TENSION:
-                d = C.parse_wrench(msg)
                 add("sensor_tension", {"t_ns": d["t_ns"], "force": d["force"]})
             elif topic == TP.REEL_STATE:
-                d = C.parse_reel_state(msg)
                 add("reel", {"t_ns": d["t_ns"], "length": d["length_m"], "rate": d["rate_mps"]})
             elif topic == TP.TARGET_SURFACES:
-                d = C.parse_surfaces(msg)
                 add("surfaces", {"t_ns": d["t_ns"], "defl": d["defl"]})
             elif topic == TP.SURFACE_CMD:
-                try:
-                    d = C.parse_surface_cmd(msg)
-                except C.SurfaceCmdError:
+                if isinstance(d, Exception):
                     continue      # malformed commands are counted by the plant (summary.json)
                 add("surface_cmd", {"t_ns": d["t_ns"], "defl": d["defl_cmd"]})
             elif topic == TP.SENSOR_IMU:
-                d = C.parse_imu(msg)
                 add("imu", {"t_ns": d["t_ns"], "gyro": d["gyro_frd"], "f": d["specific_force_frd"]})
             elif topic == TP.SENSOR_VERTICAL_GYRO:
-                d = C.parse_vertical_gyro(msg)
                 add("vgyro", {"t_ns": d["t_ns"], "phi": d["phi"], "theta": d["theta"]})
             elif topic == TP.SENSOR_CABLE_ANGLE:
-                d = C.parse_cable_angle(msg)
                 add("cable_angle", {"t_ns": d["t_ns"], "phi_t": d["phi_t"], "theta_t": d["theta_t"]})
             elif topic == TP.CABLE_POINTS:
-                d = C.parse_cable_points(msg)
                 pts = np.vstack([d["p_pos_ned"][None, :], d["node_pos_ned"][::-1]])
                 cable.append((d["t_ns"], pts))
             elif topic == TP.AUTOPILOT_STATUS:
-                d = C.parse_diagnostic_array(msg)
                 for st in d["status"]:
                     vals = st["values"]
                     status.append((d["t_ns"], str(vals.get("mode", st["message"] or "?")),
                                    st["level"], vals))
                     break          # the first status of the array is the autopilot's
             elif topic == TP.AUTOPILOT_COMMAND:
-                try:
-                    c = C.parse_autopilot_command(msg)
-                except C.CommandError as exc:
-                    c = {"error": str(exc)}
+                c = {"error": str(d)} if isinstance(d, Exception) else d
                 commands.append((_log_ns / 1e9, c))
             elif topic == TP.DIAGNOSTICS:
                 ndiag += 1
