@@ -14,6 +14,8 @@ from typing import Any, Literal, Optional
 
 from tow_msgs_py.config import ConfigError, spec, load_yaml_tree, apply_overrides, build, _build
 
+from .faults import FaultConfig, check_schedule, parse_fault_option
+
 Vec3 = tuple[float, ...]
 
 
@@ -91,6 +93,16 @@ class CableConfig:
     tension_model: Literal["bilateral", "unilateral"] = spec(
         "bilateral", doc="bilateral (default, the paper's model): inextensible segments, a tension may come out negative (the model's cable pushing; counted in summary.json); unilateral: tensions >= 0, a segment may be shorter than its length (slack) but never longer, slack-taut transitions are inelastic (docs/physics.md, 'Slack cable')",
         assumption="unilateral is not in the paper: a slack segment is a straight chord (no sag or bending), it snaps taut inelastically (no restitution)")
+    drag_lumping: Literal["paper", "midpoint", "node"] = spec(
+        doc="where Eq. (10)'s drag of a segment acts (docs/physics.md, 'Lumping'). paper: Eqs. (4), (10) as written, "
+            "the whole drag of segment j evaluated with the velocity of its lower mass m_j (relative to the air there) "
+            "and acting on m_j (segment 1's on the vehicle mass, none on P: the force on the tug is the top segment's "
+            "tension); midpoint: evaluated with the mean of the two end velocities relative to the air at the "
+            "segment's midpoint, half on each end (the top segment's upper half on the tug); node: MoorDyn's, each "
+            "end carries half of the segment, evaluated with that end's own velocity and air",
+        assumption="paper: segment 1's drag is added to the vehicle's aerodynamic force A_1 (the text also calls A_1 "
+                   "'the aerodynamic force on the towed vehicle' and does not say whether the drag of segment 1 is "
+                   "included); midpoint and node are not the paper's")
 
     def validate(self):
         if self.drag_model == "constant" and (self.crossflow_cd is None or self.tangential_picf is None):
@@ -99,6 +111,22 @@ class CableConfig:
     @property
     def segment_length_m(self) -> float:
         return self.deploy_segment_length_m or self.length_m / self.n_segments
+
+
+# Stability derivatives the model does not have (structurally zero): not in Table 1 and not
+# given elsewhere in the paper.  ASSUMPTION, labelled in config/vehicles/table1.yaml and
+# docs/physics.md; tests/test_zero_derivatives.py holds that the aerodynamics indeed do not
+# respond to them.  name -> (input, output coefficient) of dynamics.vehicle_aero.
+ZERO_DERIVATIVES = {
+    "CL_q": ("q", "CZ"), "CL_alphadot": ("alpha_dot", "CZ"), "Cm_alphadot": ("alpha_dot", "Cm"),
+    "CY_p": ("p", "CY"), "CY_r": ("r", "CY"), "CY_betadot": ("beta_dot", "CY"), "Cn_betadot": ("beta_dot", "Cn"),
+    "Cn_p": ("p", "Cn"), "Cl_r": ("r", "Cl"), "Cl_q": ("q", "Cl"), "Cm_p": ("p", "Cm"), "Cm_r": ("r", "Cm"),
+    "Cl_alpha": ("alpha", "Cl"), "Cm_beta": ("beta", "Cm"), "Cn_alpha": ("alpha", "Cn"),
+    "CX_alpha": ("alpha", "CX"), "CX_beta": ("beta", "CX"),
+    "Cl_dr": ("rudder", "Cl"), "Cl_de": ("elevator", "Cl"), "Cn_da": ("aileron", "Cn"), "Cm_da": ("aileron", "Cm"),
+    "CY_da": ("aileron", "CY"), "CL_da": ("aileron", "CZ"), "Cn_de": ("elevator", "Cn"), "Cm_dr": ("rudder", "Cm"),
+    "CY_de": ("elevator", "CY"), "CL_dr": ("rudder", "CZ"),
+}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -228,6 +256,7 @@ class ScenarioConfig:
     disturbance: DisturbanceConfig = spec(default_factory=DisturbanceConfig)
     record: RecordConfig = spec(default_factory=RecordConfig)
     seed: int = spec(0, ge=0, doc="seed of every random number generator of the run")
+    faults: tuple[FaultConfig, ...] = spec(default_factory=tuple, doc="fault schedule (docs/faults.md); --fault adds entries")
     # Sections owned by other modules; validated by their own schemas (see load_scenario).
     sensors: Any = spec(None, doc="tow_sim.core.sensors.SensorsConfig")
     autopilot: Any = spec(None, doc="tow_autopilot.core.config.AutopilotConfig")
@@ -261,17 +290,41 @@ _SECTION_BUILDERS: dict[str, tuple[str, str]] = {
 }
 
 
-def load_scenario(path: str, overrides: list[str] | None = None) -> ScenarioConfig:
-    """Load and validate a scenario file (with includes and ``--set`` overrides).
+def add_fault_options(tree, fault_options: list[str] | None) -> None:
+    """Append the ``--fault`` entries (``faults.parse_fault_option`` syntax) to the tree's
+    ``faults`` list; their keys' origin is ``--fault``."""
+    if not fault_options:
+        return
+    lst = tree.data.get("faults")
+    if lst is None:
+        lst = tree.data["faults"] = []
+    if not isinstance(lst, list):
+        raise ConfigError(tree.origin("faults"), "faults", "must be a list", lst)
+    for text in fault_options:
+        i = len(lst)
+        try:
+            entry = parse_fault_option(text)
+        except ValueError as exc:
+            raise ConfigError("--fault", f"faults[{i}]", str(exc), text) from None
+        lst.append(entry)
+        tree.origins[f"faults[{i}]"] = "--fault"
+
+
+def load_scenario(path: str, overrides: list[str] | None = None,
+                  fault_options: list[str] | None = None) -> ScenarioConfig:
+    """Load and validate a scenario file (with includes, ``--set`` overrides and ``--fault``
+    entries).
 
     The ``sensors``, ``autopilot`` and ``network`` sections are built into their owners'
-    dataclasses; a section that is present is validated like the rest.
+    dataclasses; a section that is present is validated like the rest.  The fault schedule is
+    checked against the run (windows inside it, targets it has).
     """
     import dataclasses
     import importlib
 
     tree = load_yaml_tree(path)
     apply_overrides(tree, overrides)
+    add_fault_options(tree, fault_options)
     cfg = build(ScenarioConfig, tree)
     repl = {}
     for key, (mod, cls) in _SECTION_BUILDERS.items():
@@ -294,4 +347,7 @@ def load_scenario(path: str, overrides: list[str] | None = None) -> ScenarioConf
             repl[key] = dataclasses.replace(repl[key], trim_table=p)
     if repl:
         cfg = dataclasses.replace(cfg, **repl)
+    for i, key, problem in check_schedule(cfg.faults, cfg):
+        k = f"faults[{i}].{key}"
+        raise ConfigError(tree.origin(k), k, problem)
     return cfg
