@@ -238,3 +238,36 @@ def test_node_deadlocked_when_its_launcher_dies_is_ended(tmp_path):
                 os.kill(pid, signal.SIGKILL)
             except OSError:
                 pass
+
+
+# ----------------------------------------------------------------------------- shared memory
+def test_a_run_leaves_none_of_its_shared_memory_behind(tmp_path):
+    """Fast DDS's /dev/shm files of the run's own node processes (segments, port queues, their
+    lock files and semaphores), seen in /proc/<pid>/maps and fds while the run goes on, are all
+    gone after it (other runs on this machine may create and leak their own meanwhile: only
+    this run's files count).  Before, every clean run left ~33 files (~3 MB)."""
+    from tow_sim.launch import shm_files_of
+    out = tmp_path / "run"
+    proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out, "--quiet",
+                         "--set", "sim.duration_s=3")
+    seen = set()
+    try:
+        pids = node_pids(out, timeout=120)["nodes"]
+        wait_for_file_text(out / "logs" / "plant.log", '"event": "started"', 120, proc)
+        while proc.poll() is None:
+            for pid in pids.values():
+                seen |= shm_files_of(pid)
+            time.sleep(0.1)
+        proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0 and summary(out)["ok"]
+    companions = set()
+    for n in seen:
+        base = n[:-3] if n.endswith("_el") else n
+        companions |= {base, base + "_el", "sem." + base + "_mutex"}
+    assert len({n for n in seen if not n.endswith("_el")}) >= 8      # segments and ports seen
+    left = sorted(n for n in companions if os.path.exists(os.path.join("/dev/shm", n)))
+    assert not left, left
+    assert summary(out)["shm_files_removed"] >= len(seen)

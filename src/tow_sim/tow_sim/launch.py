@@ -308,6 +308,74 @@ class NodeProc:
             return []
 
 
+# --------------------------------------------------------------------------- shared memory
+SHM_DIR = "/dev/shm"
+SHM_PREFIX = "fastrtps_"
+
+
+def shm_files_of(pid: int) -> set:
+    """Names (in /dev/shm) of the Fast DDS shared-memory files process ``pid`` maps or holds
+    open: its segments ``fastrtps_<id>``, the port queues ``fastrtps_port<n>`` it listens on or
+    writes to, and their ``_el`` lock files."""
+    out = set()
+    pre = os.path.join(SHM_DIR, SHM_PREFIX)
+    try:
+        with open(f"/proc/{pid}/maps", encoding="utf-8", errors="replace") as fh:
+            for ln in fh:
+                i = ln.find(pre)
+                if i >= 0:
+                    out.add(os.path.basename(ln[i:].split()[0]))
+    except OSError:
+        pass
+    try:
+        for fd in os.listdir(f"/proc/{pid}/fd"):
+            try:
+                link = os.readlink(f"/proc/{pid}/fd/{fd}")
+            except OSError:
+                continue
+            if link.startswith(pre):
+                out.add(os.path.basename(link))
+    except OSError:
+        pass
+    return out
+
+
+def remove_zombie_shm(names) -> list:
+    """Remove the Fast DDS shared-memory files among ``names`` that no living process owns.
+
+    A Fast DDS segment or port ``F`` is owned while its creator holds ``flock(F_el)`` (Fast DDS
+    RobustExclusiveLock, which also re-checks after locking that a clean-up did not remove the
+    file meanwhile): we take that lock ourselves (LOCK_NB), and only then remove ``F``, ``F_el``
+    and the port's named semaphore ``sem.F_mutex``.  The nodes leave with os._exit (no DDS
+    release: it can deadlock), so nothing else removes them; about 33 files (3 MB) per run
+    accumulated otherwise.  Returns the removed names."""
+    import fcntl
+    removed = []
+    bases = {n[:-3] if n.endswith("_el") else n for n in names if n.startswith(SHM_PREFIX)}
+    for base in sorted(bases):
+        el = os.path.join(SHM_DIR, base + "_el")
+        try:
+            fd = os.open(el, os.O_RDONLY)
+        except OSError:
+            continue                 # no lock file: not a Fast DDS object we can judge
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                continue             # owned by a living process
+            for name in (base, "sem." + base + "_mutex", base + "_el"):
+                try:
+                    os.remove(os.path.join(SHM_DIR, name))
+                    removed.append(name)
+                except FileNotFoundError:
+                    pass
+                except OSError:
+                    pass
+        finally:
+            os.close(fd)
+    return removed
+
+
 def _signame(sig: int) -> str:
     try:
         return signal.Signals(sig).name
@@ -420,6 +488,7 @@ def run_network(cfg, args) -> dict:
     procs: dict[str, NodeProc] = {}
     status = {"error": None, "failed_node": None, "interrupted": False}
     stop_flag = threading.Event()
+    shm_seen: set = set()        # Fast DDS shared-memory files of this run's node processes
     old_handlers = {}
 
     def on_signal(signum, _frame):
@@ -530,6 +599,12 @@ def run_network(cfg, args) -> dict:
                 waiting = [r for r, p in procs.items() if not p.ready]
                 status["error"] = f"start-up timeout: not ready: {', '.join(waiting)}"
                 break
+        def capture_shm() -> None:
+            for p in procs.values():
+                if p.poll() is None:
+                    shm_seen.update(shm_files_of(p.pid))
+
+        capture_shm()
         if status["error"] is None and not stop_flag.is_set():
             t_go = time.perf_counter()
             say(f"all nodes matched in {t_go - t_start:.2f} s; running {cfg.sim.duration_s:g} s of simulated time")
@@ -574,6 +649,7 @@ def run_network(cfg, args) -> dict:
             while rec.done is None and rec.poll() is None and time.perf_counter() < end:
                 pump(0.05)
         # every node has reported (and waits for 'exit' so its last samples stay deliverable)
+        capture_shm()
         for r in roles:
             procs[r].send("exit")
         for r in roles:
@@ -590,6 +666,8 @@ def run_network(cfg, args) -> dict:
             if p.poll() is None:
                 p.stop(2.0)
             p.close()
+        if all(p.poll() is not None for p in procs.values()):
+            status["shm_removed"] = len(remove_zombie_shm(shm_seen))
         for sig, h in old_handlers.items():
             signal.signal(sig, h)
         if lease is not None:
@@ -685,6 +763,7 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "warnings": warnings + list(phys.get("fault_warnings") or []),
         "notes": list(status.get("notes") or []),
         "scheduling": status.get("scheduling"),
+        "shm_files_removed": status.get("shm_removed"),
         "published_rates_hz": published_rates(cfg, sensors),
         "nodes": nodes, "bag": bag, "logs": os.path.join(out_dir, "logs"),
     }
