@@ -46,6 +46,8 @@ from mcap.writer import CompressionType, Writer
 from rclpy.serialization import deserialize_message, serialize_message
 
 from . import qos as Q
+from .internals import mcap_chunk_buffer as _chunk_buffer
+from .internals import mcap_fast_path
 from .topics import TOPICS, msg_class, split_type
 
 __all__ = ["BagWriter", "recover", "read_messages", "read_raw", "message_definition",
@@ -369,7 +371,7 @@ class BagWriter:
         chans, topics = self._channels, self._topics
         if fast:
             cb, st, finalize, chunk_size = fast
-            buf = cb.record_writer._buffer
+            buf = _chunk_buffer(cb)
             mi = cb.message_indices
             counts = st.channel_message_counts
             pack = _MSG_HEAD.pack
@@ -380,7 +382,7 @@ class BagWriter:
                     raise KeyError(f"{topic}: not a contract topic; call add_topic() first")
                 cid = self.add_topic(topic, _TABLE[topic].type)
                 if fast:
-                    buf = cb.record_writer._buffer
+                    buf = _chunk_buffer(cb)
             if fast:        # = ChunkBuilder.add_message + Writer.add_message's statistics
                 pos = buf.tell()
                 if cb.num_messages == 0 or t < cb.message_start_time:
@@ -402,7 +404,7 @@ class BagWriter:
                 st.message_count += 1
                 if buf.tell() > chunk_size:
                     finalize()
-                    buf = cb.record_writer._buffer
+                    buf = _chunk_buffer(cb)
             else:
                 self._w.add_message(channel_id=cid, log_time=t, data=data, publish_time=t,
                                     sequence=0)
@@ -414,15 +416,11 @@ class BagWriter:
 
     def _fast_path(self):
         """(chunk builder, statistics, finalize, chunk size) of the pinned mcap Writer, whose
-        internals the raw paths append to directly; False if they differ (then add_message)."""
+        internals the raw paths append to directly (tow_msgs_py.internals); False if they differ
+        (then add_message)."""
         fast = getattr(self, "_raw_fast", None)
         if fast is None:
-            w = self._w
-            names = ("_Writer__chunk_builder", "_Writer__statistics", "_Writer__finalize_chunk",
-                     "_Writer__chunk_size")
-            fast = self._raw_fast = (tuple(getattr(w, a) for a in names)
-                                     if all(hasattr(w, a) for a in names)
-                                     and w._Writer__chunk_builder is not None else False)
+            fast = self._raw_fast = mcap_fast_path(self._w)
         return fast
 
     def channel_id(self, topic: str) -> int:
@@ -452,7 +450,7 @@ class BagWriter:
         fast = self._fast_path()
         if fast:
             cb, st, finalize, chunk_size = fast
-            buf = cb.record_writer._buffer
+            buf = _chunk_buffer(cb)
             base = buf.tell()
             buf.write(block)
             mi = cb.message_indices

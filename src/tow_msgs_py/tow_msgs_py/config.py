@@ -34,6 +34,7 @@ __all__ = [
     "apply_overrides",
     "split_key",
     "build",
+    "build_section",
     "load_config",
     "to_dict",
     "assumptions",
@@ -307,13 +308,15 @@ def _convert(tp: Any, value: Any, md: dict, tree: _Tree, key: str) -> Any:
         out = [_convert(elem, v, elem_md, tree, f"{key}[{i}]") for i, v in enumerate(value)]
         return tuple(out)
     if is_dataclass(tp):
-        return _build(tp, value, tree, key)
+        return build_section(tp, value, tree, key)
     if tp is Any:
         return value
     raise ConfigError(file, key, f"unsupported type {_type_name(tp)}")
 
 
-def _build(cls: type, data: Any, tree: _Tree, prefix: str) -> Any:
+def build_section(cls: type, data: Any, tree: _Tree, prefix: str) -> Any:
+    """The dataclass ``cls`` from the mapping ``data`` found at dotted key ``prefix`` of
+    ``tree`` (checked and converted like :func:`build`; errors name the file and the key)."""
     file = tree.origin(prefix) if prefix else tree.root_file
     if not isinstance(data, dict):
         raise ConfigError(file, prefix or "<root>", f"must be a mapping ({cls.__name__})", data)
@@ -350,7 +353,7 @@ def _build(cls: type, data: Any, tree: _Tree, prefix: str) -> Any:
 
 
 def build(cls: type, tree: _Tree) -> Any:
-    return _build(cls, tree.data, tree, "")
+    return build_section(cls, tree.data, tree, "")
 
 
 def load_config(cls: type, path: str, overrides: list[str] | None = None) -> Any:

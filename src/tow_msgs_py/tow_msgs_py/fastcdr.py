@@ -37,7 +37,7 @@ __all__ = [
     "joint_state_cdr", "reel_state_cdr", "surfaces_cdr", "surface_cmd_cdr",
     "imu_cdr", "vertical_gyro_cdr", "cable_angle_cdr",
     "diagnostic_array_cdr", "status_cdr",
-    "quat_wire", "odometry_values",
+    "quat_wire", "odometry_values", "qmul", "QM", "QB", "YAW0_COS", "YAW0_SIN",
 ]
 
 #: CDR little endian (XCDR1 / plain CDR), options 0.
@@ -142,8 +142,8 @@ def _cov_bytes(c, n: int) -> bytes:
 
 
 # --------------------------------------------------------------------------- quaternions
-_QM = F._Q_M.tolist()           # (0, sqrt(1/2), sqrt(1/2), 0), the value frames.py uses
-_QB = F._Q_B.tolist()           # (0, 1, 0, 0)
+QM = F.Q_M.tolist()           # (0, sqrt(1/2), sqrt(1/2), 0), the value frames.py uses
+QB = F.Q_B.tolist()           # (0, 1, 0, 0)
 
 
 def _normalize(w, x, y, z):
@@ -155,7 +155,7 @@ def _normalize(w, x, y, z):
     return w / n, x / n, y / n, z / n
 
 
-def _qmul(aw, ax, ay, az, bw, bx, by, bz):
+def qmul(aw, ax, ay, az, bw, bx, by, bz):
     """frames.quat_mul, same expressions (IEEE double, left to right, no FMA)."""
     return (aw * bw - ax * bx - ay * by - az * bz,
             aw * bx + ax * bw + ay * bz - az * by,
@@ -165,8 +165,8 @@ def _qmul(aw, ax, ay, az, bw, bx, by, bz):
 
 def _enu_flu_of_unit(w, x, y, z):
     """frames.quat_ned_frd_to_enu_flu(q) for an already normalised q -> (w, x, y, z)."""
-    m = _qmul(_QM[0], _QM[1], _QM[2], _QM[3], w, x, y, z)
-    return _qmul(m[0], m[1], m[2], m[3], _QB[0], _QB[1], _QB[2], _QB[3])
+    m = qmul(QM[0], QM[1], QM[2], QM[3], w, x, y, z)
+    return qmul(m[0], m[1], m[2], m[3], QB[0], QB[1], QB[2], QB[3])
 
 
 def quat_wire(quat_ned_frd) -> tuple:
@@ -176,8 +176,8 @@ def quat_wire(quat_ned_frd) -> tuple:
 
 
 _S9 = struct.Struct("<9d")
-_MW, _MX, _MY, _MZ = _QM
-_BW, _BX, _BY, _BZ = _QB
+_MW, _MX, _MY, _MZ = QM
+_BW, _BX, _BY, _BZ = QB
 
 
 def odometry_values(pos_ned, vel_ned, quat_ned_frd, omega_frd) -> tuple:
@@ -441,8 +441,8 @@ def imu_cdr(t_ns: int, gyro_frd, specific_force_frd, frame_id: str = TARGET_IMU,
                    g[0], -g[1], -g[2], gc, f[0], -f[1], -f[2], ac)
 
 
-_C0 = float(np.cos(np.multiply(0.0, 0.5)))      # quat_from_euler's cos/sin of psi = 0
-_S0 = float(np.sin(np.multiply(0.0, 0.5)))
+YAW0_COS = float(np.cos(np.multiply(0.0, 0.5)))      # quat_from_euler's cos/sin of psi = 0
+YAW0_SIN = float(np.sin(np.multiply(0.0, 0.5)))
 
 
 def _quat_from_roll_pitch(phi: float, theta: float) -> tuple:
@@ -452,7 +452,7 @@ def _quat_from_roll_pitch(phi: float, theta: float) -> tuple:
     cr, sr = float(np.cos(h)), float(np.sin(h))
     h = np.multiply(theta, 0.5)
     cp, sp = float(np.cos(h)), float(np.sin(h))
-    cy, sy = _C0, _S0
+    cy, sy = YAW0_COS, YAW0_SIN
     return (sr * cp * cy - cr * sp * sy,
             cr * sp * cy + sr * cp * sy,
             cr * cp * sy - sr * sp * cy,

@@ -62,11 +62,11 @@ MEAS = ("p", "q", "r", "fx", "fy", "fz", "phi", "theta", "tx", "ty", "tz", "phi_
 
 _HEAD = struct.Struct("<BQHIQQ")
 _REC_HEAD = 31          # opcode u8, length u64, channel u16, sequence u32, log_time u64, publish u64
-_QM = X._QM
-_QB = X._QB
+_QM = X.QM
+_QB = X.QB
 _QM_W, _QM_X, _QM_Y, _QM_Z = (float(v) for v in _QM)
 _QB_W, _QB_X, _QB_Y, _QB_Z = (float(v) for v in _QB)
-_C0F, _S0F = float(X._C0), float(X._S0)
+_C0F, _S0F = float(X.YAW0_COS), float(X.YAW0_SIN)
 
 
 def imap_layout(**starts) -> np.ndarray:

@@ -36,7 +36,7 @@ from array import array
 import numpy as np
 
 from . import frames as F
-from .fastcdr import _qmul          # frames.quat_mul written out (one copy for both codecs)
+from .fastcdr import qmul as _qmul   # frames.quat_mul written out (one copy for both codecs)
 from .topics import MAP, REEL_JOINT, SURFACE_NAMES, TOW_POINT_JOINT
 
 __all__ = [
@@ -162,8 +162,8 @@ def _hdr_dict(t_ns: int, frame_id: str) -> dict:
 
 # --------------------------------------------------------------------------- quaternion steps
 # frames.quat_conj(_Q_M) / quat_conj(_Q_B): computed by frames itself (exact constants)
-_CM = F.quat_conj(F._Q_M).tolist()
-_CB = F.quat_conj(F._Q_B).tolist()
+_CM = F.quat_conj(F.Q_M).tolist()
+_CB = F.quat_conj(F.Q_B).tolist()
 
 
 def _enu_flu_to_ned_frd(w, x, y, z):

@@ -48,7 +48,7 @@ __all__ = [
     "quat_ned_frd_to_enu_flu", "quat_enu_flu_to_ned_frd",
     "quat_mul", "quat_conj", "quat_normalize", "quat_rotate",
     "quat_to_rotmat", "rotmat_to_quat", "quat_from_euler", "euler_from_quat",
-    "M_NED_ENU", "B_FRD_FLU",
+    "M_NED_ENU", "B_FRD_FLU", "Q_M", "Q_B",
 ]
 
 #: NED -> ENU matrix (its own inverse).
@@ -57,8 +57,8 @@ M_NED_ENU = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 B_FRD_FLU = np.diag([1.0, -1.0, -1.0])
 
 _S = float(np.sqrt(0.5))
-_Q_M = np.array([0.0, _S, _S, 0.0])      # rotation whose matrix is M_NED_ENU
-_Q_B = np.array([0.0, 1.0, 0.0, 0.0])    # rotation whose matrix is B_FRD_FLU
+Q_M = np.array([0.0, _S, _S, 0.0])      # rotation whose matrix is M_NED_ENU
+Q_B = np.array([0.0, 1.0, 0.0, 0.0])    # rotation whose matrix is B_FRD_FLU
 
 
 def _vec(v) -> np.ndarray:
@@ -171,14 +171,14 @@ def rotmat_T_apply(r, v) -> np.ndarray:
 
 def quat_ned_frd_to_enu_flu(q) -> np.ndarray:
     """Orientation quaternion (FRD body -> NED) to (FLU body -> ENU), scalar first."""
-    return quat_mul(quat_mul(_Q_M, q), _Q_B)
+    return quat_mul(quat_mul(Q_M, q), Q_B)
 
 
 def quat_enu_flu_to_ned_frd(q) -> np.ndarray:
     """Orientation quaternion (FLU body -> ENU) to (FRD body -> NED), scalar first.
 
     Exact inverse of :func:`quat_ned_frd_to_enu_flu` (uses the conjugates, so no sign flip)."""
-    return quat_mul(quat_mul(quat_conj(_Q_M), q), quat_conj(_Q_B))
+    return quat_mul(quat_mul(quat_conj(Q_M), q), quat_conj(Q_B))
 
 
 def quat_to_rotmat(q) -> np.ndarray:

@@ -384,7 +384,7 @@ def run_network(cfg, args) -> dict:
               "use_sim_time": bool(net.use_sim_time),
               "faults_json": json.dumps(list(getattr(args, "fault", None) or []))}
     extra = {
-        "plant": {"tug_node": True, "truth_every_tick": sensors,
+        "plant": {"tug_node": True, "truth_every_tick": sensors, "external_fc": external,
                   "recorder_lag_ticks": net.recorder_lag_ticks, "end_timeout_s": net.end_timeout_s},
         "recorder": {"end_timeout_s": net.end_timeout_s,
                      "canonical_topics_json": json.dumps(canonical_topics(topo))},

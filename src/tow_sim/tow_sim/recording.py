@@ -29,7 +29,7 @@ from tow_msgs_py import topics as TP
 from .core import dynamics as dyn
 from .core.faults import SENSOR_TOPIC_KEYS
 
-__all__ = ["Recorder"]
+__all__ = ["Recorder", "slot_flags", "flat_imap"]
 
 _TUG = TP.TUG_ODOM
 _ODOM, _ACC, _TEN, _REEL, _SURF = (TP.TARGET_ODOM, TP.TARGET_ACCEL, TP.CABLE_TENSION,
@@ -193,7 +193,7 @@ class Recorder:
             return
         n = out.n_masses
         if n != self._imap_n:
-            self._imap = _flat_imap(n)
+            self._imap = flat_imap(n)
             self._imap_n = n
         enc = self._enc
         if enc is None:
@@ -202,7 +202,7 @@ class Recorder:
                () if meas is None else meas.missing)
         combo = self._combos.get(key)
         if combo is None:
-            combo = self._combos[key] = _combo(*key)
+            combo = self._combos[key] = slot_flags(*key)
         flags, topics = combo
         if meas is None:
             ms = self._no_meas
@@ -260,7 +260,7 @@ class Recorder:
         return sum(len(k) * n for k, n in self._groups.items())
 
 
-def _flat_imap(n: int) -> np.ndarray:
+def flat_imap(n: int) -> np.ndarray:
     """fastcdr_block's input map of Plant.outputs' flat buffer (tow_sim.core.dynamics.O_*)."""
     o = dyn.O_AUX
     return B.imap_layout(
@@ -271,7 +271,7 @@ def _flat_imap(n: int) -> np.ndarray:
         nodes=dyn.O_FIXED)
 
 
-def _combo(clock: bool, state: bool, cable: bool, sensors: bool, missing: tuple = ()):
+def slot_flags(clock: bool, state: bool, cable: bool, sensors: bool, missing: tuple = ()):
     """(slot flags, topics written in slot order) of one tick; ``missing``: sensor topic keys
     not written (dropout)."""
     f = np.zeros(B.NSLOT, np.uint8)

@@ -26,10 +26,10 @@ def warm() -> float:
             loop.tick()
     # the compiled recorder (tow_msgs_py.fastcdr_block), into a throw-away buffer
     from tow_msgs_py import fastcdr_block as B
-    from tow_sim.recording import _combo, _flat_imap
+    from tow_sim.recording import slot_flags, flat_imap
     out = loop.plant.outputs()
     enc = B.TickEncoder(lambda topic: 1, out.n_masses)
-    enc.encode(_combo(True, True, True, True)[0], 0, out.flat, _flat_imap(out.n_masses),
+    enc.encode(slot_flags(True, True, True, True)[0], 0, out.flat, flat_imap(out.n_masses),
                out.n_masses, B.np.zeros(len(B.MEAS)), B.np.zeros(3))
     return time.perf_counter() - t0
 

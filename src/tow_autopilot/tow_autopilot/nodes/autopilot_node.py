@@ -268,33 +268,18 @@ class Runtime:
         if self.p["executor"] != "waitset":
             self.executor.add_node(self.node)
             return
-        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
         # every subscription of the node: ours and rclpy's own (the TimeSource's /clock reader
-        # with use_sim_time), so the node's ROS clock follows /clock here too
-        subs = list(self.node.subscriptions)
-        self._ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, self.node.context.handle)
-        self._ws_subs = [(s.handle, s.handle.take_message, s.msg_type, s.raw, s.callback)
-                         for s in subs]
+        # with use_sim_time), so the node's ROS clock follows /clock here too.  rclpy's private
+        # wait set API: isolated, version-checked, in tow_msgs_py.internals
+        from tow_msgs_py.internals import SubscriptionWaitSet
+        self._ws = SubscriptionWaitSet(self.node)
 
     def _drain_once(self, timeout_s: float) -> int:
         """executor 'waitset': wait (<= timeout_s) until a subscription has data, then take
         everything every subscription holds, subscription by subscription in creation order,
         message by message in arrival order, calling each callback.  One wake-up serves a
         burst of messages (the EventsExecutor wakes and dispatches once per message)."""
-        ws = self._ws
-        ws.clear_entities()
-        for h, *_ in self._ws_subs:
-            ws.add_subscription(h)
-        ws.wait(max(0, int(timeout_s * 1e9)))
-        n = 0
-        for _h, take, msg_type, raw, cb in self._ws_subs:
-            while True:
-                got = take(msg_type, raw)
-                if got is None:
-                    break
-                cb(got[0])
-                n += 1
-        return n
+        return self._ws.drain(int(timeout_s * 1e9))
 
     def spin_until(self, cond, timeout_s: float | None) -> bool:
         """Process callbacks until ``cond()`` holds, the node is stopping or the timeout ends."""
@@ -330,7 +315,10 @@ class Runtime:
             if self.stopping:
                 return False
             _, missing = self.matched()
-            fail(f"not matched after {self.p['startup_timeout_s']} s: {missing}", code=3)
+            from tow_msgs_py.external import type_mismatches
+            wrong = [w for t in self.subs for w in type_mismatches(self.node, t)]
+            fail(f"not matched after {self.p['startup_timeout_s']} s: {missing}"
+                 + (f"; wrong type: {'; '.join(wrong)}" if wrong else ""), code=3)
         emit("ready")
         ok = self.spin_until(self.control.go.is_set, None) if not self.stopping else False
         # start-up garbage (imports, numba, config) collected once and frozen: the collector's
@@ -533,7 +521,7 @@ def operator_command(d: dict):
 def build_autopilot(scenario: str, overrides: list, initial_trim_rad):
     """AutopilotConfig from the YAML tree (tow_msgs_py.config; the trim-table path resolved
     relative to the file naming it, as load_scenario does), then the core object."""
-    from tow_msgs_py.config import ConfigError, _build, apply_overrides, load_yaml_tree
+    from tow_msgs_py.config import ConfigError, build_section, apply_overrides, load_yaml_tree
     tree = load_yaml_tree(scenario)
     apply_overrides(tree, overrides)
     raw = tree.data.get("autopilot")
@@ -544,7 +532,7 @@ def build_autopilot(scenario: str, overrides: list, initial_trim_rad):
     from tow_autopilot.core.autopilot import Autopilot
     from tow_autopilot.core.config import AutopilotConfig
     from tow_autopilot.core.trimtable import TrimTable
-    apcfg = _build(AutopilotConfig, raw, tree, "autopilot")
+    apcfg = build_section(AutopilotConfig, raw, tree, "autopilot")
     table = None
     if apcfg.trim_table:
         p = apcfg.trim_table
@@ -567,6 +555,7 @@ def _main(argv) -> int:
         "control_rate_hz": 100.0, "n_ticks": 0, "controls_mode": "", "fixed_cmd_json": "",
         "trim_json": "", "sensors": True, "status_rate_hz": 10.0, "dropouts_json": "[]"})
     from tow_msgs_py import convert as C
+    from tow_msgs_py import external as E
     from tow_msgs_py import fastcdr as X
     from tow_msgs_py import fastcdr_decode as D
     from tow_msgs_py import topics as TP
@@ -699,7 +688,7 @@ def _main(argv) -> int:
 
     def on_command(msg):
         try:
-            cmd = operator_command(C.parse_autopilot_command(msg))
+            cmd = operator_command(E.parse_autopilot_command(msg))
         except (C.CommandError, ValueError) as exc:
             state.commands_bad += 1
             rt.diag("WARN", f"rejected operator command: {exc}")
@@ -724,7 +713,9 @@ def _main(argv) -> int:
             log(f"autopilot: warm-up skipped ({type(exc).__name__}: {exc})")
     # the operator command first: the waitset executor takes subscription by subscription in
     # creation order, so a command that arrived with a tick's sensor messages applies to it
-    rt.subscription(TP.AUTOPILOT_COMMAND, on_command)
+    # raw: an operator's bytes are decoded by rclpy's deserializer (tow_msgs_py.external: any
+    # encapsulation; undecodable bytes are a rejected command, not a crash in the executor)
+    rt.subscription(TP.AUTOPILOT_COMMAND, on_command, raw=True)
     if p["sensors"]:
         for t in TP.SENSOR_TOPICS:
             rt.subscription(t, on_sensor(t), raw=True)

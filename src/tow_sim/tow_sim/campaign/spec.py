@@ -45,7 +45,7 @@ from typing import Any, Literal, Optional
 import numpy as np
 import yaml
 
-from tow_msgs_py.config import ConfigError, _build, build, load_yaml_tree, spec, split_key
+from tow_msgs_py.config import ConfigError, build_section, build, load_yaml_tree, spec, split_key
 
 __all__ = ["Distribution", "CampaignConfig", "Campaign", "RunParams", "load_campaign", "format_value",
            "shell_command"]
@@ -306,7 +306,7 @@ def load_campaign(path: str) -> Campaign:
             raise ConfigError(file, f"dispersions.{k}", "is also swept: a key is either swept or dispersed")
         if not isinstance(v, dict):
             raise ConfigError(file, f"dispersions.{k}", "must be a mapping {dist: normal|uniform|truncnormal|choice, ...}", v)
-        disp[k] = _build(Distribution, v, tree, f"dispersions.{k}")
+        disp[k] = build_section(Distribution, v, tree, f"dispersions.{k}")
     for k in list(sweep) + list(disp):
         if k in ("seed",):
             raise ConfigError(file, k, "the run seed is drawn per run from the campaign seed; it cannot be swept or dispersed")

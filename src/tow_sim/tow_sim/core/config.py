@@ -12,7 +12,7 @@ import os
 from dataclasses import dataclass
 from typing import Any, Literal, Optional
 
-from tow_msgs_py.config import ConfigError, spec, load_yaml_tree, apply_overrides, build, _build
+from tow_msgs_py.config import ConfigError, spec, load_yaml_tree, apply_overrides, build, build_section
 
 from .faults import FaultConfig, check_schedule, parse_fault_option
 
@@ -335,7 +335,7 @@ def load_scenario(path: str, overrides: list[str] | None = None,
             klass = getattr(importlib.import_module(mod), cls)
         except (ImportError, AttributeError):
             raise ConfigError(tree.origin(key), key, f"section not supported by this build ({mod}.{cls} missing)")
-        repl[key] = _build(klass, raw, tree, key)
+        repl[key] = build_section(klass, raw, tree, key)
         if key == "autopilot" and getattr(repl[key], "trim_table", None):
             # a relative trim-table path is relative to the file that names it (cwd for --set)
             p = repl[key].trim_table

@@ -103,8 +103,9 @@ def main(argv=None) -> int:
 def _main(argv) -> int:
     rt = Runtime("plant", argv, extra_params={"tug_node": True, "truth_every_tick": True,
                                               "progress_interval_s": 0.5, "recorder_lag_ticks": 0,
-                                              "end_timeout_s": 20.0})
+                                              "end_timeout_s": 20.0, "external_fc": False})
     from tow_msgs_py import convert as C
+    from tow_msgs_py import external as E
     from tow_msgs_py import fastcdr as X
     from tow_msgs_py import fastcdr_decode as D
     from tow_msgs_py import topics as TP
@@ -157,9 +158,13 @@ def _main(argv) -> int:
         st.rejected[reason] += 1
         report(reason, f"rejected surface command ({reason}): {detail}", st.rejected[reason])
 
+    # an outside flight computer's commands: rclpy's deserializer (any encapsulation: XCDR2,
+    # big endian; tow_msgs_py.external); ours (tow_msgs_py.fastcdr bytes): the fast path
+    parse_cmd = E.parse_surface_cmd if rt.p["external_fc"] else D.parse_surface_cmd
+
     def on_cmd(msg):
         try:
-            d = D.parse_surface_cmd(msg)
+            d = parse_cmd(msg)
         except C.SurfaceCmdError as exc:
             report_reject(exc.reason, str(exc))
             # lockstep: a command stamped with the tick the plant waits for is that tick's
@@ -173,7 +178,7 @@ def _main(argv) -> int:
                 if t_bad == st.tick_ns:
                     st.answered = True
             return
-        except D.CdrDecodeError as exc:      # not a JointState at all (cannot come from rclpy)
+        except D.CdrDecodeError as exc:      # not a JointState at all (E.ExternalDecodeError names why)
             report("undecodable", f"undecodable surface command: {exc}", 1)
             return
         t_cmd = d["t_ns"]

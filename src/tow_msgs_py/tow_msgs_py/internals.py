@@ -1,0 +1,128 @@
+"""Every use of a dependency's private API, in one module, behind a version check.
+
+Two fast paths need internals that their libraries do not publish:
+
+* **mcap** (``Writer``'s name-mangled chunk builder, statistics and ``finalize``; the chunk
+  builder's record buffer): :class:`tow_msgs_py.bag.BagWriter` appends Message records to the
+  open chunk directly (``write_raw_many``, ``write_block``) - what ``Writer.add_message`` does,
+  without its per-message Python overhead.  Without them the writer falls back to
+  ``add_message`` (same file, slower).
+* **rclpy** (``_rclpy.WaitSet`` and ``Subscription.handle.take_message``): the node runtime's
+  ``waitset`` executor waits once and takes every message of every subscription in one pass
+  (``tow_autopilot.nodes.autopilot_node.Runtime._drain_once``), one wake-up per burst instead of
+  one per message.  rclpy 7 (Jazzy) has no public wait set; ``network.executor: events`` is the
+  public alternative.
+
+:data:`PINNED` are the versions these were written and checked against (requirements.txt pins the
+same; tests/test_internals.py fails loudly when either side moves, so an upgrade re-checks this
+file).  With another installed version the mcap path is not used (fallback) and the rclpy wait
+set still is, if the internals exist, with one warning on stderr; if they do not exist the
+runtime fails with a message naming this module.
+
+Not a core (imports mcap / rclpy only when called).
+"""
+from __future__ import annotations
+
+import sys
+from functools import lru_cache
+from importlib import metadata
+
+__all__ = ["PINNED", "installed_version", "version_mismatches", "mcap_fast_path",
+           "mcap_chunk_buffer", "SubscriptionWaitSet"]
+
+#: distribution -> version whose internals this module uses (= requirements.txt)
+PINNED = {"mcap": "1.6.0", "ros-jazzy-rclpy": "7.1.6"}
+
+_MCAP_WRITER_ATTRS = ("_Writer__chunk_builder", "_Writer__statistics", "_Writer__finalize_chunk",
+                      "_Writer__chunk_size")
+
+
+@lru_cache(maxsize=None)
+def installed_version(dist: str) -> str | None:
+    try:
+        return metadata.version(dist)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def version_mismatches() -> dict:
+    """{distribution: (pinned, installed)} for every distribution that differs from PINNED."""
+    out = {}
+    for dist, want in PINNED.items():
+        have = installed_version(dist)
+        if have != want:
+            out[dist] = (want, have)
+    return out
+
+
+_warned: set = set()
+
+
+def _warn_once(dist: str) -> None:
+    if dist not in _warned:
+        _warned.add(dist)
+        want, have = PINNED[dist], installed_version(dist)
+        sys.stderr.write(f"tow_msgs_py.internals: {dist} {have} installed, private API checked "
+                         f"against {want} only\n")
+
+
+# --------------------------------------------------------------------------- mcap
+def mcap_fast_path(writer):
+    """(chunk builder, statistics, finalize_chunk, chunk_size) of an ``mcap.writer.Writer`` of the
+    pinned version with an open chunk builder; False otherwise (then use ``add_message``)."""
+    if installed_version("mcap") != PINNED["mcap"]:
+        return False
+    if not all(hasattr(writer, a) for a in _MCAP_WRITER_ATTRS):
+        return False
+    cb = writer._Writer__chunk_builder
+    if cb is None or not hasattr(cb, "record_writer") or not hasattr(cb.record_writer, "_buffer"):
+        return False
+    return (cb, writer._Writer__statistics, writer._Writer__finalize_chunk,
+            writer._Writer__chunk_size)
+
+
+def mcap_chunk_buffer(chunk_builder):
+    """The BytesIO the chunk builder's records go to (replaced when a chunk is finalised)."""
+    return chunk_builder.record_writer._buffer
+
+
+# --------------------------------------------------------------------------- rclpy
+class SubscriptionWaitSet:
+    """One rclpy wait set over every subscription of ``node`` (ours and rclpy's own, e.g. the
+    TimeSource's /clock reader with use_sim_time), in creation order.
+
+    ``drain(timeout_ns)``: wait (<= timeout) until a subscription has data, then take everything
+    every subscription holds, subscription by subscription, message by message in arrival order,
+    calling each callback; returns the number of messages."""
+
+    def __init__(self, node):
+        if installed_version("ros-jazzy-rclpy") != PINNED["ros-jazzy-rclpy"]:
+            _warn_once("ros-jazzy-rclpy")
+        try:
+            from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+            subs = list(node.subscriptions)
+            self._ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, node.context.handle)
+            self._subs = [(s.handle, s.handle.take_message, s.msg_type, s.raw, s.callback)
+                          for s in subs]
+        except (ImportError, AttributeError, TypeError) as exc:
+            raise RuntimeError(
+                f"executor 'waitset' uses rclpy internals (tow_msgs_py/internals.py, checked "
+                f"with rclpy {PINNED['ros-jazzy-rclpy']}) that this rclpy "
+                f"({installed_version('ros-jazzy-rclpy')}) does not have ({exc}); "
+                f"use network.executor: events") from None
+
+    def drain(self, timeout_ns: int) -> int:
+        ws = self._ws
+        ws.clear_entities()
+        for h, *_ in self._subs:
+            ws.add_subscription(h)
+        ws.wait(max(0, int(timeout_ns)))
+        n = 0
+        for _h, take, msg_type, raw, cb in self._subs:
+            while True:
+                got = take(msg_type, raw)
+                if got is None:
+                    break
+                cb(got[0])
+                n += 1
+        return n
