@@ -14,7 +14,7 @@ export FASTRTPS_DEFAULT_PROFILES_FILE := $(abspath config/dds/fastdds_loopback.x
 export ROS_AUTOMATIC_DISCOVERY_RANGE := SYSTEM_DEFAULT
 export NUMBA_CACHE_DIR := $(abspath $(VENV)/numba_cache)
 
-.PHONY: venv demo test bench mutation clean
+.PHONY: venv demo test lint bench mutation clean
 
 $(STAMP): requirements.txt src/tow_sim/setup.py src/tow_autopilot/setup.py src/tow_msgs_py/setup.py
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -33,6 +33,11 @@ test: $(STAMP)
 	$(BIN)/python -m tow_sim.warmup
 	$(BIN)/python -m pytest -q -n 2 -m "not network" tests
 	$(BIN)/python -m pytest -q -n 1 -m network tests
+
+# ruff (ruff.toml) and the import layers; both also run inside `make test` (tests/test_lint.py)
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/python -m pytest -q tests/test_lint.py
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py

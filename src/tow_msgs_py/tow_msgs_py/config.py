@@ -16,13 +16,12 @@ included mapping with the other keys of that mapping merged over it (recursively
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 import re
 import types
 import typing
-from dataclasses import MISSING, dataclass, field, fields, is_dataclass
+from dataclasses import MISSING, field, fields, is_dataclass
 from typing import Any, Literal, get_args, get_origin
 
 import yaml

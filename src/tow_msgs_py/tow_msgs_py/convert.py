@@ -29,8 +29,7 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from . import frames as F
-from .topics import (MAP, REEL_JOINT, SURFACE_NAMES, TARGET_BASE, TARGET_IMU, TOW_POINT_JOINT,
-                     TUG_BASE)
+from .topics import (MAP, REEL_JOINT, SURFACE_NAMES, TARGET_BASE, TARGET_IMU, TOW_POINT_JOINT)
 
 __all__ = [
     "time_ns", "tick_ns", "stamp_from_ns", "ns_from_stamp", "duration_from_ns", "ns_from_duration",

@@ -19,7 +19,6 @@ def tug_messages(tug, t_ns: int) -> list:
 
 def plant_state_messages(out, t_ns: int) -> list:
     """Truth topics of the plant at one instant (odometry, accel, tension, reel, surfaces)."""
-    rate = np.zeros(3)
     return [
         (TP.TARGET_ODOM, C.odometry_msg(t_ns, out.veh_pos_ned, out.veh_vel_ned, out.veh_quat,
                                         out.veh_omega_body, frame_id=TP.MAP, child_frame_id=TP.TARGET_BASE)),

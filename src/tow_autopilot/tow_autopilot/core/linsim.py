@@ -6,7 +6,6 @@ Produces :class:`Measurements` only, like the real sensors.  No rclpy.
 """
 from __future__ import annotations
 
-import math
 from typing import Callable, Optional
 
 import control as ct

@@ -17,7 +17,6 @@ import math
 import sys
 import time
 
-import numpy as np
 
 NAME = "trim-table"
 HELP = "trim deflection tables over a grid of Phi_T, Theta_T and speed for the maneuver autopilot"

@@ -266,7 +266,7 @@ class Sensors:
         n = rng.normal(0.0, std, 2).tolist() if std > 0 else (0.0, 0.0)
         return (k * float(out.cable_phi_t) + b[0] + n[0], k * float(out.cable_theta_t) + b[1] + n[1])
 
-    def sample(self, out) -> "Measurements":
+    def sample(self, out) -> "Measurements":  # noqa: F821 - tow_autopilot.core.types, imported lazily
         global _Measurements
         if _Measurements is None:
             from tow_autopilot.core.types import Measurements as _M

@@ -232,7 +232,6 @@ class Tug:
         rows = []
         # initial straight and level flight, heading 0, at the initial altitude
         psd, gam = 0.0, 0.0
-        t_prev = 0.0
         conds = []
         for m in cfg.maneuvers:
             if m.kind == "turn":

@@ -25,7 +25,7 @@ import struct
 import sys
 import time
 
-from .common import Runtime, emit, fail, load_cfg, network_cfg, run_main
+from .common import Runtime, fail, load_cfg, run_main
 
 _NS = 1_000_000_000
 #: a chunk is handed to the kernel after this much wall time (or 256 KiB): what a SIGKILL loses
@@ -71,7 +71,6 @@ def _main(argv) -> int:
     from tow_msgs_py.bag import BagWriter
 
     cfg = load_cfg(rt)
-    net = network_cfg(cfg)
     out_dir = rt.p["out_dir"]
     if not out_dir:
         fail("parameter out_dir: required (the run directory)")

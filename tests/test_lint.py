@@ -1,0 +1,134 @@
+"""Static checks of the code base, part of `make test`: ruff (the pinned version, ruff.toml) and the
+import layers.
+
+Layers (every import statement of every module counts, also the ones inside functions):
+  * cores (tow_sim.core, tow_autopilot.core, and the pure contract modules tow_msgs_py.frames,
+    .config, .topics) import no ROS / rclpy / message / bag package and, of tow_msgs_py, only
+    those pure modules;
+  * tow_autopilot (all of it) never imports tow_sim;
+  * tow_sim.core never imports tow_sim's or tow_autopilot's node, launcher or CLI code (only cores
+    and the pure contract modules); tow_autopilot.core never imports tow_autopilot.nodes;
+  * tow_msgs_py (the contract) imports neither tow_sim nor tow_autopilot.
+"""
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SRC = ROOT / "src"
+RUFF_VERSION = "0.17.5"          # = requirements.txt
+
+ROS = ("rclpy", "rosidl_runtime_py", "rosidl_parser", "rosidl_pycommon", "rmw", "rcl_interfaces",
+       "builtin_interfaces", "std_msgs", "geometry_msgs", "sensor_msgs", "nav_msgs",
+       "diagnostic_msgs", "visualization_msgs", "rosgraph_msgs", "trajectory_msgs", "mcap",
+       "mcap_ros2", "rosbags", "ament_index_python")
+PURE_CONTRACT = ("tow_msgs_py.frames", "tow_msgs_py.config", "tow_msgs_py.topics")
+
+
+def module_name(path: Path) -> str:
+    rel = path.relative_to(SRC).with_suffix("")
+    parts = rel.parts[1:]                      # src/<pkg>/<pkg>/... -> <pkg>/...
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def imports_of(source: str, mod: str, is_pkg: bool) -> list[tuple[int, str]]:
+    """(line, absolute module name) of every import in ``source`` (module ``mod``)."""
+    out = []
+    for n in ast.walk(ast.parse(source)):
+        if isinstance(n, ast.Import):
+            out += [(n.lineno, a.name) for a in n.names]
+        elif isinstance(n, ast.ImportFrom):
+            if n.level:
+                base = mod.split(".")
+                base = base[:len(base) - n.level + (1 if is_pkg else 0)]
+                target = ".".join(base + ([n.module] if n.module else []))
+            else:
+                target = n.module
+            # 'from pkg import sub' may import the submodule pkg.sub: count both names
+            out.append((n.lineno, target))
+            out += [(n.lineno, f"{target}.{a.name}") for a in n.names]
+    return out
+
+
+def _under(name: str, prefixes) -> bool:
+    return any(name == p or name.startswith(p + ".") for p in prefixes)
+
+
+def violations(mod: str, imported: list[tuple[int, str]]) -> list[str]:
+    core = _under(mod, ("tow_sim.core", "tow_autopilot.core")) or mod in PURE_CONTRACT
+    out = []
+    for line, name in imported:
+        why = None
+        if core and _under(name, ROS):
+            why = "a core imports a ROS / bag package"
+        elif core and _under(name, ("tow_msgs_py",)) and name != "tow_msgs_py" \
+                and not _under(name, PURE_CONTRACT):
+            why = f"a core imports a node-only part of the contract (only {', '.join(PURE_CONTRACT)})"
+        elif _under(mod, ("tow_autopilot",)) and _under(name, ("tow_sim",)):
+            why = "tow_autopilot imports tow_sim"
+        elif _under(mod, ("tow_sim.core",)) and _under(name, ("tow_sim", "tow_autopilot")) \
+                and not _under(name, ("tow_sim.core", "tow_autopilot.core")) \
+                and name not in ("tow_sim", "tow_autopilot"):
+            why = "tow_sim.core imports non-core code"
+        elif _under(mod, ("tow_autopilot.core",)) and _under(name, ("tow_autopilot",)) \
+                and not _under(name, ("tow_autopilot.core",)) and name != "tow_autopilot":
+            why = "tow_autopilot.core imports non-core code"
+        elif _under(mod, ("tow_msgs_py",)) and _under(name, ("tow_sim", "tow_autopilot")):
+            why = "the contract (tow_msgs_py) imports tow_sim / tow_autopilot"
+        if why:
+            out.append(f"{mod}:{line}: imports {name}: {why}")
+    return out
+
+
+def all_violations() -> list[str]:
+    out = []
+    for p in sorted(SRC.glob("*/*/**/*.py")):
+        if "build" in p.parts or ".egg-info" in str(p):
+            continue
+        mod = module_name(p)
+        out += violations(mod, imports_of(p.read_text(), mod, p.name == "__init__.py"))
+    return out
+
+
+def test_import_layers():
+    found = all_violations()
+    assert not found, "import-layer violations:\n" + "\n".join(found)
+
+
+@pytest.mark.parametrize("mod,src,rule", [
+    ("tow_sim.core.plant", "def f():\n    import rclpy\n", "ROS"),
+    ("tow_sim.core.plant", "from tow_msgs_py import convert\n", "node-only"),
+    ("tow_sim.core.plant", "from tow_msgs_py.bag import BagWriter\n", "node-only"),
+    ("tow_autopilot.core.scas", "from tow_sim.core import plant\n", "tow_autopilot imports tow_sim"),
+    ("tow_autopilot.nodes.x", "import tow_sim.launch\n", "tow_autopilot imports tow_sim"),
+    ("tow_sim.core.sensors", "from tow_autopilot.nodes import autopilot_node\n", "non-core"),
+    ("tow_sim.core.sensors", "from ..nodes import common\n", "non-core"),
+    ("tow_autopilot.core.scas", "from ..nodes.autopilot_node import x\n", "non-core"),
+    ("tow_msgs_py.topics", "import std_msgs.msg\n", "ROS"),
+    ("tow_msgs_py.fastcdr", "from tow_sim import wire\n", "contract"),
+])
+def test_the_layer_check_catches(mod, src, rule):
+    found = violations(mod, imports_of(src, mod, False))
+    assert found and all(rule.lower() in f.lower() for f in found), found
+
+
+def test_the_layer_check_allows_what_the_layers_allow():
+    for mod, src in [("tow_sim.core.faults", "from tow_msgs_py.config import spec\n"),
+                     ("tow_sim.core.plant", "from . import dynamics\nfrom .types import TugState\n"),
+                     ("tow_sim.core.sensors", "from tow_autopilot.core.types import Measurements\n"),
+                     ("tow_sim.nodes.plant_node", "import rclpy\nfrom tow_msgs_py import convert\n"),
+                     ("tow_msgs_py.fastcdr", "from . import frames\nfrom .topics import MAP\n")]:
+        assert violations(mod, imports_of(src, mod, False)) == [], (mod, src)
+
+
+def test_ruff_is_the_pinned_version_and_passes():
+    r = subprocess.run([sys.executable, "-m", "ruff", "--version"], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.split() == ["ruff", RUFF_VERSION], r.stdout + r.stderr
+    r = subprocess.run([sys.executable, "-m", "ruff", "check", "--no-cache", "--output-format",
+                        "concise", "."], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout[-4000:] + r.stderr[-2000:]
