@@ -48,7 +48,8 @@ def test_recorder_reads_the_stamp_of_every_contract_type(loop):
             wire.status_message({"mode": "x"}, t_ns),
             (TP.TUG_TRAJECTORY, C.tow_point_trajectory_msg(t7, tug_samples(loop.plant.tug, loop.cfg, 7))),
             (TP.SCENE, scene_message(out, t_ns, 1.76)),
-            (TP.DIAGNOSTICS, C.diagnostic_array_msg(t_ns, [{"name": "a", "level": "OK"}]))]
+            (TP.DIAGNOSTICS, C.diagnostic_array_msg(t_ns, [{"name": "a", "level": "OK"}])),
+            (TP.FAULTS, C.diagnostic_array_msg(t_ns, [{"name": "f1", "level": "WARN"}]))]
     seen = set()
     for topic, m in msgs:
         read = stamp_reader(TP.topic(topic).type)

@@ -14,9 +14,11 @@ numeric fields are found by encoding with a marker value and locating it, and th
 same order (IEEE double, no fast-math: numba/LLVM neither reorders nor fuses it).
 
 Slots (the order of the records within a tick, the order of the headless runner's writes):
-  /clock, /tug/odom, /tow/target/odom, /tow/target/accel, /tow/cable/tension, /tow/reel/state,
-  /tow/target/surfaces, /tow/cable/points, /tow/sensors/imu, /tow/sensors/vertical_gyro,
-  /tow/sensors/tension, /tow/sensors/cable_angle, /tow/autopilot/surface_cmd.
+``tow_msgs_py.topics.TICK_TOPICS`` = /clock, the tug, plant state, cable, sensor and command
+groups: /clock, /tug/odom, /tow/target/odom, /tow/target/accel, /tow/cable/tension,
+/tow/reel/state, /tow/target/surfaces, /tow/cable/points, /tow/sensors/imu,
+/tow/sensors/vertical_gyro, /tow/sensors/tension, /tow/sensors/cable_angle,
+/tow/autopilot/surface_cmd.
 
 Inputs (all NED / FRD, SI, as the cores give them):
   ``src`` float64 array and ``imap`` int64 array: ``src[imap[I_x] + i]`` is component i of input
@@ -40,14 +42,18 @@ from . import topics as TP
 
 __all__ = ["SLOT_TOPICS", "TickEncoder", "imap_layout", "INPUTS", "MEAS"]
 
-SLOT_TOPICS = (TP.CLOCK, TP.TUG_ODOM, TP.TARGET_ODOM, TP.TARGET_ACCEL, TP.CABLE_TENSION,
-               TP.REEL_STATE, TP.TARGET_SURFACES, TP.CABLE_POINTS, TP.SENSOR_IMU,
-               TP.SENSOR_VERTICAL_GYRO, TP.SENSOR_TENSION, TP.SENSOR_CABLE_ANGLE, TP.SURFACE_CMD)
+SLOT_TOPICS = TP.TICK_TOPICS           # the topic groups of one tick, in record order
 NSLOT = len(SLOT_TOPICS)
+_S = SLOT_TOPICS.index
 (S_CLOCK, S_TUG, S_ODOM, S_ACC, S_TEN, S_REEL, S_SURF, S_PTS, S_IMU, S_VG, S_STEN, S_ANG,
- S_CMD) = range(NSLOT)
-TRUTH_SLOTS = (S_TUG, S_ODOM, S_ACC, S_TEN, S_REEL, S_SURF)
-SENSOR_SLOTS = (S_IMU, S_VG, S_STEN, S_ANG)
+ S_CMD) = (_S(TP.CLOCK), _S(TP.TUG_ODOM), _S(TP.TARGET_ODOM), _S(TP.TARGET_ACCEL),
+           _S(TP.CABLE_TENSION), _S(TP.REEL_STATE), _S(TP.TARGET_SURFACES), _S(TP.CABLE_POINTS),
+           _S(TP.SENSOR_IMU), _S(TP.SENSOR_VERTICAL_GYRO), _S(TP.SENSOR_TENSION),
+           _S(TP.SENSOR_CABLE_ANGLE), _S(TP.SURFACE_CMD))
+if NSLOT != 13:      # every slot has its kernel branch below (a new tick topic needs one)
+    raise RuntimeError(f"fastcdr_block: {NSLOT} tick topics, kernel written for 13")
+TRUTH_SLOTS = tuple(_S(t) for t in TP.TUG_TOPICS + TP.PLANT_STATE_TOPICS)
+SENSOR_SLOTS = tuple(_S(t) for t in TP.SENSOR_TOPICS)
 
 #: inputs read through ``imap`` (name, components)
 INPUTS = (("tug_pos", 3), ("tug_vel", 3), ("tug_quat", 4), ("tug_omega", 3),
@@ -244,11 +250,11 @@ def encode_tick(buf, pos, tmpl, lay, flags, t_ns, sec, nsec, src, imap, n_nodes,
         _wu(buf, b + 8, nsec, 4)
         d0 = b + lay[s, 3]
         d1 = b + lay[s, 4]
-        if s == 1:        # S_TUG
+        if s == S_TUG:
             _odom(buf, d0, src, imap[0], imap[1], imap[2], imap[3], tmp, tb)
-        elif s == 2:      # S_ODOM
+        elif s == S_ODOM:
             _odom(buf, d0, src, imap[4], imap[5], imap[6], imap[7], tmp, tb)
-        elif s == 3:      # S_ACC
+        elif s == S_ACC:
             ia = imap[8]
             iw = imap[9]
             _wf(buf, d0, src[ia + 1], tmp, tb)
@@ -257,19 +263,19 @@ def encode_tick(buf, pos, tmpl, lay, flags, t_ns, sec, nsec, src, imap, n_nodes,
             _wf(buf, d0 + 24, src[iw], tmp, tb)
             _wf(buf, d0 + 32, -src[iw + 1], tmp, tb)
             _wf(buf, d0 + 40, -src[iw + 2], tmp, tb)
-        elif s == 4:      # S_TEN (map: NED -> ENU)
+        elif s == S_TEN:     # map: NED -> ENU
             f = imap[10]
             _wf(buf, d0, src[f + 1], tmp, tb)
             _wf(buf, d0 + 8, src[f], tmp, tb)
             _wf(buf, d0 + 16, -src[f + 2], tmp, tb)
-        elif s == 5:      # S_REEL
+        elif s == S_REEL:
             _wf(buf, d0, src[imap[11]], tmp, tb)
             _wf(buf, d1, src[imap[12]], tmp, tb)
-        elif s == 6:      # S_SURF
+        elif s == S_SURF:
             f = imap[13]
             for i in range(3):
                 _wf(buf, d0 + 8 * i, src[f + i], tmp, tb)
-        elif s == 7:      # S_PTS: P first, then the masses from the top one down to the vehicle
+        elif s == S_PTS:     # P first, then the masses from the top one down to the vehicle
             ip = imap[14]
             _wf(buf, d0, src[ip + 1], tmp, tb)
             _wf(buf, d0 + 8, src[ip], tmp, tb)
@@ -288,14 +294,14 @@ def encode_tick(buf, pos, tmpl, lay, flags, t_ns, sec, nsec, src, imap, n_nodes,
                 _wf(buf, pp + 8, oy, tmp, tb)
                 _wf(buf, pp + 16, oz, tmp, tb)
                 _wf(buf, pp + 24, ow, tmp, tb)
-        elif s == 8:      # S_IMU (FRD -> FLU)
+        elif s == S_IMU:     # FRD -> FLU
             _wf(buf, d0, msrc[0], tmp, tb)
             _wf(buf, d0 + 8, -msrc[1], tmp, tb)
             _wf(buf, d0 + 16, -msrc[2], tmp, tb)
             _wf(buf, d1, msrc[3], tmp, tb)
             _wf(buf, d1 + 8, -msrc[4], tmp, tb)
             _wf(buf, d1 + 16, -msrc[5], tmp, tb)
-        elif s == 9:      # S_VG: fastcdr._quat_from_roll_pitch(phi, -theta)
+        elif s == S_VG:      # fastcdr._quat_from_roll_pitch(phi, -theta)
             h = msrc[6] * 0.5
             cr = math.cos(h)
             sr = math.sin(h)
@@ -308,14 +314,14 @@ def encode_tick(buf, pos, tmpl, lay, flags, t_ns, sec, nsec, src, imap, n_nodes,
             _wf(buf, d0 + 8, cr * sp * cy + sr * cp * sy, tmp, tb)
             _wf(buf, d0 + 16, cr * cp * sy - sr * sp * cy, tmp, tb)
             _wf(buf, d0 + 24, cr * cp * cy + sr * sp * sy, tmp, tb)
-        elif s == 10:     # S_STEN (tug body FRD -> FLU)
+        elif s == S_STEN:    # tug body FRD -> FLU
             _wf(buf, d0, msrc[8], tmp, tb)
             _wf(buf, d0 + 8, -msrc[9], tmp, tb)
             _wf(buf, d0 + 16, -msrc[10], tmp, tb)
-        elif s == 11:     # S_ANG
+        elif s == S_ANG:
             _wf(buf, d0, msrc[11], tmp, tb)
             _wf(buf, d0 + 8, msrc[12], tmp, tb)
-        elif s == 12:     # S_CMD
+        elif s == S_CMD:
             for i in range(3):
                 _wf(buf, d0 + 8 * i, cmd[i], tmp, tb)
         pos = b + L

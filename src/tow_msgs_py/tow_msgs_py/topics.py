@@ -56,6 +56,7 @@ class Topic:
     is then the control rate, ``DEFAULT_CONTROL_RATE_HZ`` by default).
     ``lockstep``: part of the lockstep handshake (a consumer waits for the sample of tick k).
     ``frame_id`` / ``child_frame_id``: header frame ids ('' = no header frame / none).
+    ``when``: '' = published in every run; 'faults' = only in runs with a fault schedule.
     """
 
     name: str
@@ -68,6 +69,7 @@ class Topic:
     lockstep: bool
     child_frame_id: str = ""
     doc: str = ""
+    when: str = ""
 
     @property
     def msg_class(self) -> type:
@@ -128,7 +130,7 @@ TOPICS: tuple[Topic, ...] = (
     Topic("/tow/faults", "diagnostic_msgs/msg/DiagnosticArray", ROLE_PLANT, "status", "", 1.0,
           False, False, doc="the scenario's fault schedule (only when it has faults): one status per "
                             "fault, name = fault id, WARN while active, OK before/after; 1 Hz and at "
-                            "every start/end"),
+                            "every start/end", when="faults"),
 )
 
 CONTRACT_TOPICS: tuple[str, ...] = tuple(t.name for t in TOPICS)
@@ -154,14 +156,65 @@ AUTOPILOT_COMMAND = "/tow/autopilot/command"
 DIAGNOSTICS = "/diagnostics"
 FAULTS = "/tow/faults"
 
-#: the four sensor topics the flight computer waits for each tick
+# ------------------------------------------------------------------ topic groups
+# Declared once here; everything else is derived from them: the wire groups (tow_sim.wire: the
+# rclpy builders and the CDR encoders of one write), the recorder's methods and compiled tick
+# slots (tow_sim.recording, tow_msgs_py.fastcdr_block), the nodes' publishers and the launcher's
+# topology and match expectations (published_by / subscribed_by).
+
+#: the tug's per-tick state (tow_sim.wire.TUG)
+TUG_TOPICS = (TUG_ODOM,)
+#: the plant's truth of one instant, in the order of one write (tow_sim.wire.PLANT_STATE)
+PLANT_STATE_TOPICS = (TARGET_ODOM, TARGET_ACCEL, CABLE_TENSION, REEL_STATE, TARGET_SURFACES)
+#: the cable shape (tow_sim.wire.CABLE; its own record rate)
+CABLE_TOPICS = (CABLE_POINTS,)
+#: the four sensor topics the flight computer waits for each tick (tow_sim.wire.SENSORS)
 SENSOR_TOPICS = (SENSOR_IMU, SENSOR_VERTICAL_GYRO, SENSOR_TENSION, SENSOR_CABLE_ANGLE)
+#: the flight computer's per-tick answer
+COMMAND_TOPICS = (SURFACE_CMD,)
 #: the plant's truth topics, published every tick stamped t_k when a sensors node runs
-TRUTH_TOPICS = (TARGET_ODOM, TARGET_ACCEL, CABLE_TENSION, CABLE_POINTS, REEL_STATE,
-                TARGET_SURFACES)
+TRUTH_TOPICS = PLANT_STATE_TOPICS + CABLE_TOPICS
 #: the truth topics the sensors node reads (and waits for, tick by tick)
 SENSED_TRUTH_TOPICS = (TARGET_ODOM, TARGET_ACCEL, CABLE_TENSION, CABLE_POINTS)
-__all__ += ["SENSOR_TOPICS", "TRUTH_TOPICS", "SENSED_TRUTH_TOPICS"]
+#: one control tick as the headless bag records it (fastcdr_block's slots, in record order)
+TICK_TOPICS = (CLOCK,) + TUG_TOPICS + PLANT_STATE_TOPICS + CABLE_TOPICS + SENSOR_TOPICS \
+    + COMMAND_TOPICS
+
+#: the bench's node roles (launcher names) -> the contract's publisher role
+NODE_ROLES = {"plant": ROLE_PLANT, "tug": ROLE_TUG, "sensors": ROLE_SENSORS,
+              "autopilot": ROLE_FLIGHT_COMPUTER, "recorder": "recorder"}
+
+#: what each bench node subscribes to (launcher role; see subscribed_by for the variants)
+_SUBSCRIBES = {
+    "plant": (SURFACE_CMD, TUG_TRAJECTORY, DIAGNOSTICS),   # /diagnostics: the recorder's progress
+    "tug": (CLOCK,),
+    "sensors": SENSED_TRUTH_TOPICS,
+    "autopilot": SENSOR_TOPICS + (AUTOPILOT_COMMAND,),
+}
+
+__all__ += ["SENSOR_TOPICS", "TRUTH_TOPICS", "SENSED_TRUTH_TOPICS", "TUG_TOPICS",
+            "PLANT_STATE_TOPICS", "CABLE_TOPICS", "COMMAND_TOPICS", "TICK_TOPICS", "NODE_ROLES",
+            "published_by", "subscribed_by"]
+
+
+def published_by(node: str, faults: bool = False) -> tuple[str, ...]:
+    """The topics the bench node ``node`` ('plant', 'tug', 'sensors', 'autopilot', 'recorder')
+    publishes: its contract rows in table order (``faults``: the run has a fault schedule, so
+    rows with ``when='faults'`` too), then /diagnostics."""
+    role = NODE_ROLES[node]
+    own = tuple(t.name for t in TOPICS if t.publisher == role and (not t.when or faults))
+    return own + (DIAGNOSTICS,)
+
+
+def subscribed_by(node: str, sensors: bool = True) -> tuple[str, ...]:
+    """The topics the bench node ``node`` subscribes to (explicit subscriptions; rclpy's own
+    /clock reader of use_sim_time is not one).  ``sensors``: the run has a sensors node
+    (without one the autopilot is triggered by /clock).  The recorder: every contract topic."""
+    if node == "recorder":
+        return CONTRACT_TOPICS
+    if node == "autopilot" and not sensors:
+        return (CLOCK, AUTOPILOT_COMMAND)
+    return _SUBSCRIBES[node]
 
 
 def topic(name: str) -> Topic:

@@ -59,26 +59,13 @@ class NetworkError(RuntimeError):
 # --------------------------------------------------------------------------- topology
 def topology(sensors: bool, autopilot_internal: bool, faults: bool = False) -> dict:
     """{role: {"pub": [topics], "sub": [topics]}} of the network's nodes (explicit entities only;
-    the /clock subscription rclpy makes for use_sim_time is not counted).  ``faults``: the
+    the /clock subscription rclpy makes for use_sim_time is not counted), from the contract's
+    tables (``tow_msgs_py.topics.published_by`` / ``subscribed_by``).  ``faults``: the
     scenario has a fault schedule (the plant publishes /tow/faults)."""
-    t = {
-        "plant": {"pub": [TP.CLOCK, TP.TARGET_ODOM, TP.TARGET_ACCEL, TP.CABLE_POINTS,
-                          TP.CABLE_TENSION, TP.REEL_STATE, TP.TARGET_SURFACES, TP.SCENE,
-                          TP.DIAGNOSTICS],
-                  "sub": [TP.SURFACE_CMD, TP.TUG_TRAJECTORY, TP.DIAGNOSTICS]},
-        "tug": {"pub": [TP.TUG_ODOM, TP.TUG_TRAJECTORY, TP.DIAGNOSTICS], "sub": [TP.CLOCK]},
-        "recorder": {"pub": [TP.DIAGNOSTICS], "sub": list(TP.CONTRACT_TOPICS)},
-    }
-    if faults:
-        t["plant"]["pub"].append(TP.FAULTS)
-    if sensors:
-        t["sensors"] = {"pub": list(TP.SENSOR_TOPICS) + [TP.DIAGNOSTICS],
-                        "sub": list(TP.SENSED_TRUTH_TOPICS)}
-    if autopilot_internal:
-        t["autopilot"] = {"pub": [TP.SURFACE_CMD, TP.AUTOPILOT_STATUS, TP.DIAGNOSTICS],
-                          "sub": (list(TP.SENSOR_TOPICS) if sensors else [TP.CLOCK])
-                          + [TP.AUTOPILOT_COMMAND]}
-    return t
+    roles = ["plant", "tug", "recorder"] + (["sensors"] if sensors else []) \
+        + (["autopilot"] if autopilot_internal else [])
+    return {r: {"pub": list(TP.published_by(r, faults=faults)),
+                "sub": list(TP.subscribed_by(r, sensors=sensors))} for r in roles}
 
 
 #: topics our nodes publish with rclpy-built messages (no tow_msgs_py.fastcdr encoder)

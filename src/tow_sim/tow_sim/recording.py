@@ -26,17 +26,13 @@ from tow_msgs_py import fastcdr as X
 from tow_msgs_py import fastcdr_block as B
 from tow_msgs_py import topics as TP
 
+from . import wire as W
 from .core import dynamics as dyn
 from .core.faults import SENSOR_TOPIC_KEYS
 
 __all__ = ["Recorder", "slot_flags", "flat_imap"]
 
-_TUG = TP.TUG_ODOM
-_ODOM, _ACC, _TEN, _REEL, _SURF = (TP.TARGET_ODOM, TP.TARGET_ACCEL, TP.CABLE_TENSION,
-                                   TP.REEL_STATE, TP.TARGET_SURFACES)
-_IMU, _VG, _STEN, _ANG = (TP.SENSOR_IMU, TP.SENSOR_VERTICAL_GYRO, TP.SENSOR_TENSION,
-                          TP.SENSOR_CABLE_ANGLE)
-#: Measurements.missing keys of the four sensor topics, in the order above
+#: Measurements.missing keys of the four sensor topics, in TP.SENSOR_TOPICS order
 _SENSOR_KEYS = SENSOR_TOPIC_KEYS
 
 
@@ -89,45 +85,30 @@ class Recorder:
                 out[topic] = out.get(topic, 0) + n
         return out
 
-    # -- wire.py groups
+    # -- wire.py groups (tow_sim.wire: the same rows, fastcdr encoders)
     def clock(self, t_ns: int) -> None:
         """/clock (wire.clock_message)."""
-        self._write(((TP.CLOCK, X.clock_cdr(t_ns)),), t_ns)
+        self._write(W.CLOCK.cdr(None, t_ns), t_ns)
 
     def tug(self, tug, t_ns: int) -> None:
         """/tug/odom (wire.tug_messages)."""
-        self._write(((_TUG, X.odometry_cdr(t_ns, tug.pos_ned, tug.vel_ned, tug.quat,
-                                          tug.omega_body, TP.MAP, TP.TUG_BASE)),), t_ns)
+        self._write(W.TUG.cdr(tug, t_ns), t_ns)
 
     def plant_state(self, out, t_ns: int) -> None:
         """odom, accel, cable tension, reel, surfaces (wire.plant_state_messages)."""
-        self._write((
-            (_ODOM, X.odometry_cdr(t_ns, out.veh_pos_ned, out.veh_vel_ned, out.veh_quat,
-                                   out.veh_omega_body, TP.MAP, TP.TARGET_BASE)),
-            (_ACC, X.accel_cdr(t_ns, out.veh_acc_ned, out.veh_omega_dot_body)),
-            (_TEN, X.wrench_cdr(t_ns, out.force_on_tug_ned)),
-            (_REEL, X.reel_state_cdr(t_ns, out.reel_length, out.reel_rate)),
-            (_SURF, X.surfaces_cdr(t_ns, out.surfaces)),
-        ), t_ns)
+        self._write(W.PLANT_STATE.cdr(out, t_ns), t_ns)
 
     def cable_points(self, out, t_ns: int) -> None:
         """/tow/cable/points (wire.cable_points_message)."""
-        self._write(((TP.CABLE_POINTS, X.cable_points_cdr(t_ns, out.tug.p_pos_ned,
-                                                          out.node_pos_ned, out.veh_quat)),),
-                    t_ns)
+        self._write(W.CABLE.cdr(out, t_ns), t_ns)
 
     def sensors(self, meas, t_ns: int) -> None:
         """The four sensor topics (wire.sensor_messages); a topic in ``meas.missing`` (a
         dropout fault) is not written."""
-        items = (
-            (_IMU, X.imu_cdr(t_ns, (meas.p, meas.q, meas.r), (meas.fx, meas.fy, meas.fz))),
-            (_VG, X.vertical_gyro_cdr(t_ns, meas.phi, meas.theta)),
-            (_STEN, X.wrench_cdr(t_ns, meas.tension_body_N, None, TP.TUG_BASE)),
-            (_ANG, X.cable_angle_cdr(t_ns, meas.phi_t, meas.theta_t)),
-        )
+        items = W.SENSORS.cdr(meas, t_ns)
         missing = getattr(meas, "missing", ())
         if missing:
-            items = tuple(it for it, key in zip(items, _SENSOR_KEYS) if key not in missing)
+            items = [it for it, key in zip(items, _SENSOR_KEYS) if key not in missing]
             if not items:
                 return
         self._write(items, t_ns)
@@ -138,7 +119,7 @@ class Recorder:
 
     def surface_cmd(self, cmd3, t_ns: int) -> None:
         """/tow/autopilot/surface_cmd (wire.surface_cmd_message)."""
-        self._write(((TP.SURFACE_CMD, X.surface_cmd_cdr(t_ns, cmd3)),), t_ns)
+        self._write(W.SURFACE_CMD.cdr(cmd3, t_ns), t_ns)
 
     def status(self, status_items: dict, t_ns: int, name: str = "tow_autopilot",
                level: int = 0, message: str = "") -> None:
@@ -155,23 +136,15 @@ class Recorder:
         One ``write_raw_many`` for all of them (same messages, same order, same counts as
         clock(), tug(), plant_state(), cable_points() called in turn); if an encoder raises,
         the messages encoded before it are written first, as the separate calls would have."""
-        items = []
+        items: list = []
         try:
             if clock:
-                items.append((TP.CLOCK, X.clock_cdr(t_ns)))
+                W.CLOCK.cdr_into(items, None, t_ns)
             if state:
-                tug = out.tug
-                items.append((_TUG, X.odometry_cdr(t_ns, tug.pos_ned, tug.vel_ned, tug.quat,
-                                                   tug.omega_body, TP.MAP, TP.TUG_BASE)))
-                items.append((_ODOM, X.odometry_cdr(t_ns, out.veh_pos_ned, out.veh_vel_ned, out.veh_quat,
-                                                    out.veh_omega_body, TP.MAP, TP.TARGET_BASE)))
-                items.append((_ACC, X.accel_cdr(t_ns, out.veh_acc_ned, out.veh_omega_dot_body)))
-                items.append((_TEN, X.wrench_cdr(t_ns, out.force_on_tug_ned)))
-                items.append((_REEL, X.reel_state_cdr(t_ns, out.reel_length, out.reel_rate)))
-                items.append((_SURF, X.surfaces_cdr(t_ns, out.surfaces)))
+                W.TUG.cdr_into(items, out.tug, t_ns)
+                W.PLANT_STATE.cdr_into(items, out, t_ns)
             if cable:
-                items.append((TP.CABLE_POINTS, X.cable_points_cdr(t_ns, out.tug.p_pos_ned,
-                                                                  out.node_pos_ned, out.veh_quat)))
+                W.CABLE.cdr_into(items, out, t_ns)
         except BaseException:
             if items:
                 self._write(items, t_ns)

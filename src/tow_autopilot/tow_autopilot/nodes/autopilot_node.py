@@ -597,7 +597,7 @@ def _main(argv) -> int:
 
     every_status = Every(float(p["status_rate_hz"]), rate)
     every_diag = Every(float(p["diagnostics_rate_hz"]), rate)
-    for t in (TP.SURFACE_CMD, TP.AUTOPILOT_STATUS, TP.DIAGNOSTICS):
+    for t in TP.published_by("autopilot"):
         rt.publisher(t)
 
     # raw subscriptions decoded by tow_msgs_py.fastcdr_decode: the convert parsers' values on

@@ -9,9 +9,9 @@
   plant's truth topics, for the sensor models (inverse of ``tow_sim.wire``: only the exact
   wire-axis maps of tow_msgs_py and the cable-angle geometry of ``Plant.outputs``, with the same
   core function ``cable_angles_from_direction``);
-* ``*_cdr`` groups: the messages of the ``tow_sim.wire`` groups as CDR bytes from
-  ``tow_msgs_py.fastcdr`` (the same values as the wire.py builders, ~30x faster than building
-  rclpy messages; publishers take bytes), like ``tow_sim.recording.Recorder`` for the headless bag.
+* ``*_cdr`` groups: the ``tow_sim.wire`` groups as CDR bytes (``Group.cdr``: the
+  ``tow_msgs_py.fastcdr`` encoders, the same values as the wire.py builders, ~30x faster than
+  building rclpy messages; publishers take bytes), as ``tow_sim.recording.Recorder`` writes them.
 """
 from __future__ import annotations
 
@@ -23,6 +23,7 @@ import numpy as np
 from tow_autopilot.nodes.autopilot_node import (CTRL_PREFIX, NAMES, Every, Runtime, emit, fail,  # noqa: F401
                                                 log, run_main, tick_index)
 
+from .. import wire as W
 from ..core.types import TugState, cable_angles_from_direction
 
 
@@ -171,42 +172,12 @@ def truth_from_messages(t: float, tug: TugState, odom: dict, accel: dict, tensio
 
 
 # ----------------------------------------------------------------------------- CDR groups
-def tug_cdr(tug, t_ns: int) -> list:
-    """wire.tug_messages as bytes."""
-    from tow_msgs_py import fastcdr as X
-    from tow_msgs_py import topics as TP
-    return [(TP.TUG_ODOM, X.odometry_cdr(t_ns, tug.pos_ned, tug.vel_ned, tug.quat, tug.omega_body,
-                                         TP.MAP, TP.TUG_BASE))]
-
-
-def plant_state_cdr(out, t_ns: int) -> list:
-    """wire.plant_state_messages as bytes."""
-    from tow_msgs_py import fastcdr as X
-    from tow_msgs_py import topics as TP
-    return [
-        (TP.TARGET_ODOM, X.odometry_cdr(t_ns, out.veh_pos_ned, out.veh_vel_ned, out.veh_quat,
-                                        out.veh_omega_body, TP.MAP, TP.TARGET_BASE)),
-        (TP.TARGET_ACCEL, X.accel_cdr(t_ns, out.veh_acc_ned, out.veh_omega_dot_body)),
-        (TP.CABLE_TENSION, X.wrench_cdr(t_ns, out.force_on_tug_ned)),
-        (TP.REEL_STATE, X.reel_state_cdr(t_ns, out.reel_length, out.reel_rate)),
-        (TP.TARGET_SURFACES, X.surfaces_cdr(t_ns, out.surfaces)),
-    ]
+# the tow_sim.wire groups as bytes (tow_msgs_py.fastcdr; the rows are written once, in wire.py)
+tug_cdr = W.TUG.cdr                     # wire.tug_messages as bytes
+plant_state_cdr = W.PLANT_STATE.cdr     # wire.plant_state_messages as bytes
+sensor_cdr = W.SENSORS.cdr              # wire.sensor_messages as bytes
 
 
 def cable_points_cdr(out, t_ns: int):
     """wire.cable_points_message as bytes."""
-    from tow_msgs_py import fastcdr as X
-    from tow_msgs_py import topics as TP
-    return (TP.CABLE_POINTS, X.cable_points_cdr(t_ns, out.tug.p_pos_ned, out.node_pos_ned, out.veh_quat))
-
-
-def sensor_cdr(meas, t_ns: int) -> list:
-    """wire.sensor_messages as bytes."""
-    from tow_msgs_py import fastcdr as X
-    from tow_msgs_py import topics as TP
-    return [
-        (TP.SENSOR_IMU, X.imu_cdr(t_ns, (meas.p, meas.q, meas.r), (meas.fx, meas.fy, meas.fz))),
-        (TP.SENSOR_VERTICAL_GYRO, X.vertical_gyro_cdr(t_ns, meas.phi, meas.theta)),
-        (TP.SENSOR_TENSION, X.wrench_cdr(t_ns, meas.tension_body_N, None, TP.TUG_BASE)),
-        (TP.SENSOR_CABLE_ANGLE, X.cable_angle_cdr(t_ns, meas.phi_t, meas.theta_t)),
-    ]
+    return W.CABLE.cdr(out, t_ns)[0]

@@ -132,11 +132,8 @@ def _main(argv) -> int:
     lim = cfg.actuator.max_deflection_rad
     trim_cmd = loop.trim.commands.copy()
 
-    for t in (TP.CLOCK, TP.TARGET_ODOM, TP.TARGET_ACCEL, TP.CABLE_POINTS, TP.CABLE_TENSION,
-              TP.REEL_STATE, TP.TARGET_SURFACES, TP.SCENE, TP.DIAGNOSTICS):
+    for t in TP.published_by("plant", faults=loop.faults is not None):
         rt.publisher(t)
-    if loop.faults is not None:
-        rt.publisher(TP.FAULTS)
 
     st = SimpleNamespace(
         tick_ns=0, cmd=None, traj=None, last_valid=None, last_valid_ns=-1, answered=False,

@@ -68,7 +68,7 @@ def _main(argv) -> int:
     tug = Tug(cfg.tug, G0)
     attach = cfg.vehicle.attach_point_body_m
     every_diag = Every(net.diagnostics_rate_hz, rate)
-    for t in TP.SENSOR_TOPICS + (TP.DIAGNOSTICS,):
+    for t in TP.published_by("sensors"):
         rt.publisher(t)
     # the four truth topics the sensor models read (attitude, rates, acceleration, tension at P,
     # the cable direction at the vehicle); the reel state and surface positions are not sensed

@@ -43,7 +43,7 @@ def _main(argv) -> int:
     tug = Tug(cfg.tug, G0)
     every_state = Every(cfg.record.state_rate_hz, rate)
     every_diag = Every(net.diagnostics_rate_hz, rate)
-    for t in (TP.TUG_ODOM, TP.TUG_TRAJECTORY, TP.DIAGNOSTICS):
+    for t in TP.published_by("tug"):
         rt.publisher(t)
     st = SimpleNamespace(next_k=0, done=False, skipped=0)
 
