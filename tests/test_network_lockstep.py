@@ -18,7 +18,16 @@ from tow_msgs_py import convert as C
 from tow_msgs_py import topics as TP
 
 DURATION = 3.0
-SETS = ["--set", f"sim.duration_s={DURATION}"]
+# faults (docs/faults.md) of every place they act: sensor outputs (a seeded noise, a bias, a
+# dropout: the topic is not published for 10 ticks), the actuator command and the vehicle's
+# control derivatives; headless and lockstep must agree with them too
+FAULTS = ["id=gn,target=sensors.imu.gyro,kind=noise,sigma=0.002,start_s=0.5",
+          "id=vg,target=sensors.vertical_gyro,kind=bias,axis=phi,value=0.005,start_s=1.0,end_s=2.5",
+          "id=cd,target=sensors.cable_angle,kind=dropout,start_s=1.5,end_s=1.6",
+          "id=eb,target=actuators.elevator,kind=bias,value=0.002,start_s=1.2,end_s=2.0",
+          "id=re,target=actuators.rudder,kind=effectiveness,factor=0.5,start_s=0.8,end_s=3.0"]
+DROPPED = {TP.SENSOR_CABLE_ANGLE: 10}
+SETS = ["--set", f"sim.duration_s={DURATION}"] + [a for f in FAULTS for a in ("--fault", f)]
 
 
 def _make_runs(base):
@@ -98,7 +107,7 @@ def test_bag_holds_every_topic_at_its_rate(runs):
         per_tick = topic in (TP.TUG_TRAJECTORY, TP.SURFACE_CMD, TP.AUTOPILOT_STATUS) \
             or topic in TP.SENSOR_TOPICS
         # the truth at t_0..t_N (N+1), per-period topics at t_0..t_N-1
-        expected = int(round(DURATION * rate)) + (0 if per_tick else 1)
+        expected = int(round(DURATION * rate)) + (0 if per_tick else 1) - DROPPED.get(topic, 0)
         assert len(stamps) == expected, topic
         assert len(set(stamps)) == len(stamps), topic
         step = int(round(1e9 / rate))
@@ -133,6 +142,16 @@ def test_lockstep_agrees_with_headless(runs):
     assert set(ang_l) == set(ang_h)
     span = max(abs(v) for v in ang_h.values()) + math.radians(1.0)
     assert max(abs(ang_l[t] - ang_h[t]) for t in ang_h) < 1e-6 * span
+    # the faults: the same activation times and /tow/faults messages in both runs; the dropout
+    # reached the autopilot core as missing samples (held) in both
+    assert sl_faults(runs["summaries"][0]) == sl_faults(runs["headless_summary"])
+    assert [f["activated_s"] for f in runs["headless_summary"]["faults"]] == [0.5, 1.0, 1.5, 1.2, 0.8]
+    fa = _series(lk, TP.FAULTS, repr)
+    assert fa == _series(hd, TP.FAULTS, repr) and len(fa) == 9
+    st_l = _series(lk, TP.AUTOPILOT_STATUS, lambda m: {kv.key: kv.value for kv in m.status[0].values})
+    st_h = _series(hd, TP.AUTOPILOT_STATUS, lambda m: {kv.key: kv.value for kv in m.status[0].values})
+    last = max(st_h)
+    assert st_l[last]["held_samples_cable_angle"] == st_h[last]["held_samples_cable_angle"] == "10.0"
     # the maneuver has started (the comparison covers a moving closed loop)
     assert max(abs(v) for v in ang_h.values()) > math.radians(0.05)
     # final state in the summaries
@@ -149,6 +168,10 @@ def test_lockstep_agrees_with_headless(runs):
         assert sl[k] == sh[k] == 0, k
     for k in ("alpha_range_deg", "beta_range_deg"):
         assert sl[k] == pytest.approx(sh[k], rel=1e-6, abs=1e-9), k
+
+
+def sl_faults(s):
+    return [{k: f[k] for k in ("id", "activated_s", "ended_s", "active_ticks")} for f in s["faults"]]
 
 
 def test_same_seed_gives_identical_messages(runs):

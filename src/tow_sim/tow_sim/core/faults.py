@@ -398,9 +398,11 @@ class SensorFaults:
 class PlantFaults:
     """Actuator and reel faults, applied by ``ClosedLoop`` at every tick on the plant core.
 
-    * actuators: ``stuck`` holds the surface at ``position_rad`` (or where it is at the first
-      active tick): the actuator's filter state is put at rest at that position and the command
-      into the actuator model is replaced by the one that keeps it there; ``hardover`` replaces
+    * actuators: ``stuck`` without ``position_rad`` holds the surface where it is at the first
+      active tick (the actuator's filter state is put at rest there, the command into the
+      actuator model replaced by the one that keeps it there: exactly constant); with
+      ``position_rad`` the command is replaced by that position: the surface runs there with the
+      actuator model's dynamics and rate limit and stays (no jump of the deflection); ``hardover`` replaces
       the command by ``direction`` x the position limit (the surface runs there with the
       actuator model's dynamics and rate limit); ``bias`` adds ``value`` to the command;
       ``effectiveness`` multiplies the surface's control derivatives (aileron Cl_da; elevator
@@ -451,14 +453,16 @@ class PlantFaults:
                 ap = plant.actp
                 ia = 6 * plant.n + 7
                 if f.position_rad is None:
+                    # held where it is: the filter state at rest at the current position
                     d = plant.y[ia + s] + ap[dyn.A_EPS] * plant.cmd[s]
                     pos = max(-self.lim, min(self.lim, float(d)))
+                    c = pos / (ap[dyn.A_K] + ap[dyn.A_EPS])
+                    plant.y[ia + s] = ap[dyn.A_K] * c        # at rest: K c - x = 0 exactly
+                    plant.y[ia + 3 + s] = 0.0
                 else:
-                    pos = float(f.position_rad)
-                c = pos / (ap[dyn.A_K] + ap[dyn.A_EPS])
+                    # driven to position_rad by the actuator's own dynamics, and held there
+                    c = float(f.position_rad) / (ap[dyn.A_K] + ap[dyn.A_EPS])
                 it[3] = c
-                plant.y[ia + s] = ap[dyn.A_K] * c        # at rest: K c - x = 0 exactly
-                plant.y[ia + 3 + s] = 0.0
         vp = plant.vehp
         for s, names in self._EFF.items():
             for nm in names:
