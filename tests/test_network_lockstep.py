@@ -48,7 +48,10 @@ def _make_runs(base):
     th = threading.Thread(target=sample, daemon=True)
     th.start()
     head = base / "headless"
-    hres = run_tow_sil("run", CASE1, "--mode", "headless", "--out", head, "--seed", 7, "--quiet", *SETS)
+    # truth topics at every tick, as the network (with a sensors node) publishes them: the verdict
+    # signals of both bags then have the same samples (test_verdicts_agree_with_headless)
+    hres = run_tow_sil("run", CASE1, "--mode", "headless", "--out", head, "--seed", 7, "--quiet", *SETS,
+                       "--set", "record.cable_rate_hz=100")
     outs = [p.communicate(timeout=240) for p in procs]
     done.set()
     th.join(timeout=5)
@@ -149,6 +152,33 @@ def test_lockstep_agrees_with_headless(runs):
         assert sl[k] == sh[k] == 0, k
     for k in ("alpha_range_deg", "beta_range_deg"):
         assert sl[k] == pytest.approx(sh[k], rel=1e-6, abs=1e-9), k
+
+
+def test_verdicts_agree_with_headless(runs):
+    """Issue 13: criteria over every kind of signal, evaluated on the lockstep bag and on the
+    headless bag of the same scenario, give the same measured values (to the 1e-6 of the test
+    above: the wire quaternion's last bits) and the same verdicts."""
+    from tow_sim.verdict import CATALOGUE, parse_criteria, verdict_of_bag
+    items = []
+    for name, spec in CATALOGUE.items():
+        if spec.kind == "counter":
+            items.append({"id": name, "signal": name, "equals": 0})
+        else:
+            items += [{"id": f"{name}.within", "signal": name, "from_s": 0.5, "within": [-1e6, 1e6]},
+                      {"id": f"{name}.rms", "signal": name, "to_s": 2.9, "rms_max": 1e6},
+                      {"id": f"{name}.final", "signal": name, "from_s": 1.0, "to_s": 2.5, "final": [-1e6, 1e6]}]
+    items.append({"id": "phi_t_moves", "signal": "phi_t_deg", "from_s": 2.0, "settles": {"target": 0.0, "tol": 0.01, "by_s": 2.9}})
+    crit = parse_criteria(items, "test", duration_s=DURATION)
+    vl = verdict_of_bag(runs["summaries"][0]["bag"], crit, t_end=DURATION)
+    vh = verdict_of_bag(runs["headless_summary"]["bag"], crit, t_end=DURATION)
+    assert vl.status == vh.status == "fail"            # phi_t_moves fails: the maneuver has begun
+    for a, b in zip(vl.results, vh.results):
+        assert a.error is None and b.error is None, (a.id, a.error, b.error)
+        assert a.passed == b.passed and a.window_s == b.window_s, a.id
+        ma, mb = np.atleast_1d(np.asarray(a.measured if a.measured is not None else np.nan, float)), \
+            np.atleast_1d(np.asarray(b.measured if b.measured is not None else np.nan, float))
+        assert np.allclose(ma, mb, rtol=1e-6, atol=1e-9, equal_nan=True), (a.id, ma, mb)
+    assert [r.id for r in vl.results if not r.passed] == ["phi_t_moves"]
 
 
 def test_same_seed_gives_identical_messages(runs):

@@ -22,3 +22,12 @@ autopilot:
     - {t_s: 0.0, mode: stationkeep, phi_t_deg: 0.0, theta_t_deg: 45.0}
     - {t_s: 2.0, mode: maneuver, phi_t_deg: 45.0, theta_t_deg: 45.0, maneuver_time_s: 4.0, delay_s: 0.0}
 record: {cable_rate_hz: 20.0}
+# Pass/fail criteria (docs/verdict.md): the paper's result "Phi_T to 45 deg +- 5 deg in ~12 s";
+# tests/test_paper_cases.py and config/suites/paper.yaml evaluate these, nothing repeats them.
+expect:
+  - {id: starts_behind_p, signal: phi_t_deg, to_s: 2.0, within: [-0.5, 0.5], note: "trim below/behind P (Phi_T = 0) until the maneuver"}
+  - {id: phi_t_45_by_12s, signal: phi_t_deg, from_s: 12.0, within: [40.0, 50.0], note: "Sec. IV Case 1: Phi_T to 45 +- 5 deg in about 12 s"}
+  - {id: phi_t_sensed_45_by_12s, signal: phi_t_sensed_deg, from_s: 12.0, within: [40.0, 50.0]}
+  - {id: on_the_cable_sphere, signal: vehicle_distance_p_m, max: 50.0000001, note: "the vehicle never leaves the 50 m cable's reach around P"}
+  - {id: no_failsafe, signal: failsafe_ticks, equals: 0}
+  - {id: no_rejected_commands, signal: rejected_commands, equals: 0}

@@ -598,9 +598,10 @@ def _records(path: str):
     return state, gen()
 
 
-def read_raw(path: str, topics=None) -> Iterator[tuple[str, str, int, int, bytes]]:
+def read_raw(path: str, topics=None, info: dict | None = None) -> Iterator[tuple[str, str, int, int, bytes]]:
     """Yield (topic, type 'pkg/msg/Name', log_time_ns, publish_time_ns, cdr bytes) in file order.
-    Works on finalised and unfinalised (crashed) files."""
+    Works on finalised and unfinalised (crashed) files.  ``info`` (a dict), once the iteration
+    is over, holds ``complete`` (the footer was reached) and ``error`` (why reading stopped)."""
     want = None if topics is None else set(topics)
     state, gen = _records(path)
     for m in gen:
@@ -611,6 +612,8 @@ def read_raw(path: str, topics=None) -> Iterator[tuple[str, str, int, int, bytes
             continue
         sc = state["schemas"].get(ch.schema_id)
         yield ch.topic, (sc.name if sc else ""), m.log_time, m.publish_time, m.data
+    if info is not None:
+        info.update(complete=state["complete"], error=state["error"])
 
 
 def read_messages(path: str, topics=None) -> Iterator[tuple[str, int, object]]:

@@ -19,7 +19,7 @@ from functools import lru_cache
 
 __all__ = [
     "MAP", "TUG_BASE", "TARGET_BASE", "TARGET_IMU", "SURFACE_NAMES", "REEL_JOINT",
-    "TOW_POINT_JOINT", "DEFAULT_CONTROL_RATE_HZ", "Topic", "TOPICS", "CONTRACT_TOPICS",
+    "TOW_POINT_JOINT", "DEFAULT_CONTROL_RATE_HZ", "REJECT_REASONS", "Topic", "TOPICS", "CONTRACT_TOPICS",
     "topic", "msg_class", "split_type",
     "CLOCK", "TUG_ODOM", "TUG_TRAJECTORY", "TARGET_ODOM", "TARGET_ACCEL", "CABLE_POINTS",
     "CABLE_TENSION", "REEL_STATE", "TARGET_SURFACES", "SCENE", "SENSOR_IMU",
@@ -38,6 +38,9 @@ REEL_JOINT = "reel"
 TOW_POINT_JOINT = "tow_point"
 
 DEFAULT_CONTROL_RATE_HZ = 100.0
+
+#: reasons a surface command is rejected (docs/interfaces.md 6.2); the plant counts each
+REJECT_REASONS = ("bad_names", "bad_length", "non_finite", "bad_stamp")
 
 ROLE_PLANT = "plant"
 ROLE_TUG = "tug"

@@ -109,7 +109,9 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
         **stats.summary(cfg.cable.tension_model),
         "final_phi_t_deg": math.degrees(o.cable_phi_t), "final_theta_t_deg": math.degrees(o.cable_theta_t),
         "trim": loop.trim.to_json(), "messages": dict(rec.counts),
-        "rejected_commands": 0, "missed_deadlines": 0,
+        # no network in a headless run: nothing can time out, be missed or rejected
+        "rejected_commands": 0, "missed_deadlines": 0, "lockstep_timeouts": 0, "failsafe_ticks": 0,
+        "clamped_commands": 0, "late_commands": 0,
         "bag": bag_path,
     }
     with open(os.path.join(out_dir, "summary.json"), "w") as fh:

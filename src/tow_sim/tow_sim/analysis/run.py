@@ -84,7 +84,10 @@ class Run:
     status: Series | None = None          # t, mode (object array), level (object), values (list)
     commands: list = field(default_factory=list)   # [(t, parsed command dict | {'error': ...})]
     diagnostics_count: int = 0
+    plant_diagnostics: list = field(default_factory=list)  # [(t, level, message, values)] of tow_plant
     read_error: str | None = None
+    complete: bool | None = None          # the MCAP footer was reached (False: truncated file)
+    truncated_error: str | None = None    # why reading a truncated file stopped
     schedule: dict = field(default_factory=dict)   # from the scenario file, see load_schedule
 
     # ---------------------------------------------------------------- derived series
@@ -307,11 +310,13 @@ def _stack(rows: list, keys: tuple) -> Series | None:
     return out
 
 
-def load_run(path: str, summary_path: str | None = None, label: str | None = None) -> Run:
-    """Read one run (see module doc).  ``summary_path`` defaults to ``summary.json`` next to the bag."""
+def load_run(path: str, summary_path: str | None = None, label: str | None = None,
+             topics=None) -> Run:
+    """Read one run (see module doc).  ``summary_path`` defaults to ``summary.json`` next to the bag.
+    ``topics``: decode only these (every topic is still counted); default all the analysed ones."""
     from tow_msgs_py import convert as C
+    from tow_msgs_py import fastcdr_decode as D
     from tow_msgs_py import topics as TP
-    from rclpy.serialization import deserialize_message
     from tow_msgs_py.bag import read_raw
     from tow_msgs_py.topics import msg_class
 
@@ -331,71 +336,105 @@ def load_run(path: str, summary_path: str | None = None, label: str | None = Non
     cable: list = []
     status: list = []
     commands: list = []
+    plant_diag: list = []
+    bag_info: dict = {}
     ndiag = 0
     err = None
 
     def add(name, d):
         rows.setdefault(name, []).append(d)
 
-    wanted = {TP.TARGET_ODOM, TP.TUG_ODOM, TP.TARGET_ACCEL, TP.CABLE_TENSION, TP.SENSOR_TENSION,
-              TP.REEL_STATE, TP.TARGET_SURFACES, TP.SURFACE_CMD, TP.SENSOR_IMU,
-              TP.SENSOR_VERTICAL_GYRO, TP.SENSOR_CABLE_ANGLE, TP.CABLE_POINTS, TP.AUTOPILOT_STATUS,
-              TP.AUTOPILOT_COMMAND, TP.DIAGNOSTICS, *VEHICLE_TENSION_TOPICS}
+    # topic -> (fast CDR parser, contract parser): tow_msgs_py.fastcdr_decode gives the dict of
+    # convert.parse_X(deserialize_message(...)) bit for bit (tests/test_fastcdr_decode.py) at a
+    # fraction of the cost; a message it cannot decode (another CDR encapsulation) goes through rclpy
+    parsers = {TP.TARGET_ODOM: (D.parse_odometry, C.parse_odometry),
+               TP.TUG_ODOM: (D.parse_odometry, C.parse_odometry),
+               TP.TARGET_ACCEL: (D.parse_accel, C.parse_accel),
+               TP.CABLE_TENSION: (D.parse_wrench, C.parse_wrench),
+               TP.SENSOR_TENSION: (D.parse_wrench, C.parse_wrench),
+               TP.REEL_STATE: (D.parse_reel_state, C.parse_reel_state),
+               TP.TARGET_SURFACES: (D.parse_surfaces, C.parse_surfaces),
+               TP.SURFACE_CMD: (D.parse_surface_cmd, C.parse_surface_cmd),
+               TP.SENSOR_IMU: (D.parse_imu, C.parse_imu),
+               TP.SENSOR_VERTICAL_GYRO: (D.parse_vertical_gyro, C.parse_vertical_gyro),
+               TP.SENSOR_CABLE_ANGLE: (D.parse_cable_angle, C.parse_cable_angle),
+               TP.CABLE_POINTS: (D.parse_cable_points, C.parse_cable_points),
+               TP.AUTOPILOT_STATUS: (D.parse_diagnostic_array, C.parse_diagnostic_array),
+               TP.AUTOPILOT_COMMAND: (D.parse_autopilot_command, C.parse_autopilot_command),
+               TP.DIAGNOSTICS: (D.parse_diagnostic_array, C.parse_diagnostic_array),
+               **{t: (D.parse_wrench, C.parse_wrench) for t in VEHICLE_TENSION_TOPICS}}
+
+    class _Parsed:
+        """The message's parsed dict, computed when asked (so a parse error is raised in the
+        branch that handles it, as before)."""
+        __slots__ = ("topic", "tstr", "data")
+
+        def __init__(self, topic, tstr, data):
+            self.topic, self.tstr, self.data = topic, tstr, data
+
+        def __call__(self):
+            fast, slow = parsers[self.topic]
+            try:
+                return fast(self.data)
+            except D.CdrDecodeError:
+                from rclpy.serialization import deserialize_message
+                return slow(deserialize_message(self.data, msg_class(self.tstr)))
+
     def messages():
-        """One pass: count every topic, deserialise only the ones analysed (not /tow/scene...)."""
-        for topic, tstr, log_ns, _pub, data in read_raw(bag):
+        """One pass: count every topic, decode only the ones analysed (not /tow/scene...)."""
+        for topic, tstr, log_ns, _pub, data in read_raw(bag, info=bag_info):
             counts[topic] = counts.get(topic, 0) + 1
-            if topic in wanted:
-                yield topic, log_ns, deserialize_message(data, msg_class(tstr))
+            if topic in parsers and (topics is None or topic in topics):
+                yield topic, log_ns, _Parsed(topic, tstr, data)
 
     try:
         for topic, _log_ns, msg in messages():
             if topic == TP.TARGET_ODOM:
-                d = C.parse_odometry(msg)
+                d = msg()
                 add("target", {"t_ns": d["t_ns"], "pos": d["pos_ned"], "quat": d["quat_ned_frd"],
                                "vel_frd": d["vel_frd"], "omega": d["omega_frd"]})
             elif topic == TP.TUG_ODOM:
-                d = C.parse_odometry(msg)
+                d = msg()
                 add("tug", {"t_ns": d["t_ns"], "pos": d["pos_ned"], "quat": d["quat_ned_frd"]})
             elif topic == TP.TARGET_ACCEL:
-                d = C.parse_accel(msg)
+                d = msg()
                 add("accel", {"t_ns": d["t_ns"], "acc_ned": d["acc_ned"]})
             elif topic == TP.CABLE_TENSION:
-                d = C.parse_wrench(msg)
+                d = msg()
                 add("tension", {"t_ns": d["t_ns"], "force": d["force"]})
             elif topic in VEHICLE_TENSION_TOPICS:
-                d = C.parse_wrench(msg)
+                d = msg()
                 add("tension_vehicle", {"t_ns": d["t_ns"], "force": d["force"]})
             elif topic == TP.SENSOR_TENSION:
-                d = C.parse_wrench(msg)
+                d = msg()
                 add("sensor_tension", {"t_ns": d["t_ns"], "force": d["force"]})
             elif topic == TP.REEL_STATE:
-                d = C.parse_reel_state(msg)
+                d = msg()
                 add("reel", {"t_ns": d["t_ns"], "length": d["length_m"], "rate": d["rate_mps"]})
             elif topic == TP.TARGET_SURFACES:
-                d = C.parse_surfaces(msg)
+                d = msg()
                 add("surfaces", {"t_ns": d["t_ns"], "defl": d["defl"]})
             elif topic == TP.SURFACE_CMD:
                 try:
-                    d = C.parse_surface_cmd(msg)
+                    d = msg()
                 except C.SurfaceCmdError:
                     continue      # malformed commands are counted by the plant (summary.json)
                 add("surface_cmd", {"t_ns": d["t_ns"], "defl": d["defl_cmd"]})
             elif topic == TP.SENSOR_IMU:
-                d = C.parse_imu(msg)
+                d = msg()
                 add("imu", {"t_ns": d["t_ns"], "gyro": d["gyro_frd"], "f": d["specific_force_frd"]})
             elif topic == TP.SENSOR_VERTICAL_GYRO:
-                d = C.parse_vertical_gyro(msg)
+                d = msg()
                 add("vgyro", {"t_ns": d["t_ns"], "phi": d["phi"], "theta": d["theta"]})
             elif topic == TP.SENSOR_CABLE_ANGLE:
-                d = C.parse_cable_angle(msg)
+                d = msg()
                 add("cable_angle", {"t_ns": d["t_ns"], "phi_t": d["phi_t"], "theta_t": d["theta_t"]})
             elif topic == TP.CABLE_POINTS:
-                d = C.parse_cable_points(msg)
+                d = msg()
                 pts = np.vstack([d["p_pos_ned"][None, :], d["node_pos_ned"][::-1]])
                 cable.append((d["t_ns"], pts))
             elif topic == TP.AUTOPILOT_STATUS:
-                d = C.parse_diagnostic_array(msg)
+                d = msg()
                 for st in d["status"]:
                     vals = st["values"]
                     status.append((d["t_ns"], str(vals.get("mode", st["message"] or "?")),
@@ -403,12 +442,16 @@ def load_run(path: str, summary_path: str | None = None, label: str | None = Non
                     break          # the first status of the array is the autopilot's
             elif topic == TP.AUTOPILOT_COMMAND:
                 try:
-                    c = C.parse_autopilot_command(msg)
+                    c = msg()
                 except C.CommandError as exc:
                     c = {"error": str(exc)}
                 commands.append((_log_ns / 1e9, c))
             elif topic == TP.DIAGNOSTICS:
                 ndiag += 1
+                d = msg()
+                for st in d["status"]:
+                    if st["name"] == "tow_plant":      # its counters (verdict counters' fallback)
+                        plant_diag.append((d["t_ns"] / 1e9, st["level"], st["message"], st["values"]))
     except Exception as exc:  # noqa: BLE001 - keep what was read; the report says why it stopped
         err = f"{type(exc).__name__}: {exc}"
 
@@ -444,6 +487,9 @@ def load_run(path: str, summary_path: str | None = None, label: str | None = Non
                             values=[s[3] for s in status])
     run.commands = sorted(commands, key=lambda c: c[0])
     run.diagnostics_count = ndiag
+    run.plant_diagnostics = sorted(plant_diag, key=lambda x: x[0])
+    run.complete = bag_info.get("complete")
+    run.truncated_error = bag_info.get("error")
     finish_run(run, label)
     return run
 

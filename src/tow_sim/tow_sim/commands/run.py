@@ -20,6 +20,9 @@ def add_arguments(p):
                    help="network modes: run our autopilot node, or leave the slot to an external flight computer")
     p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a free one)")
     p.add_argument("--network", action="store_true", help="allow DDS traffic off loopback (default: loopback only)")
+    p.add_argument("--strict", action="store_true",
+                   help="exit 1 when a criterion of the scenario's expect: fails (default: the verdict "
+                        "is printed and stored in summary.json, the exit code says only whether the run completed)")
     p.add_argument("--quiet", action="store_true")
 
 
@@ -38,10 +41,46 @@ def run(args) -> int:
             print(f"tow-sil: the SIL network is not available in this build ({exc})", file=sys.stderr)
             return 2
         s = run_network(cfg, args)
+    v = store_verdict(cfg, s, args.out, args.set)
     if not args.quiet:
         print(json.dumps({k: s[k] for k in ("scenario", "mode", "ok", "sim_time_s", "wall_time_s",
                                             "real_time_factor", "bag") if k in s}))
+        if v is not None and v.results:
+            print(v.table())
+    if v is not None and (v.results or v.run_error):
+        print(v.summary_line())
     if not s.get("ok", False):
         print(f"tow-sil: run failed: {s.get('error')}", file=sys.stderr)
         return 1
+    if args.strict and v is not None and v.status not in ("pass", "none"):
+        print(f"tow-sil: --strict: verdict {v.status}", file=sys.stderr)
+        return 1
     return 0
+
+
+def store_verdict(cfg, s: dict, out_dir: str, overrides=None):
+    """Evaluate the scenario's criteria on the run's bag (its standard topics, as tow-sil check
+    does) and store the verdict in DIR/summary.json (key ``verdict``).  Returns the Verdict, or
+    None when there is no bag to judge (the summary then says why)."""
+    import os
+    from tow_sim.core.config import duration_overridden
+    from tow_sim.verdict import verdict_of_bag
+
+    bag = s.get("bag")
+    path = os.path.join(out_dir, "summary.json")
+    v = None
+    try:
+        if bag and os.path.isfile(bag):
+            v = verdict_of_bag(bag, cfg.expect, t_end=cfg.sim.duration_s, label=cfg.name,
+                               skip_beyond=duration_overridden(overrides))
+            s["verdict"] = v.to_json()
+        else:
+            s["verdict"] = {"status": "error", "run_error": f"no bag to judge ({bag})", "criteria": []}
+    except Exception as exc:  # noqa: BLE001 - a bag that cannot be read gives no verdict, said so
+        s["verdict"] = {"status": "error", "run_error": f"{type(exc).__name__}: {exc}", "criteria": []}
+    if os.path.isfile(path):
+        tmp = path + ".part"
+        with open(tmp, "w") as fh:
+            json.dump(s, fh, indent=2)
+        os.replace(tmp, path)
+    return v

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any, Literal, Optional
 
 from tow_msgs_py.config import ConfigError, spec, load_yaml_tree, apply_overrides, build, _build
+from tow_sim.verdict.criteria import Criterion, check_criteria
 
 Vec3 = tuple[float, ...]
 
@@ -232,8 +233,10 @@ class ScenarioConfig:
     sensors: Any = spec(None, doc="tow_sim.core.sensors.SensorsConfig")
     autopilot: Any = spec(None, doc="tow_autopilot.core.config.AutopilotConfig")
     network: Any = spec(None, doc="tow_sim.network config (node rates, lockstep timeout, failsafe)")
+    expect: tuple[Criterion, ...] = spec(default_factory=tuple, doc="pass/fail criteria of the run (tow_sim.verdict, docs/verdict.md)")
 
     def validate(self):
+        check_criteria(self.expect)        # ids; the windows against sim.duration_s: load_scenario
         if not self.cable.attached:
             if self.cable.n_segments != 1:
                 raise ValueError(f"cable.n_segments: free flight (cable.attached=false) needs n_segments=1 ({self.cable.n_segments})")
@@ -261,6 +264,12 @@ _SECTION_BUILDERS: dict[str, tuple[str, str]] = {
 }
 
 
+def duration_overridden(overrides) -> bool:
+    """True if ``--set`` overrides change sim.duration_s (the run is shortened or lengthened:
+    criteria beyond its end are skipped, not refused)."""
+    return any(str(o).partition("=")[0].strip() in ("sim.duration_s", "sim") for o in (overrides or []))
+
+
 def load_scenario(path: str, overrides: list[str] | None = None) -> ScenarioConfig:
     """Load and validate a scenario file (with includes and ``--set`` overrides).
 
@@ -273,6 +282,15 @@ def load_scenario(path: str, overrides: list[str] | None = None) -> ScenarioConf
     tree = load_yaml_tree(path)
     apply_overrides(tree, overrides)
     cfg = build(ScenarioConfig, tree)
+    if tree.origin("sim.duration_s") != "--set":
+        # a criterion's window beyond the file's own duration is a mistake in the file; a run
+        # shortened with --set sim.duration_s=... skips the criteria beyond its end instead
+        # (tow_sim.verdict.evaluate(skip_beyond=True), said in the verdict table)
+        try:
+            check_criteria(cfg.expect, cfg.sim.duration_s)
+        except ValueError as exc:
+            key, _, rest = str(exc).partition(": ")
+            raise ConfigError(tree.origin(key), key, rest) from None
     repl = {}
     for key, (mod, cls) in _SECTION_BUILDERS.items():
         raw = tree.data.get(key)

@@ -35,8 +35,7 @@ import numpy as np
 from ..runstats import RunStats
 from .common import (Every, Runtime, cable_points_cdr, emit, fail, load_cfg, network_cfg,
                      plant_state_cdr, run_main, trajectory_deviation, tug_samples)
-
-REJECT_REASONS = ("bad_names", "bad_length", "non_finite", "bad_stamp")   # docs/interfaces.md 6.2
+from tow_msgs_py.topics import REJECT_REASONS   # docs/interfaces.md 6.2
 
 
 def scene_markers(out, t_ns: int, vehicle_length_m: float) -> list:
