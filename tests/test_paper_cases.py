@@ -1,7 +1,10 @@
-"""The paper's cases on headless runs of the shipped scenarios (issues 3 and 5).
+"""The paper's cases on headless runs of the shipped scenarios (issues 3, 5 and 13).
 
 Each scenario is run once per session (module fixture) through the same headless runner the
-CLI uses; the assertions read the recorded bag back with the contract parsers.
+CLI uses.  The paper's numbers live once, in the scenarios' ``expect:`` criteria and in
+config/suites/paper.yaml: ``judge`` evaluates them on the recorded bag (tow_sim.verdict, the
+signals of the bag's standard topics) and the tests assert the verdict; what a criterion cannot
+say (comparisons between windows, the analytic value a band is centred on) is checked here.
 """
 from __future__ import annotations
 
@@ -18,6 +21,34 @@ from tow_sim.headless import run_headless
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCEN = os.path.join(ROOT, "config", "scenarios")
+PAPER_SUITE = os.path.join(ROOT, "config", "suites", "paper.yaml")
+
+
+def paper_case(name):
+    """(scenario name, overrides, criteria) of a case of config/suites/paper.yaml."""
+    from tow_sim.suite import load_suite
+    _suite, cases = load_suite(PAPER_SUITE)
+    c = next(c for c in cases if c.name == name)
+    return os.path.splitext(os.path.basename(c.scenario))[0], tuple(c.overrides), c.criteria
+
+
+def judge(out, name, *overrides, criteria=None):
+    """The verdict of the scenario's expect: criteria (or ``criteria``) on the run in ``out``,
+    with the run's overrides; asserted by the callers."""
+    from tow_sim.core.config import duration_overridden
+    from tow_sim.verdict import verdict_of_bag
+    cfg = load_scenario(os.path.join(SCEN, name + ".yaml"), list(overrides))
+    crit = cfg.expect if criteria is None else criteria
+    assert crit, f"{name}: no criteria"
+    return verdict_of_bag(out, crit, t_end=cfg.sim.duration_s, skip_beyond=duration_overridden(overrides))
+
+
+def assert_passes(v):
+    assert v.status == "pass", "\n" + v.table()
+
+
+def criterion(v, cid):
+    return next(r for r in v.results if r.id == cid)
 
 
 @pytest.fixture(scope="module")
@@ -65,70 +96,56 @@ def test_fig5a_roll_disturbance_steady_state(runs):
     from tow_autopilot.core.design import roll_steady_states
     out, s = runs("roll_disturbance")
     cfg = load_scenario(os.path.join(SCEN, "roll_disturbance.yaml"))
-    t, phi = series(out, "/tow/target/odom", roll_deg)
+    v = judge(out, "roll_disturbance")
+    assert_passes(v)                          # the steady state in its band, the transient small
+    # the band is Eq. (16) +- 5 % with this plant's aileron effectiveness a = C_l_da qbar S c / I_x
+    # at this run's speed at 19.5 s
     _, V = series(out, "/tow/target/odom", lambda m: np.linalg.norm(C.parse_odometry(m)["vel_frd"]))
-    k = np.searchsorted(t, 19.5)
-    # Eq. (16) with this plant's aileron effectiveness a = C_l_da qbar S c / I_x at the same time
-    v = cfg.vehicle
-    qbar = 0.5 * 1.225 * V[k] ** 2
-    a = v.Cl_da * qbar * v.ref_area_m2 * v.ref_length_m / v.inertia_kg_m2[0]
-    want = math.degrees(roll_steady_states(cfg.autopilot, a, L_ext_Nm=1.0, Ix=v.inertia_kg_m2[0])["dist"])
-    got = float(np.mean(phi[k - 20:k + 20]))
-    assert abs(got - want) / want < 0.05, (got, want)
-    assert np.max(np.abs(phi)) < 2.0   # and the transient stays small
+    t, _ = series(out, "/tow/target/odom", roll_deg)
+    vv = cfg.vehicle
+    qbar = 0.5 * 1.225 * V[np.searchsorted(t, 19.5)] ** 2
+    a = vv.Cl_da * qbar * vv.ref_area_m2 * vv.ref_length_m / vv.inertia_kg_m2[0]
+    want = math.degrees(roll_steady_states(cfg.autopilot, a, L_ext_Nm=1.0, Ix=vv.inertia_kg_m2[0])["dist"])
+    lo, hi = next(c for c in cfg.expect if c.id == "eq16_steady_state").within
+    assert lo == pytest.approx(0.95 * want, rel=2e-3) and hi == pytest.approx(1.05 * want, rel=2e-3), (lo, hi, want)
 
 
 def test_fig5b_vertical_gyro_offset(runs):
     from tow_autopilot.core.design import roll_steady_states
     out, s = runs("roll_sensor_offset")
     cfg = load_scenario(os.path.join(SCEN, "roll_sensor_offset.yaml"))
-    t, phi = series(out, "/tow/target/odom", roll_deg)
+    assert_passes(judge(out, "roll_sensor_offset"))
     n = cfg.sensors.vertical_gyro.offset_rad
     want = math.degrees(roll_steady_states(cfg.autopilot, 498.42, n_rad=n)["offset"])   # Eq. (17), a-free
-    got = float(np.mean(phi[(t > 15) & (t < 19.9)]))
-    assert abs(got - want) / abs(want) < 0.05, (got, want)
+    lo, hi = next(c for c in cfg.expect if c.id == "eq17_steady_state").within
+    assert sorted((lo, hi)) == pytest.approx(sorted((0.95 * want, 1.05 * want)), rel=2e-3), (lo, hi, want)
 
 
 # --------------------------------------------------------------------------- Fig. 7
 def test_fig7_normal_acceleration_step(runs):
+    """Zero steady-state error, rise time, overshoot and 5 % settling of the N_z step: the
+    scenario's criteria (the linear design gives 0.88 s rise, tests/test_autopilot_pitch_fig7.py;
+    the free nonlinear vehicle in a sustained pull-up slows down, so the 2 % band is reached late
+    or not at all)."""
     out, s = runs("pitch_accel_step")
-    t, fz = series(out, "/tow/sensors/imu", lambda m: C.parse_imu(m)["specific_force_frd"][2])
-    before, cmd = -9.80665, -10.80665
-    final = float(np.mean(fz[(t > 10.0) & (t < 12.0)]))
-    assert abs(final - cmd) < 0.05 * abs(cmd - before), final      # zero steady-state error
-    # rise (10-90 %) and 2 % settling times of the step at t = 1 s, reported
-    y = (fz - before) / (cmd - before)
-    after = t >= 1.0
-    tt, yy = t[after] - 1.0, y[after]
-    t10 = tt[np.argmax(yy >= 0.1)]
-    t90 = tt[np.argmax(yy >= 0.9)]
-    def settle(band):
-        outside = np.where(np.abs(yy - 1.0) > band)[0]
-        return tt[outside[-1] + 1] if len(outside) and outside[-1] + 1 < len(tt) else math.inf
-    ts2, ts5 = settle(0.02), settle(0.05)
-    print(f"Fig. 7 on the nonlinear plant: rise time {t90 - t10:.3f} s, 2 % settling {ts2:.3f} s, "
-          f"5 % settling {ts5:.3f} s, overshoot {100 * (yy.max() - 1):.1f} %")
-    # the linear design gives 0.88 s rise (tests/test_autopilot_pitch_fig7.py); the free nonlinear
-    # vehicle in a sustained pull-up slows down, so the 2 % band is reached late or not at all
-    assert 0.5 < t90 - t10 < 1.5 and ts5 < 8.0
+    v = judge(out, "pitch_accel_step")
+    print(f"Fig. 7 on the nonlinear plant: rise time {criterion(v, 'rise_time').measured:.3f} s, "
+          f"overshoot {criterion(v, 'overshoot').measured:.1f} %, 5 % settling at "
+          f"{criterion(v, 'settles_5pct').measured:.3f} s")
+    assert_passes(v)
+    # the step the criteria assume is the scenario's mission command
+    cfg = load_scenario(os.path.join(SCEN, "pitch_accel_step.yaml"))
+    m = {x.t_s: x.nz_cmd_mps2 for x in cfg.autopilot.mission}
+    rise = next(c for c in cfg.expect if c.id == "rise_time")
+    assert (rise.from_s, rise.step_from, rise.step_to) == (1.0, m[0.0], m[1.0])
 
 
 # --------------------------------------------------------------------------- Case 1
 def test_case1_lateral_maneuver(runs):
     out, s = runs("case1_lateral_maneuver")
-    t, ang = series(out, "/tow/sensors/cable_angle", lambda m: (C.parse_cable_angle(m)["phi_t"]))
-    phi = np.degrees(ang)
-    assert t[-1] >= 18.0 - 1e-9          # 2 s + 4 s maneuver + 2 s settling + 4 s SKA + >= 4 s more
-    late = t >= 12.0
-    assert np.all(np.abs(phi[late] - 45.0) < 5.0), (phi[late].min(), phi[late].max())
-    assert abs(phi[t < 2.0]).max() < 0.5      # starts below/behind P
-    # the vehicle never leaves the cable's reachable sphere around P
-    d = []
-    for _tp, tn, m in read_messages(os.path.join(out, "run.mcap"), topics=["/tow/cable/points"]):
-        c = C.parse_cable_points(m)
-        d.append(np.linalg.norm(c["node_pos_ned"][0] - c["p_pos_ned"]))
-    d = np.array(d)
-    assert np.all(d <= 50.0 * (1 + 1e-9)), d.max()
+    v = judge(out, "case1_lateral_maneuver")   # Phi_T in 45 +- 5 deg from 12 s, behind P before 2 s, on the sphere
+    assert_passes(v)
+    assert s["sim_time_s"] >= 18.0 - 1e-9      # 2 s + 4 s maneuver + 2 s settling + 4 s SKA + >= 4 s more
     if "compression_ticks" in s:        # headless summary (the network summary does not track it)
         assert s["compression_ticks"] == 0 and s["min_segment_tension_N"] > 100.0   # the cable stays taut
 
@@ -136,11 +153,7 @@ def test_case1_lateral_maneuver(runs):
 # --------------------------------------------------------------------------- Case 2
 def test_case2_retrieval_profile(runs):
     out, s = runs("case2_retrieval_scas_off")
-    t, L = series(out, "/tow/reel/state", lambda m: C.parse_reel_state(m)["length_m"])
-    assert abs(L[0] - 50.0) < 1e-9
-    k8 = np.searchsorted(t, 0.5 + 8.0)
-    assert abs(L[k8] - 0.6) < 1e-6 and abs(L[-1] - 0.6) < 1e-6
-    assert L[np.searchsorted(t, 0.5 + 7.9)] > 0.6 + 1e-4          # it takes the full 8 s
+    assert_passes(judge(out, "case2_retrieval_scas_off"))     # 50 m -> 0.6 m, the full 8 s
     assert s["n_masses_final"] == 1
 
 
@@ -164,10 +177,10 @@ def test_case2_scas_off_pitch_grows_and_yaw_beats(runs):
 def test_case2_scas_on_decays(runs):
     out, s = runs("case2_retrieval")
     t, w = series(out, "/tow/target/odom", rates)
-    q, r = w[:, 1], w[:, 2]
+    q = w[:, 1]
     assert _env(t, q, 12.5, 15.5) < _env(t, q, 8.5, 11.5)
-    # the 0.1 rad/s yaw-rate perturbation decays (issue 3, done-when 6)
-    assert _env(t, r, 12.5, 15.5) < 0.1 * 0.5
+    # the 0.1 rad/s yaw-rate perturbation decays (issue 3, done-when 6): the scenario's criteria
+    assert_passes(judge(out, "case2_retrieval"))
 
 
 # --------------------------------------------------------------------------- deployment, tug turn
@@ -180,54 +193,46 @@ def test_deployment_completes_stationkept(runs):
     for name in ("deployment", "deployment_slack"):
         out, s = runs(name)
         assert s["tension_model"] == ("bilateral" if name == "deployment" else "unilateral")
-        t, L = series(out, "/tow/reel/state", lambda m: C.parse_reel_state(m)["length_m"])
-        assert abs(L[0] - 0.6) < 1e-9 and abs(L[-1] - 50.0) < 1e-6
         assert s["n_masses_final"] == 10 and len([e for e in s["events"] if e["kind"] == "split"]) == 9
         t, phi = _phi_t_deg(out)
         assert np.max(np.abs(phi)) > 0.5            # the lateral perturbation did move it
-        if name == "deployment":
-            # settled within 5 deg of the target (0) from 14 s.  Not asserted on one slack run:
-            # its cable flutter is chaotic (last bits decide), see the eight-variant test below
-            assert np.all(np.abs(phi[t >= 14.0]) < 5.0), name
+        # the scenario's criteria: 0.6 -> 50 m; deployment: Phi_T, Theta_T and T stationkept;
+        # deployment_slack: the tension bounded (its settling is chaotic, see the eight variants)
+        assert_passes(judge(out, name))
 
 
 def test_deployment_holds_theta_t_at_the_target(runs):
     """Bilateral (the paper's cable model): after deployment the SKA brings Theta_T within 2 deg
     of 45 deg by t = 24 s and holds it, with the tension at the trim table's T* (246.2 N, the
-    plant's own trim at Theta_T = 45 deg on 50 m).  The paper's proportional tension law alone
-    (K_T_i = 0) leaves a steady tension excess there and the vehicle settles at 55.7 deg
-    (K_T = 4e-4; 59.3 with 2e-4): checked too, so that the first assertion is known to discriminate."""
+    plant's own trim at Theta_T = 45 deg on 50 m): the scenario's criteria.  The paper's
+    proportional tension law alone (K_T_i = 0) leaves a steady tension excess there and the
+    vehicle settles at 55.7 deg (K_T = 4e-4; 59.3 with 2e-4): it fails the same criteria, so that
+    they are known to discriminate."""
     out, s = runs("deployment")
     assert s["tension_model"] == "bilateral" and s["compression_ticks"] > 0                         # this model's cable pushes
+    assert_passes(judge(out, "deployment"))
     t, th = series(out, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["theta_t"]))
-    _t, phi = _phi_t_deg(out)
-    tT, T = series(out, "/tow/sensors/tension", lambda m: float(np.linalg.norm(C.parse_wrench(m)["force"])))
-    assert t[-1] >= 30.0 - 0.02
-    late = t >= 24.0
-    assert np.all(np.abs(th[late] - 45.0) < 2.0), (th[late].min(), th[late].max())
-    assert np.max(np.abs(phi[t >= 10.0])) < 1.0               # stationkeeping from t = 10 s
-    assert abs(np.mean(T[tT >= 24.0]) - 246.2) < 0.05 * 246.2   # T -> T*
     assert np.max(th[t >= 10.0]) > 50.0                       # there was a transient to settle
     # the paper's proportional tension law alone: a steady tension excess, Theta_T far too high
-    out_p, s_p = runs("deployment", "autopilot.stationkeeping.K_T_i_rad_per_N_s=0.0")
-    tp, thp = series(out_p, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["theta_t"]))
-    assert np.all(thp[tp >= 24.0] > 49.0), (thp[tp >= 24.0].min(), thp[tp >= 24.0].max())
+    ov = "autopilot.stationkeeping.K_T_i_rad_per_N_s=0.0"
+    out_p, s_p = runs("deployment", ov)
+    v = judge(out_p, "deployment", ov)
+    assert [r.id for r in v.failed()] == ["theta_t_45_from_24s", "tension_at_t_star"], v.table()
+    assert criterion(v, "theta_t_45_from_24s").measured[0] > 49.0, v.table()
 
 
 def test_deployment_with_the_slack_cable_goes_slack_and_stays_bounded(runs):
     """deployment_slack.yaml (unilateral cable): the pay-out goes slack (no compression, slack
-    ticks and snaps counted) and, with the SKA's flutter limits, the tension stays bounded.  The
-    nominal run also settled here (inside 45 +- 2 deg from 24.6 s, |Phi_T| < 1 deg from 27.2 s;
-    44.42 / -0.10 deg at 45 s, peak 1.96 kN after 10 s), but that is not asserted on one run: the
-    flutter after the slack pay-out is chaotic, and the last bits of another CPU's libm could
-    decide it; the eight-variant test below asserts the settling statistically."""
+    ticks and snaps counted) and, with the SKA's flutter limits, the tension stays bounded (the
+    scenario's criterion).  The nominal run also settled here (inside 45 +- 2 deg from 24.6 s,
+    |Phi_T| < 1 deg from 27.2 s; 44.42 / -0.10 deg at 45 s, peak 1.96 kN after 10 s), but that is
+    not asserted on one run: the flutter after the slack pay-out is chaotic, and the last bits of
+    another CPU's libm could decide it; the eight-variant test below asserts the settling
+    statistically."""
     out, s = runs("deployment_slack")
     assert s["tension_model"] == "unilateral" and s["slack_ticks"] > 10 and s["compression_ticks"] == 0
     assert s["snap_steps"] > 0 and s["lcp_not_converged"] == 0
-    t, th = series(out, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["theta_t"]))
-    tT, T = series(out, "/tow/sensors/tension", lambda m: float(np.linalg.norm(C.parse_wrench(m)["force"])))
-    assert t[-1] >= 45.0 - 0.02
-    assert np.max(T[tT >= 10.0]) < 5000.0       # eight variants: 1.8-2.7 kN; without limits up to 20 kN
+    assert_passes(judge(out, "deployment_slack"))
 
 
 def _slack_deployment_variant(t_sk, *overrides):
@@ -280,7 +285,7 @@ def test_tug_turn_stationkept(runs):
     tt, tug = series(out, "/tug/odom", lambda m: C.parse_odometry(m)["omega_frd"])
     assert np.max(np.abs(tug[:, 2])) > 0.02       # the tug really turns (yaw rate in body axes)
     assert np.max(np.abs(phi)) > 1.0              # the turn pushes the vehicle outwards
-    assert np.all(np.abs(phi[t >= 15.0]) < 5.0)
+    assert_passes(judge(out, "tug_turn"))         # and the SKA holds Phi_T after 15 s
 
 
 # --------------------------------------------------------------------------- nonuniform flow
@@ -299,12 +304,12 @@ def test_vortex_trim_equilibrium_in_the_wake():
 
 
 def test_vortex_trim_holds_on_trim_and_stationkeeping_runs(runs):
-    out, s = runs("vortex_trim", "controls.mode=trim", "sim.duration_s=8")
-    t, phi = _phi_t_deg(out)
-    assert np.all(np.abs(phi - 90.0) < 5.0)       # perturbed (0.05 rad/s yaw) but stays near the trim
+    # held at the wake trim, perturbed (0.05 rad/s yaw): the paper suite's vortex_trim_hold case
+    name, ov, crit = paper_case("vortex_trim_hold")
+    out, s = runs(name, *ov)
+    assert_passes(judge(out, name, *ov, criteria=crit))
     out, s = runs("vortex_trim")
-    t, phi = _phi_t_deg(out)
-    assert np.all(np.abs(phi - 90.0) < 10.0), (phi.min(), phi.max())   # see the known limitation
+    assert_passes(judge(out, "vortex_trim"))       # within 10 deg: see the known limitation
 
 
 def test_yaw_rate_perturbation_at_trim_decays_with_scas(runs):

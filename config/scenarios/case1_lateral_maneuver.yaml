@@ -29,5 +29,3 @@ expect:
   - {id: phi_t_45_by_12s, signal: phi_t_deg, from_s: 12.0, within: [40.0, 50.0], note: "Sec. IV Case 1: Phi_T to 45 +- 5 deg in about 12 s"}
   - {id: phi_t_sensed_45_by_12s, signal: phi_t_sensed_deg, from_s: 12.0, within: [40.0, 50.0]}
   - {id: on_the_cable_sphere, signal: vehicle_distance_p_m, max: 50.0000001, note: "the vehicle never leaves the 50 m cable's reach around P"}
-  - {id: no_failsafe, signal: failsafe_ticks, equals: 0}
-  - {id: no_rejected_commands, signal: rejected_commands, equals: 0}

@@ -34,3 +34,10 @@ autopilot:
     # its 50 m trim tables do not hold on the shortening cable (see docs/autopilot.md).
     - {t_s: 0.0, mode: scas, nz_cmd_mps2: -9.80665}
 record: {cable_rate_hz: 50.0}
+
+# Pass/fail criteria (docs/verdict.md): with the SCAS on, the yaw rate decays after the reel stops
+# (the 0.1 rad/s perturbation below 0.05 rad/s); the reel profile as in case2_retrieval_scas_off.
+expect:
+  - {id: starts_at_50m, signal: reel_length_m, to_s: 0.5, within: [49.999999, 50.000001]}
+  - {id: at_0.6m_after_8s, signal: reel_length_m, from_s: 8.5, within: [0.599999, 0.600001]}
+  - {id: yaw_rate_decays, signal: r_deg_s, from_s: 12.5, within: [-2.8648, 2.8648], note: "Case 2, SCAS on: the yaw oscillation decays (0.05 rad/s)"}

@@ -30,3 +30,12 @@ autopilot:
     - {t_s: 10.0, mode: stationkeep, phi_t_deg: 0.0, theta_t_deg: 45.0}
 perturbation: {body_rates_radps: [0.0, 0.0, 0.1], at_s: 0.5}   # a lateral disturbance, so that stationkeeping has work to do
 record: {cable_rate_hz: 20.0}
+
+# Pass/fail criteria (docs/verdict.md): pay-out 0.6 -> 50 m, stationkept at Theta_T = 45 deg within
+# 2 deg from 24 s with the tension at the trim table's T* (246.2 N, +-5 %), Phi_T held.
+expect:
+  - {id: starts_at_0.6m, signal: reel_length_m, to_s: 0.1, within: [0.599999, 0.600001]}
+  - {id: ends_at_50m, signal: reel_length_m, final: [49.999999, 50.000001]}
+  - {id: phi_t_stationkept, signal: phi_t_sensed_deg, from_s: 10.0, within: [-1.0, 1.0]}
+  - {id: theta_t_45_from_24s, signal: theta_t_sensed_deg, from_s: 24.0, within: [43.0, 47.0], note: "SKA: Theta_T within 2 deg of 45 from 24 s"}
+  - {id: tension_at_t_star, signal: tension_sensed_N, from_s: 24.0, within: [233.9, 258.5]}

@@ -40,3 +40,10 @@ autopilot:
     - {t_s: 10.0, mode: stationkeep, phi_t_deg: 0.0, theta_t_deg: 45.0}
 perturbation: {body_rates_radps: [0.0, 0.0, 0.1], at_s: 0.5}   # a lateral disturbance, so that stationkeeping has work to do
 record: {cable_rate_hz: 20.0}
+
+# Pass/fail criteria (docs/verdict.md): with the SKA's flutter limits the slack pay-out's tension
+# stays bounded (eight engagement times: 1.8-2.7 kN; without the limits up to 20 kN). Settling is
+# not a criterion: the flutter is chaotic (tests/test_paper_cases.py, eight variants).
+expect:
+  - {id: ends_at_50m, signal: reel_length_m, final: [49.999999, 50.000001]}
+  - {id: tension_bounded, signal: tension_sensed_N, from_s: 10.0, max: 5000.0}

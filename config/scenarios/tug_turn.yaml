@@ -24,3 +24,7 @@ autopilot:
   mission:
     - {t_s: 0.0, mode: stationkeep, phi_t_deg: 0.0, theta_t_deg: 45.0}
 record: {cable_rate_hz: 20.0}
+
+# Pass/fail criteria (docs/verdict.md): the 2 deg/s turn pushes the vehicle outwards, the SKA brings it back.
+expect:
+  - {id: phi_t_held_after_15s, signal: phi_t_sensed_deg, from_s: 15.0, within: [-5.0, 5.0]}

@@ -28,3 +28,8 @@ autopilot:
   mission:
     - {t_s: 0.0, mode: stationkeep, phi_t_deg: 90.0, theta_t_deg: 35.0}
 record: {cable_rate_hz: 20.0}
+
+# Pass/fail criteria (docs/verdict.md): stationkeeping in the tug's wake holds Phi_T near the 90 deg
+# trim (within 10 deg: the azimuth PID drifts there, docs/autopilot.md known limitations).
+expect:
+  - {id: phi_t_near_90, signal: phi_t_sensed_deg, within: [80.0, 100.0]}
