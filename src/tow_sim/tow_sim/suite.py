@@ -5,13 +5,14 @@ Suite file (validated like a scenario: unknown keys, wrong types... fail naming 
 
     name: paper
     description: ...
+    expect: [...]                                    # added to every case
     cases:
       - name: case1                                  # unique; the run directory DIR/case1
         scenario: ../scenarios/case1_lateral_maneuver.yaml   # relative to the suite file
         set: {sim.duration_s: 10.0}                  # --set overrides (dotted key: value)
         faults: [{id: vg, target: sensors.vertical_gyro, kind: bias, value: 0.0175, start_s: 2}]
         seed: 7
-        expect: [...]                                # added to the scenario's own expect:
+        expect: [...]                                # added to the scenario's and the suite's
 
 Each case is one ``tow-sil run`` subprocess (``--mode`` of the suite command; lockstep/realtime
 runs lease their own ROS_DOMAIN_ID, so cases run in parallel with ``--jobs``); the case's
@@ -83,7 +84,7 @@ class CaseConfig:
 class SuiteConfig:
     name: str = spec(doc="suite name (the JUnit testsuite name)")
     description: str = spec("", doc="free text")
-    common: Any = spec(None, doc="not read: a place for YAML anchors (&name) the cases reuse (*name)")
+    expect: tuple[Criterion, ...] = spec(default_factory=tuple, doc="criteria added to every case (e.g. the run's health counters)")
     cases: tuple[CaseConfig, ...] = spec(min_length=1, doc="the cases")
 
     def validate(self):
@@ -136,14 +137,23 @@ def load_suite(path: str) -> tuple[SuiteConfig, list[Case]]:
             cfg = load_scenario(scen, overrides, faults)
         except ConfigError as exc:
             raise ConfigError(path, f"cases[{i}] ({c.name})", str(exc)) from None
+        crit = tuple(cfg.expect) + tuple(suite.expect) + tuple(c.expect)
         try:
+            check_criteria(suite.expect, cfg.sim.duration_s, prefix="expect")
             check_criteria(c.expect, cfg.sim.duration_s, prefix=f"cases[{i}].expect")
-            check_criteria(tuple(cfg.expect) + tuple(c.expect), prefix=f"cases[{i}] scenario + case expect")
         except ValueError as exc:
             key, _, rest = str(exc).partition(": ")
-            raise ConfigError(path, key, rest) from None
+            raise ConfigError(path, key, f"case {c.name}: {rest}") from None
+        where = {x.id: f"the scenario {os.path.basename(scen)}" for x in cfg.expect}
+        for j, x in enumerate(suite.expect):
+            if x.id in where:
+                raise ConfigError(path, f"expect[{j}].id", f"case {c.name}: duplicate id, also in {where[x.id]}", x.id)
+            where[x.id] = "the suite's expect"
+        for j, x in enumerate(c.expect):
+            if x.id in where:
+                raise ConfigError(path, f"cases[{i}].expect[{j}].id", f"duplicate id, also in {where[x.id]}", x.id)
         cases.append(Case(name=c.name, scenario=scen, overrides=overrides, fault_options=faults,
-                          seed=c.seed, criteria=tuple(cfg.expect) + tuple(c.expect),
+                          seed=c.seed, criteria=crit,
                           duration_s=cfg.sim.duration_s, description=c.description or cfg.description))
     return suite, cases
 
@@ -165,8 +175,12 @@ class CaseResult:
     stderr_tail: list = field(default_factory=list)
 
     def counts(self) -> tuple[int, int]:
+        """(criteria passed, criteria evaluated): skipped ones are not counted."""
         v = self.verdict or {}
-        return int(v.get("n_passed", 0)), int(v.get("n_criteria", 0))
+        return int(v.get("n_passed", 0)), int(v.get("n_criteria", 0)) - int(v.get("n_skipped", 0))
+
+    def skipped(self) -> int:
+        return int((self.verdict or {}).get("n_skipped", 0))
 
 
 def _describe_failures(verdict: dict) -> str:
@@ -281,7 +295,8 @@ def run_case(case: Case, out_dir: str, mode: str, autopilot: str = "internal", f
     else:
         res.status = "pass"
         p_, n = res.counts()
-        res.message = f"{p_}/{n} criteria passed"
+        res.message = f"{p_}/{n} criteria passed" + (f", {res.skipped()} skipped (beyond the shortened run)"
+                                                      if res.skipped() else "")
     if report and res.summary.get("bag") and os.path.isfile(res.summary["bag"]):
         rdir = os.path.join(out_dir, "report")
         r = subprocess.run([sys.executable, "-m", "tow_sim.cli", "report", out_dir, "--out", rdir, "--quiet"],
