@@ -369,27 +369,44 @@ def run_campaign(camp: Campaign, out_dir: str, workers: int | None = None, sched
     return summary
 
 
+def _threads(client) -> int:
+    try:
+        return max(1, sum(int(w.get("nthreads", 1)) for w in client.scheduler_info()["workers"].values()))
+    except Exception:  # noqa: BLE001
+        return 1
+
+
 def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s) -> list[dict]:
+    """Submit as many runs as the cluster has threads, one more as each finishes: a worker holds
+    only the run it executes (a crash or a restart by the watchdog touches no other run; the
+    scheduler would otherwise assign a short campaign's tasks to the workers all at once)."""
     from distributed import as_completed
 
     tasks = {}
-    futs = []
     token = f"{os.getpid()}-{time.time_ns()}"
-    for i in todo:
-        t = make_task(camp, i, out_dir)
-        f = client.submit(run_fn, t, pure=False, key=f"tow-run-{i}-{token}")
-        tasks[f.key] = (t, f)
-        futs.append(f)
-    ac = as_completed(futs)
+    queue = list(todo)
+    queue.reverse()
+    ac = as_completed()
     rows = []
     seen: dict = {}
     killed: set = set()
     hard = 2.0 * camp.cfg.timeout_s + grace_s
     last_poll = 0.0
-    while not ac.is_empty():
+    slots = _threads(client)
+
+    def top_up():
+        while queue and len(tasks) < slots:
+            i = queue.pop()
+            t = make_task(camp, i, out_dir)
+            f = client.submit(run_fn, t, pure=False, key=f"tow-run-{i}-{token}")
+            tasks[f.key] = (t, f)
+            ac.add(f)
+
+    top_up()
+    while tasks:
         batch = ac.next_batch(block=False) if ac.has_ready() else []
         if not batch:
-            time.sleep(0.02)
+            time.sleep(0.01)
         for f in batch:
             t, _ = tasks.pop(f.key)
             seen.pop(f.key, None)
@@ -411,8 +428,9 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s) -> list
             rows.append(row)
             f.release()
         now = time.monotonic()
-        if tasks and now - last_poll > 1.0:
+        if now - last_poll > 1.0:
             last_poll = now
+            slots = _threads(client)
             try:
                 proc = client.processing()
             except Exception:  # noqa: BLE001
@@ -431,4 +449,5 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s) -> list
             for k in list(seen):
                 if k not in current:
                     seen.pop(k)
+        top_up()
     return rows
