@@ -14,7 +14,7 @@ export FASTRTPS_DEFAULT_PROFILES_FILE := $(abspath config/dds/fastdds_loopback.x
 export ROS_AUTOMATIC_DISCOVERY_RANGE := SYSTEM_DEFAULT
 export NUMBA_CACHE_DIR := $(abspath $(VENV)/numba_cache)
 
-.PHONY: venv demo test bench clean
+.PHONY: venv demo test bench clean browser
 
 $(STAMP): requirements.txt src/tow_sim/setup.py src/tow_autopilot/setup.py src/tow_msgs_py/setup.py
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -29,7 +29,12 @@ demo: $(STAMP)
 	$(BIN)/python -m tow_sim.warmup
 	$(BIN)/tow-sil demo --out runs/demo
 
-test: $(STAMP)
+# headless Chromium for tests/test_browser.py (Debian's package; nothing to do when present)
+browser:
+	@command -v chromium >/dev/null 2>&1 || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; }
+	@command -v chromium >/dev/null 2>&1 || { echo "make: chromium could not be installed (apt-get install -y chromium, as root)"; exit 1; }
+
+test: $(STAMP) browser
 	$(BIN)/python -m tow_sim.warmup
 	$(BIN)/python -m pytest -q -n 2 -m "not network" tests
 	$(BIN)/python -m pytest -q -n 1 -m network tests
