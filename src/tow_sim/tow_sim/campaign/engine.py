@@ -345,6 +345,9 @@ def run_campaign(camp: Campaign, out_dir: str, workers: int | None = None, sched
         if not todo:
             pass
         elif workers == 0 and not scheduler:
+            from tow_sim.warmup import warm
+
+            warm()            # as a worker does: the kernels' compile time is not charged to run 0
             new_rows = run_serial(camp, out_dir, todo, run_fn, pr, journal)
         else:
             with cluster(workers, scheduler) as client:
