@@ -499,12 +499,13 @@ class BoundaryRow:
 
 def stability_boundary(path: str, lengths, vmin: float, vmax: float, overrides=(), jobs: int = 1,
                        n_grid: int = 8, rtol: float = 1e-3, sim: SimSettings = SimSettings(),
-                       progress=None) -> list[BoundaryRow]:
+                       progress=None, scheduler: str | None = None) -> list[BoundaryRow]:
     """Critical speed by simulation and by eigenvalues for every tether length.
 
-    Runs the 2 x len(lengths) tasks on ``jobs`` spawn-started worker processes (``jobs=1``: in
-    this process).  ``progress(done, total, task, result)`` is called after each task.  The
-    workers inherit the environment, so a ``NUMBA_CACHE_DIR`` set by the caller is shared.
+    The 2 x len(lengths) tasks run on the campaign engine (``tow_sim.campaign.engine``): a Dask
+    LocalCluster of ``jobs`` worker processes (kernels warmed once per worker), or the cluster at
+    ``scheduler``; ``jobs=1`` without a scheduler: in this process.  ``progress(done, total, task,
+    result)`` is called after each task.
     """
     # fail early, in the caller, on a bad scenario
     load_case(path, float(lengths[0]), float(vmin), overrides)
@@ -512,18 +513,22 @@ def stability_boundary(path: str, lengths, vmin: float, vmax: float, overrides=(
              for L in lengths for m in ("sim", "eig")]
     out: dict = {}
     total = len(tasks)
-    if jobs <= 1:
+    if jobs <= 1 and not scheduler:
         for k, t in enumerate(tasks):
             t, cs = run_task(t)
             out[(t.length_m, t.method)] = cs
             if progress:
                 progress(k + 1, total, t, cs)
     else:
-        import multiprocessing as mp
+        from .campaign.engine import cluster, map_unordered
 
-        ctx = mp.get_context("spawn")
-        with ctx.Pool(processes=min(int(jobs), total)) as pool:
-            for k, (t, cs) in enumerate(pool.imap_unordered(run_task, tasks)):
+        with cluster(None if scheduler else min(int(jobs), total), scheduler) as client:
+            for k, (j, res) in enumerate(map_unordered(client, run_task, tasks, key_prefix="stability")):
+                if isinstance(res, BaseException):
+                    t = tasks[j]
+                    res = (t, CriticalSpeed(math.nan, "error", math.nan, 0,
+                                            message=f"worker: {type(res).__name__}: {res}"))
+                t, cs = res
                 out[(t.length_m, t.method)] = cs
                 if progress:
                     progress(k + 1, total, t, cs)

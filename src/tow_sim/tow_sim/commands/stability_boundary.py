@@ -28,7 +28,10 @@ def add_arguments(p):
     p.add_argument("--lengths", type=float, nargs="+", required=True, metavar="L", help="tether lengths (m)")
     p.add_argument("--speeds", type=float, nargs=2, required=True, metavar=("VMIN", "VMAX"),
                    help="wind-speed search range (m/s)")
-    p.add_argument("--jobs", type=int, default=0, help="worker processes (default: all cores)")
+    p.add_argument("--jobs", type=int, default=0,
+                   help="worker processes of the local Dask cluster (default: all cores; 1: in this process)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run the cases on an existing Dask cluster (tcp://HOST:PORT), as tow-sil campaign does")
     p.add_argument("--out", default="runs/stability_boundary", help="output directory")
     p.add_argument("--grid", type=int, default=8, help="bracketing grid points per length (geometric in speed)")
     p.add_argument("--rtol", type=float, default=1e-3, help="bisection stops when the bracket is below rtol x speed")
@@ -128,11 +131,13 @@ def run(args) -> int:
         v = f"{cs.speed_mps:.3f} m/s" if math.isfinite(cs.speed_mps) else cs.status
         sys.stderr.write(f"\r{_bar(done, total)}  L = {task.length_m:g} m {task.method}: {v:<22s}")
         if done == total:
-            sys.stderr.write(f"\n{total} cases in {time.monotonic() - t0:.1f} s on {min(jobs, total)} process(es)\n")
+            where = f"the Dask cluster at {args.scheduler}" if args.scheduler else f"{min(jobs, total)} process(es)"
+            sys.stderr.write(f"\n{total} cases in {time.monotonic() - t0:.1f} s on {where}\n")
         sys.stderr.flush()
 
     rows = stability_boundary(args.config, args.lengths, args.speeds[0], args.speeds[1], overrides=args.set,
-                              jobs=jobs, n_grid=args.grid, rtol=args.rtol, sim=sim, progress=progress)
+                              jobs=jobs, n_grid=args.grid, rtol=args.rtol, sim=sim, progress=progress,
+                              scheduler=args.scheduler)
     os.makedirs(args.out, exist_ok=True)
     model_length = cfg.vehicle.length_m
     write_csv(os.path.join(args.out, CSV_NAME), rows, model_length)
