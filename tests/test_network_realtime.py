@@ -1,19 +1,29 @@
 """Real-time mode: the plant paces the simulation to the wall clock and never waits.
 
-One 1.5 s run of the trim scenario (4 nodes).  Timing figures are printed by bench/, not
-asserted here; what is checked is that the run is paced (not faster than real time), that every
-tick is integrated and recorded, and that the timing and deadline fields are reported.
-Wall time ~10 s.
+One 1.5 s run (4 nodes) of the free-flight SCAS scenario with a 1 g pull-up command at 0.3 s,
+and the headless run of the same scenario.  Timing figures are printed by bench/, not asserted
+here; what is checked is that the run is paced (not faster than real time), that every tick is
+integrated and recorded, that the timing and deadline fields are reported, and that the
+autopilot's commands are really applied (the elevator follows the headless run's, where a
+plant that held or ignored the commands would stay at trim).  Wall time ~15 s.
 """
+import numpy as np
 import pytest
 
-from test_network_support import TRIM, rosbags_read, run_tow_sil, shared, summary
+from test_network_support import SCENARIOS, rosbags_read, run_tow_sil, shared, summary
 from tow_msgs_py import topics as TP
+
+PULL_UP = str(SCENARIOS / "pitch_accel_step.yaml")
+SETS = ["--set", "sim.duration_s=1.5", "--set",
+        "autopilot.mission=[{t_s: 0.0, mode: scas, nz_cmd_mps2: -9.80665}, "
+        "{t_s: 0.3, mode: scas, nz_cmd_mps2: -19.6133}]"]
 
 
 def _make_rt(d):
-    r = run_tow_sil("run", TRIM, "--mode", "realtime", "--out", d, "--quiet", "--set", "sim.duration_s=1.5")
-    return {"returncode": r.returncode, "stderr": r.stderr}, summary(d)
+    r = run_tow_sil("run", PULL_UP, "--mode", "realtime", "--out", d / "rt", "--quiet", *SETS)
+    h = run_tow_sil("run", PULL_UP, "--mode", "headless", "--out", d / "headless", "--quiet", *SETS)
+    assert h.returncode == 0, h.stderr
+    return {"returncode": r.returncode, "stderr": r.stderr}, summary(d / "rt"), summary(d / "headless")
 
 
 @pytest.fixture(scope="module")
@@ -22,23 +32,39 @@ def rt_run(tmp_path_factory):
 
 
 def test_realtime_run_is_paced_to_the_wall_clock(rt_run):
-    r, s = rt_run
+    r, s, _h = rt_run
     assert r["returncode"] == 0, r["stderr"]
     assert s["ok"] and s["mode"] == "realtime" and s["sim_time_s"] == pytest.approx(1.5)
     # 150 periods of 10 ms: the loop cannot take less than 1.5 s of wall time
     assert s["loop_wall_time_s"] >= 1.5 - 0.011
     t = s["timing"]
     assert {"jitter_ms_p50", "jitter_ms_p99", "jitter_ms_max", "overruns"} <= set(t)
-    assert 0.0 <= t["jitter_ms_p50"] <= t["jitter_ms_p99"] <= t["jitter_ms_max"]
-    # missing/late commands are counted (held), never waited for
-    assert s["missed_deadlines"] >= 0 and s["late_commands"] >= 0
+    # a tick is never published before its wall time (the plant waits for it): jitter >= 0
+    assert t["jitter_ms_p50"] >= 0.0 and np.isfinite(t["jitter_ms_max"])
+    # missing commands are held, never waited for: every one of them is a failsafe tick
     assert s["failsafe_ticks"] == s["missed_deadlines"]
+    assert 0 <= s["missed_deadlines"] < 150 and 0 <= s["late_commands"] <= 150
 
 
 def test_realtime_run_records_every_tick(rt_run):
-    _r, s = rt_run
+    _r, s, _h = rt_run
     bag = rosbags_read(s["bag"])
     assert len(bag[TP.TARGET_ODOM]) == 151 and len(bag[TP.CLOCK]) == 151
     assert s["recorder_complete"] is True
     # the command of a tick may come late (then held): at most one per tick was applied
     assert len(bag[TP.SURFACE_CMD]) == 150
+
+
+def test_realtime_run_applies_the_autopilots_commands(rt_run):
+    """The pull-up moves the elevator by several mrad; in real time the applied deflections follow
+    the headless run's (the same commands, a few possibly one tick late or held)."""
+    _r, s, h = rt_run
+    de = lambda bag: np.array([m.position[1] for _t, m in rosbags_read(bag)[TP.TARGET_SURFACES]])
+    rt, ref = de(s["bag"]), de(h["bag"])
+    assert len(rt) == len(ref) == 151
+    swing = np.max(np.abs(ref - ref[0]))
+    assert swing > 0.003                         # the command matters: > 3 mrad of elevator
+    # each held command shifts the response by about one tick of its rate (< 1 % of the swing)
+    assert np.max(np.abs(rt - ref)) < 0.15 * swing + 0.01 * swing * s["missed_deadlines"], \
+        (np.max(np.abs(rt - ref)), swing, s["missed_deadlines"])
+    assert abs(rt[-1] - rt[0]) > 0.5 * swing     # it moved: neither held at trim nor ignored
