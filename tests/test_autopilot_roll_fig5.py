@@ -17,7 +17,8 @@ def test_eq16_17_dimensions_and_values():
     ss = design.roll_steady_states(c, A_PAPER, L_ext_Nm=1.0, n_rad=math.radians(1.0))
     # 1 N m: phi = L/(I_x a K_L) = 1/(1.2558*498.42*0.5) rad = 0.183 deg
     assert math.degrees(ss["dist"]) == pytest.approx(math.degrees(1.0 / (1.2558 * A_PAPER * 0.5)), rel=1e-3)
-    assert ss["cmd"] == pytest.approx(math.radians(1.0))          # K_c2 = 1/K'_VG: unit DC gain
+    # Eq. (16b): phi = phi_c/(K_c2 K'_VG) with K_c2 = 0.1 deg/V, K'_VG = 10 V/deg (Table 2, by hand)
+    assert ss["cmd"] == pytest.approx(math.radians(1.0) / (0.1 * 10.0), rel=1e-12)
     assert math.degrees(ss["offset"]) == pytest.approx(-0.1)       # -n/K'_VG with n = K_VG * 1 deg
 
 

@@ -288,8 +288,7 @@ def test_sigkill_mid_run(tmp_path):
     with AnyReader([out], default_typestore=store) as r:
         got = [(c.topic, ts) for c, ts, _ in r.messages()]
     assert sorted(got) == sorted((tp, t) for tp, t, _ in msgs)
-    assert list(B.read_messages(str(out))) == msgs or all(
-        a[:2] == b[:2] and a[2] == b[2] for a, b in zip(B.read_messages(str(out)), msgs))
+    assert list(B.read_messages(str(out))) == msgs        # every message, in order, intact
 
 
 def test_canonical_cdr_trims_only_padding():

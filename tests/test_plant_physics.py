@@ -225,18 +225,43 @@ def test_retrieval_profile_and_mass_bookkeeping():
                            "sim.duration_s=15.0"))
     trim_by_angles(plant, math.radians(1.0), 0.0)
     mu = plant.mu
-    total0 = plant.outputs().mass_in_air_kg + plant.outputs().mass_reeled_kg
+    L0 = plant.outputs().reel_length
+    from scipy.integrate import quad
+
+    def rate(tau):   # Sec. IV retrieval rate, R = -7.6 m/s, t1 = 2, t2 = 7, t3 = 8 s (reel.py docstring)
+        R = -7.6
+        if tau <= 2.0:
+            return 0.5 * R * (1.0 - math.cos(math.pi * tau / 2.0))
+        if tau <= 7.0:
+            return R
+        if tau <= 8.0:
+            return 0.5 * R * (1.0 + math.cos(math.pi * (tau - 7.0)))
+        return 0.0
+
     lengths = []
     for k in range(150):
         plant.step(50)   # 0.1 s
         o = plant.outputs()
         lengths.append(o.reel_length)
-        # cable in the air (lumped masses + the half segment carried at P) + reeled in = const
+        # the cable in the air, from the lumped masses (the node masses less the vehicle, plus
+        # the half top segment carried at P), is mu times the length the rate profile gives
+        # (integrated numerically here, not reel.py's closed form): no cable mass is lost or made
+        # by the re-lumping at the merges
         cable_nodes = plant.node_masses().sum() - plant.cfg.vehicle.mass_kg
         in_air = cable_nodes + 0.5 * mu * plant.r_top()
+        L_hand = L0 + quad(rate, 0.0, plant.t, points=[2.0, 7.0, 8.0], limit=100)[0]
+        assert abs(in_air - mu * L_hand) < 1e-9 * mu * L0
         assert abs(in_air - o.mass_in_air_kg) < 1e-12
-        assert abs(o.mass_in_air_kg + o.mass_reeled_kg - total0) < 1e-12
+        assert abs(o.mass_reeled_kg - mu * (L0 - L_hand)) < 1e-9 * mu * L0
         assert np.all(np.isfinite(plant.y))
+    # a merge removes the mass next to P, mu (l + r_top)/2 <= mu 1.25 l / 2 (r_top < 0.25 l), and
+    # re-lumps its cable to the neighbours: the momentum change it records cannot exceed that
+    # mass's momentum at the tow speed (measured: 15.8-16.0 N s per merge, i.e. mu l x 54 m/s,
+    # of the bound's 18.6 N s -- more than docs/physics.md's "of order mu l |dv|, small")
+    l_nom = plant.l_nom
+    merges = [e for e in plant.events if e.kind == "merge"]
+    bound = 0.5 * mu * 1.25 * l_nom * plant.cfg.tug.speed_mps
+    assert merges and all(0.0 < e.momentum_change_Ns <= bound for e in merges), (merges, bound)
     assert abs(lengths[79] - 0.6) < 1e-9      # t = 8 s
     assert abs(lengths[-1] - 0.6) < 1e-9
     assert plant.n == 1
