@@ -217,28 +217,41 @@ def _assert_same(name, got, ref):
         f"{name}: full-output digest differs (a PlantOutputs/Measurements/status field not in the arrays)"
 
 
+_FRESH: dict = {}
+
+
+def fresh(name: str) -> dict:
+    """The run of RUNS[name] made by this code, once per test process."""
+    if name not in _FRESH:
+        _FRESH[name] = run(*RUNS[name])
+    return _FRESH[name]
+
+
 @pytest.mark.parametrize("name", list(RUNS))
 def test_closed_loop_reproduces_reference_bit_for_bit(reference, name):
-    sc, ov, dur = RUNS[name]
-    got = run(sc, ov, dur)
+    got = fresh(name)
     _assert_same(name, got, reference)
     # the run actually exercised something (guards against a reference of zeros)
     assert np.any(got["cmd"] != got["cmd"][0])
     assert np.ptp(got["meas"][:, 4]) > 0.0
 
 
-def test_case2_reference_covers_mass_merges(reference):
-    n = reference["case2/t_n"][:, 1]
-    assert n.min() < n.max()             # retrieval removed masses inside the 3 s
+# The coverage claims of the module docstring, on the runs this code makes (not on the stored
+# file: a reference that once covered a branch says nothing about the code under test).
+def test_case2_run_covers_mass_merges():
+    n = fresh("case2")["t_n"][:, 1]
+    assert n[0] == 10 and n.min() < n.max()      # retrieval removed masses inside the 3 s
+    assert np.all(np.diff(n) <= 0)               # only merges while reeling in
 
 
-def test_noisy_reference_covers_saturation_and_noise(reference):
-    st_keys = str(reference["case1n/status_keys"][0]).split("#")[0].split("|")
-    names = [k.split(":")[0] for k in st_keys]
-    st = reference["case1n/status"]
-    sat = st[:, [names.index(f"saturated_{ax}") for ax in ("roll", "pitch", "yaw")]]
-    assert np.any(sat != 0.0)
-    assert not np.array_equal(reference["case1n/meas"], reference["case1/meas"])
+def test_noisy_run_covers_saturation_and_noise():
+    got = fresh("case1n")
+    names = [k.split(":")[0] for k in str(got["status_keys"][0]).split("#")[0].split("|")]
+    sat = got["status"][:, [names.index(f"saturated_{ax}") for ax in ("roll", "pitch", "yaw")]]
+    assert np.any(sat[:, 1] != 0.0) and np.any(sat[:, 2] != 0.0)   # pitch and yaw reach their limits
+    # the tight limits hold: |command| <= limit on every tick
+    assert np.all(np.abs(got["cmd"]) <= np.array([0.01, 0.02, 0.015]) + 1e-15)
+    assert not np.array_equal(got["meas"], fresh("case1")["meas"])
 
 
 @pytest.mark.parametrize("name", list(DIGEST_RUNS))
