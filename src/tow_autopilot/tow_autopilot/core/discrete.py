@@ -30,9 +30,11 @@ def c2d(num, den, dt: float, method: str = "tustin", prewarp_radps: Optional[flo
     """Discretise ``num/den`` (descending powers of s).  Returns (A, B, C, D) of the discrete
     state space x[k+1] = A x[k] + B u[k], y[k] = C x[k] + D u[k]."""
     num, den = _normalize(num, den)
+    if len(den) == 1:
+        # a static gain: no state (scipy's tf2ss would give a dummy 1x1 state, which the
+        # bilinear map turns into a pole at z = 1)
+        return (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[float(num[0])]]))
     A, B, C, D = signal.tf2ss(num, den)
-    if A.size == 0:
-        return (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.atleast_2d(D))
     if method == "zoh":
         Ad, Bd, Cd, Dd, _ = signal.cont2discrete((A, B, C, D), dt, method="zoh")
     elif method == "tustin":
