@@ -152,3 +152,78 @@ def test_integrator_freezes_only_in_the_saturated_direction():
     assert not it.frozen and it.x == pytest.approx(DT)
     it.step(0.0, saturated_sign=-1)
     assert not it.frozen
+
+
+# --------------------------------------------------------------------------- SCAS channels
+from tow_autopilot.core.config import AutopilotConfig, AxisScasConfig, RollScasConfig   # noqa: E402
+from tow_autopilot.core.scas import AxisScas, RollScas                                   # noqa: E402
+
+
+def test_roll_scas_is_loop_gain_times_gc1_of_the_error():
+    r = RollScasConfig()
+    s = RollScas(r, DT)                                  # default: Tustin, no prewarp
+    assert (s.e, s.out) == (0.0, 0.0)
+    ref = DiscreteTF(*r.gc1(), DT, "tustin")
+    got = [s.step(0.02, 0.01 * k) for k in range(5)]
+    want = [r.loop_gain() * ref.step(0.02 - 0.01 * k) for k in range(5)]
+    assert got == want and s.e == 0.02 - 0.04 and s.out == got[-1]
+    # the method and the prewarp frequency reach G_c1
+    z = RollScas(r, DT, "zoh")
+    assert z.step(0.02, 0.0) != got[0]
+    p = RollScas(r, DT, "tustin", prewarp_radps=50.0)
+    assert p.step(0.02, 0.0) != got[0]
+    s.reset()
+    assert (s.e, s.out) == (0.0, 0.0) and s.gc1.x.tolist() == [0.0, 0.0]
+    assert s.step(0.0, 0.0) == 0.0
+    u = RollScas(RollScasConfig(compensator="unity"), DT)
+    assert u.step(0.1, 0.0) == pytest.approx(RollScasConfig(compensator="unity").loop_gain() * 0.1, rel=1e-12)
+
+
+def test_axis_scas_laws_by_hand():
+    c = AxisScasConfig()
+    s = AxisScas(c, DT, washout_tau_s=1.0)                # default: Tustin
+    assert (s.u, s.e, s.out, s.acc_err, s.washout) == (0.0, 0.0, 0.0, 0.0, False)
+    F = DiscreteTF([1.0, c.K2_radps + 1.0], [1.0, c.K2_radps], DT, "tustin")
+    it = Integrator(DT, gain=c.integrator_gain())
+    for rate, acc, cmd in ((0.1, -9.0, -9.8), (0.05, -9.5, -9.8), (0.0, -9.8, -9.8)):
+        u = it.step(cmd - acc)
+        e = c.K3 * u - c.K1 * rate
+        assert s.step(rate, acc, cmd) == c.forward_scale_rad * F.step(e)
+        assert (s.u, s.e, s.acc_err) == (u, e, cmd - acc)
+    # defaults of step: N_c = 0, g = 1, no saturation
+    a, b = AxisScas(c, DT, 1.0), AxisScas(c, DT, 1.0)
+    assert a.step(0.1, 2.0) == b.step(0.1, 2.0, 0.0, 1.0, 0)
+    # the method and the prewarp reach the pseudo-attitude block F
+    assert AxisScas(c, DT, 1.0, "zoh").step(0.1, 0.0) != AxisScas(c, DT, 1.0).step(0.1, 0.0)
+    assert AxisScas(c, DT, 1.0, "tustin", 5.0).step(0.1, 0.0) != AxisScas(c, DT, 1.0).step(0.1, 0.0)
+    s.reset()
+    assert (s.u, s.e, s.out, s.acc_err) == (0.0, 0.0, 0.0, 0.0)
+    assert s.integ.x == 0.0 and s.F.x.tolist() == [0.0]
+    assert s.wo_rate.x.tolist() == [0.0] and s.wo_acc.x.tolist() == [0.0]
+
+
+def test_axis_scas_washout():
+    c = AxisScasConfig()
+    tau = 0.5
+    s = AxisScas(c, DT, washout_tau_s=tau)
+    s.set_washout(True, 0.2, -9.8)                       # filters start in steady state
+    assert s.washout
+    x_rate, x_acc = s.wo_rate.x.copy(), s.wo_acc.x.copy()
+    s.set_washout(True, 5.0, 5.0)                        # already on: no new reset
+    assert s.wo_rate.x.tolist() == x_rate.tolist() and s.wo_acc.x.tolist() == x_acc.tolist()
+    assert s.step(0.2, -9.8) == pytest.approx(0.0, abs=1e-15)    # steady inputs: nothing passes
+    assert s.acc_err == pytest.approx(0.0, abs=1e-12)
+    # a step of +1 m/s^2 in N_m: the error is minus the washed-out step, decaying with tau
+    s.step(0.2, -8.8)
+    assert s.acc_err == pytest.approx(-1.0, rel=0.01)
+    n = int(round(tau / DT))
+    for _ in range(n - 1):
+        s.step(0.2, -8.8)
+    assert s.acc_err == pytest.approx(-math.exp(-(n - 1) * DT / tau), rel=0.02)   # T s/(T s + 1), T = tau
+    s.set_washout(False, 0.0, 0.0)
+    assert not s.washout
+    s.step(0.2, -8.8, -9.8)
+    assert s.acc_err == pytest.approx(-1.0)              # plain error N_c - N_m again
+    s.reset()
+    s.set_washout(True, 1.0, 0.0)                        # reset at the value: no 1.0 default
+    assert s.wo_rate.step(1.0) == pytest.approx(0.0, abs=1e-15)

@@ -1,5 +1,6 @@
 """tow_msgs_py.frames: exact vector maps, quaternion/Euler conversions, known attitudes."""
 import ast
+import os
 import pathlib
 
 import numpy as np
@@ -27,7 +28,9 @@ def test_frames_imports_numpy_only():
             mods |= {a.name.split(".")[0] for a in node.names}
         elif isinstance(node, ast.ImportFrom) and node.module:
             mods.add(node.module.split(".")[0])
-    assert mods <= {"numpy", "__future__"}, mods
+    # under mutation testing (make mutation) the mutated copy imports mutmut's trampolines
+    allowed = {"numpy", "__future__"} | ({"mutmut"} if os.environ.get("TOW_SIL_MUTATION") else set())
+    assert mods <= allowed, mods
 
 
 def test_vector_maps_exact_and_bit_exact_round_trip():

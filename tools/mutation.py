@@ -127,7 +127,7 @@ def main(argv=None) -> int:
         name = module.replace("/", "_").removesuffix(".py")
         work = out / name
         jit = build_tree(module, work)
-        env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+        env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1", TOW_SIL_MUTATION="1")   # tests may allow mutmut imports
         if jit:
             env["NUMBA_DISABLE_JIT"] = "1"     # the module's kernels are plain Python: so must their callers be
         t0 = time.monotonic()
