@@ -103,7 +103,7 @@ def test_actuator_second_order_scale_error_and_limits():
     x_an = 1 - np.exp(-z * wn * t) * (np.cos(wd * t) + z / math.sqrt(1 - z * z) * np.sin(wd * t))
     assert np.max(np.abs(x - x_an)) < 0.01
     plant.step(500, np.array([1.0, plant.cmd[1], plant.cmd[2]]))
-    assert abs(plant.outputs().surfaces[0]) <= cfg.actuator.max_deflection_rad + 1e-12
+    assert abs(plant.outputs().surfaces[0]) <= cfg.actuator.limits_rad[0] + 1e-12
 
 
 def test_euler_is_first_order_and_rk4_fourth_order():

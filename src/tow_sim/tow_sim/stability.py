@@ -110,7 +110,7 @@ def passive_equilibrium(plant: Plant, alpha_bounds=(-0.5, 0.5), tol: float = 1e-
 
     cfg = plant.cfg
     veh = dataclasses.replace(cfg.vehicle, CL_de=0.0, CY_dr=0.0, Cm_de=1.0e3, Cn_dr=1.0e3, Cl_da=1.0e3)
-    act = dataclasses.replace(cfg.actuator, max_deflection_rad=1.0, gain=1.0, scale_error=0.0)
+    act = dataclasses.replace(cfg.actuator, max_deflection_rad=1.0, aileron_max_deflection_rad=None, gain=1.0, scale_error=0.0)
     stand_in = Plant(dataclasses.replace(cfg, vehicle=veh, actuator=act), g=plant.g)
 
     def de(alpha):

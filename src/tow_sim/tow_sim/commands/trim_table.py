@@ -73,7 +73,8 @@ def build_table(cfg_path, overrides, phis_deg, thetas_deg, speeds, progress=True
         "fields": out,
         "meta": {"scenario": base.name, "source": cfg_path, "overrides": list(overrides),
                  "generator": "tow-sil trim-table", "cable_length_m": base.cable.length_m,
-                 "n_segments": base.cable.n_segments, "flow": base.flow.model,
+                 "n_segments": base.cable.n_segments, "drag_lumping": base.cable.drag_lumping,
+                 "tension_model": base.cable.tension_model, "flow": base.flow.model,
                  "deflections": "commanded (actuator static gain removed)", "wall_time_s": time.time() - t0},
     }
 

@@ -82,7 +82,7 @@ E_RHO, E_A, E_G = 0, 1, 2
 F_MODEL, F_WX, F_WY, F_WZ, F_GAMMA, F_RC, F_HALF = 0, 1, 2, 3, 4, 5, 6
 NFLOW = 7
 # actuator
-A_W, A_Z, A_K, A_EPS, A_MAX, A_RATE = 0, 1, 2, 3, 4, 5
+A_W, A_Z, A_K, A_EPS, A_MAX, A_RATE, A_MAXA = 0, 1, 2, 3, 4, 5, 6   # A_MAX elevator/rudder, A_MAXA aileron limit
 # external moments (body, N m) and forces (NED, N) on the vehicle
 # aux output layout (per evaluation), see AUX_* below
 AUX_FIXED = 40
@@ -276,9 +276,10 @@ def _vehicle_aero(vehp, envp, ub, vb, wb, p, q, r, da, de, dr):
 
 
 @njit(cache=True)
-def actuator_output(actp, xs, cmd):
-    """Eq. (14): delta = x + eps*delta_c with x the 2nd-order filter state; position-limited."""
-    lim = actp[A_MAX]
+def actuator_output(actp, xs, cmd, axis):
+    """Eq. (14): delta = x + eps*delta_c with x the 2nd-order filter state; position-limited
+    (axis 0, the aileron, by actp[A_MAXA]; 1, 2 by actp[A_MAX])."""
+    lim = actp[A_MAXA] if axis == 0 else actp[A_MAX]
     d = xs + actp[A_EPS] * cmd
     return max(-lim, min(lim, d))
 
@@ -449,9 +450,9 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
     vb = R01 * rvx + R11 * rvy + R21 * rvz
     wb = R02 * rvx + R12 * rvy + R22 * rvz
     ia = i6 + 7
-    da = actuator_output(actp, y[ia], cmd[0])
-    de = actuator_output(actp, y[ia + 1], cmd[1])
-    dr = actuator_output(actp, y[ia + 2], cmd[2])
+    da = actuator_output(actp, y[ia], cmd[0], 0)
+    de = actuator_output(actp, y[ia + 1], cmd[1], 1)
+    dr = actuator_output(actp, y[ia + 2], cmd[2], 2)
     Fab_x, Fab_y, Fab_z, MA_x, MA_y, MA_z, v_alpha, v_beta, v_V = _vehicle_aero(
         vehp, envp, ub, vb, wb, p, q, r, da, de, dr)
     Fab_x += vehp[V_THRUST]
@@ -566,9 +567,9 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
     # actuators: x'' = w^2 (K c - x) - 2 zeta w x', command position-limited, rate-limited state
     wa = actp[A_W]
     za = actp[A_Z]
-    lim = actp[A_MAX]
     rl = actp[A_RATE]
     for i in range(3):
+        lim = actp[A_MAXA] if i == 0 else actp[A_MAX]
         c = max(-lim, min(lim, cmd[i]))
         x = y[ia + i]
         xd = y[ia + 3 + i]

@@ -83,7 +83,7 @@ def flow_params(f, tug_cfg, rho: float, g: float) -> np.ndarray:
 
 def actuator_params(a) -> np.ndarray:
     return np.array([2.0 * math.pi * a.natural_frequency_hz, a.damping_ratio, a.gain, a.scale_error,
-                     a.max_deflection_rad, a.max_rate_rad_s])
+                     a.max_deflection_rad, a.max_rate_rad_s, a.limits_rad[0]])
 
 
 def quat_to_euler(q) -> np.ndarray:

@@ -96,7 +96,7 @@ def reference_system(plant, t: float, y: np.ndarray, cmd=None) -> dict:
                     F[s + 1] += force
     dyn.air_velocity(p.flowp, tug, X[0, 0], X[0, 1], X[0, 2], air)
     vb = R.T @ (V[0] - air)
-    da = np.clip(act[0] + p.actp[dyn.A_EPS] * cmd[0], -p.actp[dyn.A_MAX], p.actp[dyn.A_MAX])
+    da = np.clip(act[0] + p.actp[dyn.A_EPS] * cmd[0], -p.actp[dyn.A_MAXA], p.actp[dyn.A_MAXA])
     de = np.clip(act[1] + p.actp[dyn.A_EPS] * cmd[1], -p.actp[dyn.A_MAX], p.actp[dyn.A_MAX])
     dr = np.clip(act[2] + p.actp[dyn.A_EPS] * cmd[2], -p.actp[dyn.A_MAX], p.actp[dyn.A_MAX])
     va = np.zeros(9)

@@ -104,7 +104,16 @@ def _balance(const: np.ndarray, aero_of_e, Tv0: np.ndarray) -> np.ndarray:
             v2 = Tv.copy()
             v2[k] += h
             J[:, k] = (G(v2) - g) / h
-        Tv = Tv - np.linalg.solve(J, g)
+        step = np.linalg.solve(J, g)
+        gmax = float(np.max(np.abs(g)))
+        if gmax > 1e-9 * scale:
+            # backtracking when the full Newton step does not reduce the residual (a segment whose
+            # whole drag acts on its own lower end, cable.drag_lumping = paper, on long segments)
+            lam = 1.0
+            while lam > 1e-6 and float(np.max(np.abs(G(Tv - lam * step)))) >= gmax:
+                lam *= 0.5
+            step = lam * step
+        Tv = Tv - step
     g = G(Tv)
     if np.max(np.abs(g)) > 1e-9 * max(1.0, float(np.linalg.norm(Tv))):
         raise TrimError(f"segment force balance did not converge (residual {np.max(np.abs(g)):.3g} N)")
@@ -208,10 +217,10 @@ class TrimSolver:
                 defl = defl - np.linalg.solve(J, res)
             except np.linalg.LinAlgError:
                 raise TrimError("moment trim: singular control effectiveness") from None
-        lim = p.cfg.actuator.max_deflection_rad
+        lim = np.array(p.cfg.actuator.limits_rad)
         if np.any(np.abs(defl) > lim):
             raise TrimError(f"trim deflections {np.degrees(defl).round(2).tolist()} deg exceed the "
-                            f"actuator limit {math.degrees(lim):.1f} deg")
+                            f"actuator limits {np.degrees(lim).round(2).tolist()} deg")
         return eul, q, R, defl, A, e0, va.copy()
 
     def solve(self, alpha: float, beta: float, roll: float = 0.0, max_outer: int = 60) -> TrimResult:

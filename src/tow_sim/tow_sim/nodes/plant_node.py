@@ -16,7 +16,7 @@ tow_msgs_py.fastcdr: ``common.plant_state_cdr`` ...).  Per control period k (t_k
 
 Bad surface commands (docs/interfaces.md 6.2: bad_names, bad_length, non_finite - the reasons of
 tow_msgs_py.convert.SurfaceCmdError - and bad_stamp, split into past and future) are rejected;
-deflections beyond actuator.max_deflection_rad are clamped to it (out_of_range); each is counted
+deflections beyond the actuator limits (actuator.limits_rad) are clamped to it (out_of_range); each is counted
 and reported on /diagnostics; the failsafe command (network.failsafe) is used when no valid
 command of the tick arrived.
 
@@ -128,7 +128,7 @@ def _main(argv) -> int:
     every_cable = Every(cfg.record.cable_rate_hz, rate)
     every_scene = Every(net.scene_rate_hz, rate)
     every_diag = Every(net.diagnostics_rate_hz, rate)
-    lim = cfg.actuator.max_deflection_rad
+    lim = np.array(cfg.actuator.limits_rad)   # (aileron, elevator, rudder)
     trim_cmd = loop.trim.commands.copy()
 
     for t in (TP.CLOCK, TP.TARGET_ODOM, TP.TARGET_ACCEL, TP.CABLE_POINTS, TP.CABLE_TENSION,
@@ -171,7 +171,7 @@ def _main(argv) -> int:
         defl = d["defl_cmd"]
         if np.any(np.abs(defl) > lim):
             st.clamped += 1
-            report("out_of_range", f"surface command {defl.tolist()} beyond +-{lim} rad: clamped "
+            report("out_of_range", f"surface command {defl.tolist()} beyond +-{lim.tolist()} rad: clamped "
                                    f"(out_of_range)", st.clamped)
             defl = np.clip(defl, -lim, lim)
         if t_cmd < st.tick_ns:
