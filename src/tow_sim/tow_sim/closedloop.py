@@ -12,6 +12,7 @@ headless run is the reference for a lockstep SIL run.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -86,6 +87,7 @@ class ClosedLoop:
         self.n_ticks = int(round(cfg.sim.duration_s * self.rate))
         self.sensors = None
         self.autopilot = None
+        self.warnings: list[str] = []     # e.g. a trim table made for another cable (summary.json)
         if cfg.sensors is not None:
             from .core.sensors import Sensors
             self.sensors = Sensors(cfg.sensors, self.rate, self.seed)
@@ -98,6 +100,7 @@ class ClosedLoop:
             from tow_autopilot.core.autopilot import Autopilot
             self.autopilot = Autopilot(cfg.autopilot, trim_table=load_trim_table(cfg),
                                        initial_trim_rad=self.trim.commands.copy())
+            self.warnings += trim_table_mismatch(cfg)
             self.fixed_cmd = None
         elif mode == "trim":
             self.fixed_cmd = self.trim.commands.copy()
@@ -156,6 +159,31 @@ class ClosedLoop:
         rec = TickRecord(self.k, self.t, out, meas, cmd, status)
         self.advance(cmd)
         return rec
+
+
+def trim_table_mismatch(cfg) -> list[str]:
+    """Warnings when the autopilot's trim table was made for another cable than the run's: its
+    T* and deflections hold only for the segment length and drag lumping it was computed with
+    (docs/autopilot.md, 'Station-keeping and the segment count').  Tables without the lumping in
+    their meta predate cable.drag_lumping and were made with midpoint."""
+    import json
+    ap = cfg.autopilot
+    path = getattr(ap, "trim_table", None) if ap is not None else None
+    if not path:
+        return []
+    with open(path) as fh:
+        meta = json.load(fh).get("meta", {})
+    out = []
+    if meta.get("cable_length_m") and meta.get("n_segments"):
+        seg = meta["cable_length_m"] / meta["n_segments"]
+        if abs(seg - cfg.cable.segment_length_m) > 1e-6 * seg:
+            out.append(f"trim table {os.path.basename(path)} was made for {seg:g} m segments, the run's cable has "
+                       f"{cfg.cable.segment_length_m:g} m: make one with tow-sil trim-table ... --set cable.n_segments=...")
+    lump = meta.get("drag_lumping", "midpoint")
+    if lump != cfg.cable.drag_lumping:
+        out.append(f"trim table {os.path.basename(path)} was made with cable.drag_lumping={lump}, the run uses "
+                   f"{cfg.cable.drag_lumping}")
+    return out
 
 
 def load_trim_table(cfg):

@@ -31,6 +31,8 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
     t_wall0 = time.perf_counter()
     t_cpu0 = time.process_time()
     loop = ClosedLoop(cfg, seed)
+    for w in loop.warnings:
+        print(f"tow-sil: warning: {w}", file=sys.stderr)
     t_setup = time.perf_counter() - t_wall0
     cpu_setup = time.process_time() - t_cpu0
     rate = loop.rate
@@ -108,7 +110,7 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
         # slack -- counted; unilateral: tensions >= 0, slack segments and snaps counted
         **stats.summary(cfg.cable.tension_model),
         "final_phi_t_deg": math.degrees(o.cable_phi_t), "final_theta_t_deg": math.degrees(o.cable_theta_t),
-        "trim": loop.trim.to_json(), "messages": dict(rec.counts),
+        "trim": loop.trim.to_json(), "messages": dict(rec.counts), "warnings": list(loop.warnings),
         "rejected_commands": 0, "missed_deadlines": 0,
         "bag": bag_path,
     }
