@@ -59,6 +59,8 @@ timeout_s: 1.0e-6
         assert r.returncode in (0, 1), r.stderr
         suite = str(suite_out / "index.html")
         pages.append(suite)
+        # the suite index has no figures of its own: its cases' reports, which it links, do
+        pages.append(str(suite_out / "trim_hold" / "report" / "index.html"))
     bad = tmp_path / "broken.html"
     bad.write_text("<!DOCTYPE html><html><head><title>broken</title></head><body><img src='missing.png'>"
                    "<script>console.error('boom')</script></body></html>")
@@ -66,7 +68,8 @@ timeout_s: 1.0e-6
     checks = browser.check_pages(pages)
     for p, ch in zip(pages[:-1], checks[:-1]):
         assert ch.errors == [], (p, ch.errors)
-        assert ch.images and ch.bad_images == [], (p, ch.bad_images)
+        assert ch.bad_images == [], (p, ch.bad_images)
+        assert ch.images or p == suite, (p, "no images")
     assert "campaign browser" in checks[0].title
     assert len(checks[0].images) >= 3                    # histograms, scatter, sweep
     broken = checks[-1]

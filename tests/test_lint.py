@@ -72,8 +72,10 @@ def violations(mod: str, imported: list[tuple[int, str]]) -> list[str]:
         elif _under(mod, ("tow_autopilot",)) and _under(name, ("tow_sim",)):
             why = "tow_autopilot imports tow_sim"
         elif _under(mod, ("tow_sim.core",)) and _under(name, ("tow_sim", "tow_autopilot")) \
-                and not _under(name, ("tow_sim.core", "tow_autopilot.core")) \
+                and not _under(name, ("tow_sim.core", "tow_autopilot.core", "tow_sim.verdict")) \
                 and name not in ("tow_sim", "tow_autopilot"):
+            # tow_sim.verdict is pure too (test_core_purity): the scenario schema's `expect:`
+            # section is built from its Criterion type
             why = "tow_sim.core imports non-core code"
         elif _under(mod, ("tow_autopilot.core",)) and _under(name, ("tow_autopilot",)) \
                 and not _under(name, ("tow_autopilot.core",)) and name != "tow_autopilot":
