@@ -79,20 +79,22 @@ def test_flight_computer_that_disappears_fails_the_run_loudly(tmp_path):
 
 
 # ----------------------------------------------------------------------------- signals to nodes
-def _signal_run(out_dir, role, results):
+def _signal_run(out_dir, key, results):
+    role, _, how = key.partition(":")
+    sig = signal.SIGKILL if how == "KILL" else signal.SIGTERM
     proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out_dir,
                          "--set", "sim.duration_s=60", "--set", "network.lockstep_timeout_s=0.05")
     try:
         info = node_pids(out_dir, timeout=120)
         assert wait_for_file_text(out_dir / "logs" / "plant.log", '"event": "progress"', 120, proc)
-        os.kill(info["nodes"][role], signal.SIGTERM)
+        os.kill(info["nodes"][role], sig)
         t_sig = time.monotonic()
         out, err = proc.communicate(timeout=120)
-        results[role] = {"rc": proc.returncode, "stderr": err, "summary": summary(out_dir),
-                         "end_s": time.monotonic() - t_sig}
+        results[key] = {"rc": proc.returncode, "stderr": err, "summary": summary(out_dir),
+                        "end_s": time.monotonic() - t_sig}
     except Exception as exc:  # noqa: BLE001 - reported by the tests
         proc.kill()
-        results[role] = {"exception": repr(exc)}
+        results[key] = {"exception": repr(exc)}
 
 
 @pytest.fixture(scope="module")
@@ -100,8 +102,8 @@ def sigterm_runs(tmp_path_factory):
     import threading
     base = tmp_path_factory.mktemp("sigterm")
     results = {}
-    threads = [threading.Thread(target=_signal_run, args=(base / r, r, results))
-               for r in ("plant", "tug", "autopilot", "recorder")]
+    threads = [threading.Thread(target=_signal_run, args=(base / r.replace(":", "_"), r, results))
+               for r in ("plant", "tug", "autopilot", "recorder", "plant:KILL", "recorder:KILL")]
     for t in threads:
         t.start()
     for t in threads:
@@ -271,3 +273,25 @@ def test_a_run_leaves_none_of_its_shared_memory_behind(tmp_path):
     left = sorted(n for n in companions if os.path.exists(os.path.join("/dev/shm", n)))
     assert not left, left
     assert summary(out)["shm_files_removed"] >= len(seen)
+
+
+def test_summary_of_a_killed_plant_gives_the_simulated_time_reached(sigterm_runs):
+    """SIGKILL to the plant: no 'done' from it, yet summary.json says how far the run got (the
+    last /clock the recorder wrote; before: sim_time_s 0.0 while the bag reached 1.7 s)."""
+    r = sigterm_runs["plant:KILL"]
+    assert "exception" not in r, r.get("exception")
+    s = r["summary"]
+    assert r["rc"] == 1 and s["failed_node"] == "plant"
+    assert s["sim_time_source"] == "recorder"
+    clocks = [t for t, _m in rosbags_read(s["bag"])[TP.CLOCK]]
+    assert s["sim_time_s"] > 0 and s["sim_time_s"] == pytest.approx(max(clocks) / 1e9)
+
+
+def test_killed_recorder_tells_how_to_finalise_the_bag(sigterm_runs):
+    r = sigterm_runs["recorder:KILL"]
+    assert "exception" not in r, r.get("exception")
+    s = r["summary"]
+    assert r["rc"] == 1 and s["failed_node"] == "recorder" and s["bag_finalised"] is False
+    assert "tow_msgs_py.bag import recover" in r["stderr"]
+    assert any("recover(" in w for w in s["warnings"])
+    assert s["sim_time_source"] == "plant" and s["sim_time_s"] > 0

@@ -732,6 +732,34 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         how = "died" if procs[failed].done is None else "was stopped"
         print(f"tow-sil: node {failed} {how} (exit {procs[failed].exit_code}); last lines of "
               f"{procs[failed].log_path}:\n  {lines}", file=sys.stderr)
+    # the simulated time reached: the plant's own figure; a plant that died (no 'done') -> the
+    # last /clock the recorder wrote, else the bag's
+    sim_time, sim_src = phys.get("sim_time_s"), "plant"
+    bag_final = None
+    if os.path.exists(bag):
+        from tow_msgs_py.bag import BagError, check_bag, read_raw
+        try:
+            bag_final = check_bag(bag)
+        except (BagError, OSError):
+            bag_final = False
+    if sim_time is None:
+        if rec.get("last_clock_ns") is not None:
+            sim_time, sim_src = rec["last_clock_ns"] / 1e9, "recorder"
+        elif os.path.exists(bag):
+            last = None
+            try:
+                for _t, _ty, lt, _pt, _d in read_raw(bag, [TP.CLOCK]):
+                    last = lt if last is None or lt > last else last
+            except Exception:  # noqa: BLE001
+                pass
+            sim_time, sim_src = (last / 1e9, "bag") if last is not None else (0.0, "none")
+        else:
+            sim_time, sim_src = 0.0, "none"
+    if bag_final is False:
+        warnings.append(f"{bag} is not finalised (its recorder did not close it): readable as it "
+                        f"is; finalise a copy with: python -c \"from tow_msgs_py.bag import recover; "
+                        f"recover('{bag}', '{os.path.join(out_dir, 'recovered.mcap')}')\"")
+        print(f"tow-sil: warning: {warnings[-1]}", file=sys.stderr)
     wall = time.perf_counter() - t0
     loop_wall = phys.get("loop_wall_time_s")
     rejected = {k: int(v) for k, v in (cmds.get("rejected") or {}).items()}
@@ -743,7 +771,8 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "error": error, "failed_node": failed, "interrupted": status["interrupted"],
         "domain_id": domain, "network": bool(getattr(args, "network", False)),
         "autopilot": "external" if external else "internal",
-        "sim_time_s": phys.get("sim_time_s", 0.0), "wall_time_s": wall,
+        "sim_time_s": sim_time, "sim_time_source": sim_src, "wall_time_s": wall,
+        "bag_finalised": bag_final,
         "startup_time_s": (t_go - t_start) if (t_go and t_start) else None,
         "loop_wall_time_s": loop_wall,
         "real_time_factor": phys.get("real_time_factor"),

@@ -171,6 +171,7 @@ def _main(argv) -> int:
     finally:
         writer.close()
     return rt.finish(0, received=counts, complete=complete, missing=missing, bag=path,
+                     last_clock_ns=clock["ns"],
                      messages=writer.message_count)
 
 
