@@ -27,7 +27,7 @@ venv: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/python -m tow_sim.warmup
-	$(BIN)/tow-sil demo --out runs/demo
+	$(BIN)/tow-sil demo --out runs/demo --overwrite
 
 test: $(STAMP)
 	$(BIN)/python -m tow_sim.warmup

@@ -644,3 +644,45 @@ def recover(path_in: str, path_out: str, chunk_size: int = DEFAULT_CHUNK_SIZE) -
             n += 1
     return {"messages": n, "topics": sorted(w._topics), "complete": state["complete"],
             "error": state["error"]}
+
+
+# --------------------------------------------------------------------------- checks
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+class BagError(ValueError):
+    """A file that is no bag at all: empty, or not MCAP (one line naming the file)."""
+
+
+def check_bag(path: str) -> bool:
+    """True for a finalised MCAP file (magic at both ends), False for one cut short (a writer
+    killed mid-file: readable up to its last complete chunk with :func:`read_raw`, finalised by
+    :func:`recover`); :class:`BagError` for an empty file or one that is not MCAP."""
+    size = os.path.getsize(path)
+    if size == 0:
+        raise BagError(f"{path}: empty file, not an MCAP bag")
+    with open(path, "rb") as fh:
+        if fh.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            raise BagError(f"{path}: not an MCAP file (no MCAP magic at its start)")
+        if size < 2 * len(MCAP_MAGIC):
+            return False
+        fh.seek(-len(MCAP_MAGIC), os.SEEK_END)
+        return fh.read(len(MCAP_MAGIC)) == MCAP_MAGIC
+
+
+def stream_extent(path: str) -> tuple[int, float | None]:
+    """(messages, seconds of log time they span) readable in ``path``, finalised or not."""
+    n, lo, hi = 0, None, None
+    for _t, _ty, lt, _pt, _d in read_raw(path):
+        n += 1
+        lo = lt if lo is None or lt < lo else lo
+        hi = lt if hi is None or lt > hi else hi
+    return n, (None if lo is None else (hi - lo) / 1e9)
+
+
+def truncated_warning(path: str, n: int, span_s: float | None) -> str:
+    """The one line said when a bag cut short is read."""
+    got = f"{n} messages" + (f" over {span_s:.3f} s" if span_s is not None else "")
+    return (f"warning: {path} is not finalised (cut short, e.g. its recorder was killed): read "
+            f"{got}, up to its last complete chunk; finalise a copy with: python -c \"from "
+            f"tow_msgs_py.bag import recover; recover('{path}', 'recovered.mcap')\"")

@@ -90,19 +90,33 @@ class _Tree:
 def _read_yaml(path: str, key_prefix: str, origins: dict, stack: tuple) -> Any:
     if path in stack:
         raise ConfigError(path, key_prefix or "<root>", "include cycle")
+    where_from = stack[-1] if stack else path
+    if os.path.isdir(path):
+        raise ConfigError(where_from, key_prefix or "<root>", "is a directory, not a YAML file",
+                          path)
     try:
         with open(path, "r", encoding="utf-8") as fh:
             data = yaml.safe_load(fh)
     except FileNotFoundError:
-        raise ConfigError(stack[-1] if stack else path, key_prefix or "<root>",
-                          "file not found", path) from None
+        raise ConfigError(where_from, key_prefix or "<root>", "file not found", path) from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(path, "<file>", f"not a UTF-8 text file (byte {exc.start}: "
+                          f"{exc.reason})") from None
+    except RecursionError:
+        raise ConfigError(path, "<parse>", "YAML nested too deeply") from None
+    except OSError as exc:
+        raise ConfigError(where_from, key_prefix or "<root>",
+                          f"cannot read: {exc.strerror or exc}", path) from None
     except yaml.YAMLError as exc:
         line = getattr(getattr(exc, "problem_mark", None), "line", None)
         where = f"line {line + 1}" if line is not None else "<parse>"
         raise ConfigError(path, where, f"invalid YAML: {getattr(exc, 'problem', exc)}") from None
     if data is None:
         data = {}
-    return _resolve(data, path, key_prefix, origins, stack + (path,))
+    try:
+        return _resolve(data, path, key_prefix, origins, stack + (path,))
+    except RecursionError:
+        raise ConfigError(path, "<parse>", "YAML nested too deeply") from None
 
 
 def _resolve(node: Any, file: str, prefix: str, origins: dict, stack: tuple) -> Any:
@@ -192,6 +206,8 @@ def apply_overrides(tree: _Tree, overrides: list[str] | None) -> _Tree:
         parts = split_key(key)
         try:
             value = yaml.safe_load(raw) if raw.strip() != "" else ""
+        except RecursionError:
+            raise ConfigError("--set", key, "value nested too deeply") from None
         except yaml.YAMLError:
             raise ConfigError("--set", key, "value is not valid YAML", raw) from None
         node = tree.data
@@ -209,6 +225,8 @@ def apply_overrides(tree: _Tree, overrides: list[str] | None) -> _Tree:
                         raise ConfigError("--set", key, f"'{p}' is not a list")
                     nxt = {}
                     node[p] = nxt
+                    # a section made by --set: an error about it names --set, not the file
+                    tree.origins[".".join(str(x) for x in parts[:j + 1])] = "--set"
             if isinstance(parts[j + 1], int) and not isinstance(nxt, list):
                 raise ConfigError("--set", key, f"'{p}' is not a list")
             if not isinstance(nxt, (dict, list)):

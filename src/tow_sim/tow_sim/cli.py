@@ -40,6 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     from tow_msgs_py.config import ConfigError
 
+    from tow_sim.commands._out import UsageError
+
     ap = build_parser()
     args = ap.parse_args(argv)
     if not getattr(args, "_run", None):
@@ -50,8 +52,15 @@ def main(argv=None) -> int:
     except ConfigError as exc:
         print(f"tow-sil: config error: {exc}", file=sys.stderr)
         return 2
+    except UsageError as exc:
+        print(f"tow-sil: {exc}", file=sys.stderr)
+        return 2
     except FileNotFoundError as exc:
         print(f"tow-sil: {exc}", file=sys.stderr)
+        return 2
+    except (IsADirectoryError, NotADirectoryError, PermissionError) as exc:
+        # an input path that is not a readable file (outputs are checked before any work)
+        print(f"tow-sil: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("tow-sil: interrupted", file=sys.stderr)

@@ -17,6 +17,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.dirname(os.path.d
 def add_arguments(p):
     p.add_argument("--out", default="runs/demo", help="output directory")
     p.add_argument("--mode", choices=["lockstep", "headless"], default="lockstep")
+    from ._out import add_overwrite
+    add_overwrite(p)
 
 
 def run(args) -> int:
@@ -32,7 +34,8 @@ def run(args) -> int:
         mode = "headless"
     run_dir = os.path.join(args.out, os.path.splitext(os.path.basename(scen))[0])
     ns = argparse.Namespace(scenario=scen, mode=mode, out=run_dir, set=[], seed=None, autopilot="internal",
-                            domain_id=None, network=False, quiet=False)
+                            domain_id=None, network=False, quiet=False, fault=[],
+                            overwrite=bool(getattr(args, "overwrite", False)))
     rc = run_cmd.run(ns)
     if rc != 0:
         return rc
@@ -40,7 +43,8 @@ def run(args) -> int:
         from tow_sim.commands import report
         p = argparse.ArgumentParser()
         report.add_arguments(p)
-        rargs = p.parse_args([os.path.join(run_dir, "run.mcap"), "--out", os.path.join(args.out, "report")])
+        rargs = p.parse_args([os.path.join(run_dir, "run.mcap"), "--out", os.path.join(args.out, "report")]
+                             + (["--overwrite"] if getattr(args, "overwrite", False) else []))
         rc = report.run(rargs)
         if rc == 0:
             print(f"demo: report at {os.path.join(args.out, 'report', 'index.html')}")

@@ -22,6 +22,8 @@ def add_arguments(p):
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key")
     p.add_argument("--plant", choices=["auto", "paper", "linearized"], default="auto",
                    help="plant transfer functions: linearized model if available (auto), or the paper's")
+    from ._out import add_overwrite
+    add_overwrite(p)
 
 
 def add_parser(subparsers):
@@ -107,6 +109,14 @@ def run(args) -> int:
     from tow_sim.core.config import load_scenario
 
     cfg = load_scenario(args.config, args.set)
+    if args.plots:
+        import glob
+
+        from ._out import out_dir
+        held = tuple(sorted(os.path.basename(f) for pat in ("bode_*.png", "step_*.png")
+                            for f in glob.glob(os.path.join(args.plots, pat))))
+        out_dir(args.plots, bool(getattr(args, "overwrite", False)), held, "set of margin plots",
+                option="--plots")
     res = compute(cfg, args.plant)
     if args.plots:
         res["plots"] = _plots(cfg, args.plant, args.plots)

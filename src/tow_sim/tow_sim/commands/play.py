@@ -62,6 +62,12 @@ def run(args) -> int:
     if not os.path.isfile(args.bag):
         print(f"tow-sil: play: no such bag: {args.bag}", file=sys.stderr)
         return 2
+    from tow_msgs_py.bag import BagError, check_bag, truncated_warning
+    try:
+        finalised = check_bag(args.bag)
+    except BagError as exc:
+        print(f"tow-sil: play: {exc}", file=sys.stderr)
+        return 2
     import math
     if not (math.isfinite(args.rate) and args.rate > 0):
         print(f"tow-sil: play: --rate must be a positive number (got {args.rate})", file=sys.stderr)
@@ -90,8 +96,12 @@ def run(args) -> int:
 
     want = None if args.topics is None else sorted(set(args.topics) | {TP.CLOCK})
     rows = _messages(args.bag, want)
+    if not finalised:
+        span = (rows[-1][2] - rows[0][2]) / 1e9 if rows else None
+        print(f"tow-sil: play: {truncated_warning(args.bag, len(rows), span)}", file=sys.stderr)
     if not rows:
-        print(f"tow-sil: play: no messages to play in {args.bag}", file=sys.stderr)
+        print(f"tow-sil: play: no messages to play in {args.bag}"
+              + (f" (topics {', '.join(want)})" if want else ""), file=sys.stderr)
         return 2
     t_bag0 = rows[0][2]
     t0 = t_bag0 + int(round(args.start * 1e9))

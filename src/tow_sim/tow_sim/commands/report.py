@@ -19,6 +19,8 @@ def add_arguments(p):
                         "roll, nz_step, maneuver, retrieval")
     p.add_argument("--snapshots", type=int, default=6, help="cable-shape snapshots per figure (default 6)")
     p.add_argument("--quiet", action="store_true")
+    from ._out import add_overwrite
+    add_overwrite(p)
 
 
 def run(args) -> int:
@@ -28,6 +30,28 @@ def run(args) -> int:
     if args.snapshots < 1:
         print("tow-sil report: --snapshots must be >= 1", file=sys.stderr)
         return 2
+    from tow_msgs_py.bag import BagError, check_bag, stream_extent, truncated_warning
+
+    from tow_sim.analysis.run import find_bag
+
+    from ._out import REPORT_FILES, out_dir
+    truncated = []
+    for b in args.bags:
+        try:
+            path = find_bag(b)
+            if not check_bag(path):
+                truncated.append(path)
+        except (BagError, FileNotFoundError) as exc:
+            print(f"tow-sil report: {exc}", file=sys.stderr)
+            return 2
+    out_dir(args.out, bool(getattr(args, "overwrite", False)), REPORT_FILES, "report")
+    for path in truncated:       # read up to the last complete chunk, said once per bag
+        n, span = stream_extent(path)
+        if n == 0:
+            print(f"tow-sil report: {path}: cut short before its first complete chunk: no message "
+                  f"to read", file=sys.stderr)
+            return 2
+        print(f"tow-sil report: {truncated_warning(path, n, span)}", file=sys.stderr)
     os.environ.setdefault("MPLBACKEND", "Agg")
     from tow_sim.analysis.report import build_report
 

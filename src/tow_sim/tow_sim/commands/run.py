@@ -25,12 +25,22 @@ def add_arguments(p):
     p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: a free one)")
     p.add_argument("--network", action="store_true", help="allow DDS traffic off loopback (default: loopback only)")
     p.add_argument("--quiet", action="store_true")
+    from ._out import add_overwrite
+    add_overwrite(p)
 
 
 def run(args) -> int:
     from tow_sim.core.config import load_scenario
 
+    from ._out import RUN_FILES, UsageError, out_dir
+
+    if args.seed is not None and args.seed < 0:
+        raise UsageError(f"--seed must be >= 0 (got {args.seed})")
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        raise UsageError(f"--domain-id must be 0..232 (got {args.domain_id})")
     cfg = load_scenario(args.scenario, args.set, args.fault)
+    # before any simulation: an output that holds a run, or cannot be written, is refused
+    out_dir(args.out, bool(getattr(args, "overwrite", False)), RUN_FILES, "run")
     if args.mode == "headless":
         from tow_msgs_py.config import ConfigError
         from tow_sim.core.faults import SIL_ONLY_GROUPS, group_of

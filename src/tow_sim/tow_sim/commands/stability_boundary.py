@@ -30,6 +30,8 @@ def add_arguments(p):
                    help="wind-speed search range (m/s)")
     p.add_argument("--jobs", type=int, default=0, help="worker processes (default: all cores)")
     p.add_argument("--out", default="runs/stability_boundary", help="output directory")
+    from ._out import add_overwrite
+    add_overwrite(p)
     p.add_argument("--grid", type=int, default=8, help="bracketing grid points per length (geometric in speed)")
     p.add_argument("--rtol", type=float, default=1e-3, help="bisection stops when the bracket is below rtol x speed")
     p.add_argument("--settle", type=float, default=None, help="simulation: seconds before the envelope fit starts")
@@ -105,6 +107,9 @@ def run(args) -> int:
         print("tow-sil: --lengths must be positive", file=sys.stderr)
         return 2
     cfg = load_scenario(args.config, args.set)
+    from ._out import out_dir
+    out_dir(args.out, bool(getattr(args, "overwrite", False)), (CSV_NAME, PNG_NAME),
+            "stability boundary")
     try:
         check_scenario(cfg)
     except StabilityError as exc:

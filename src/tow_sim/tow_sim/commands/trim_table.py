@@ -34,6 +34,8 @@ def add_arguments(p):
                    help="cable elevations Theta_T (deg)")
     p.add_argument("--speeds", type=float, nargs="+", default=None, help="tug speeds (m/s); default the scenario's")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    from ._out import add_overwrite
+    add_overwrite(p)
 
 
 def build_table(cfg_path, overrides, phis_deg, thetas_deg, speeds, progress=True) -> dict:
@@ -79,6 +81,8 @@ def build_table(cfg_path, overrides, phis_deg, thetas_deg, speeds, progress=True
 
 
 def run(args) -> int:
+    from ._out import out_file
+    out_file(args.out, bool(getattr(args, "overwrite", False)))
     table = build_table(args.config, args.set, args.phi_t, args.theta_t, args.speeds)
     with open(args.out, "w") as fh:
         json.dump(table, fh, indent=1)

@@ -181,7 +181,8 @@ class ReelConfig:
 
     def validate(self):
         if self.max_length_m < self.min_length_m:
-            raise ValueError(f"max_length_m: below min_length_m ({self.max_length_m})")
+            raise ValueError(f"max_length_m: must be >= min_length_m = {self.min_length_m} m "
+                             f"(got max_length_m = {self.max_length_m} m)")
         if self.profile == "ramp":
             if not (0 < self.ramp_s <= self.ramp_down_start_s < self.end_s):
                 raise ValueError(f"ramp_s: ramp needs 0 < ramp_s <= ramp_down_start_s < end_s ({self.ramp_s}, {self.ramp_down_start_s}, {self.end_s})")
