@@ -35,6 +35,8 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
     deadline = t_wall0 + wall_limit_s if wall_limit_s is not None else None
     t_cpu0 = time.process_time()
     loop = ClosedLoop(cfg, seed)
+    for w in loop.warnings:
+        print(f"tow-sil: warning: {w}", file=sys.stderr)
     t_setup = time.perf_counter() - t_wall0
     cpu_setup = time.process_time() - t_cpu0
     rate = loop.rate
@@ -121,8 +123,10 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
         **stats.summary(cfg.cable.tension_model),
         "final_phi_t_deg": math.degrees(o.cable_phi_t), "final_theta_t_deg": math.degrees(o.cable_theta_t),
         "trim": loop.trim.to_json(), "messages": dict(rec.counts),
-        "rejected_commands": 0, "missed_deadlines": 0,
-        "faults": fault_rows, "warnings": warnings,
+        # no network in a headless run: nothing can time out, be missed or rejected
+        "rejected_commands": 0, "missed_deadlines": 0, "lockstep_timeouts": 0, "failsafe_ticks": 0,
+        "clamped_commands": 0, "late_commands": 0,
+        "faults": fault_rows, "warnings": list(loop.warnings) + list(warnings),
         "bag": bag_path,
     }
     with open(os.path.join(out_dir, "summary.json"), "w") as fh:

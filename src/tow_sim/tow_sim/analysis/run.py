@@ -84,7 +84,10 @@ class Run:
     status: Series | None = None          # t, mode (object array), level (object), values (list)
     commands: list = field(default_factory=list)   # [(t, parsed command dict | {'error': ...})]
     diagnostics_count: int = 0
+    plant_diagnostics: list = field(default_factory=list)  # [(t, level, message, values)] of tow_plant
     read_error: str | None = None
+    complete: bool | None = None          # the MCAP footer was reached (False: truncated file)
+    truncated_error: str | None = None    # why reading a truncated file stopped
     schedule: dict = field(default_factory=dict)   # from the scenario file, see load_schedule
 
     # ---------------------------------------------------------------- derived series
@@ -307,8 +310,10 @@ def _stack(rows: list, keys: tuple) -> Series | None:
     return out
 
 
-def load_run(path: str, summary_path: str | None = None, label: str | None = None) -> Run:
-    """Read one run (see module doc).  ``summary_path`` defaults to ``summary.json`` next to the bag."""
+def load_run(path: str, summary_path: str | None = None, label: str | None = None,
+             topics=None) -> Run:
+    """Read one run (see module doc).  ``summary_path`` defaults to ``summary.json`` next to the bag.
+    ``topics``: decode only these (every topic is still counted); default all the analysed ones."""
     from tow_msgs_py import convert as C
     from tow_msgs_py import fastcdr_decode as D
     from tow_msgs_py import topics as TP
@@ -330,6 +335,8 @@ def load_run(path: str, summary_path: str | None = None, label: str | None = Non
     cable: list = []
     status: list = []
     commands: list = []
+    plant_diag: list = []
+    bag_info: dict = {}
     ndiag = 0
     err = None
 
@@ -344,15 +351,15 @@ def load_run(path: str, summary_path: str | None = None, label: str | None = Non
                TP.SURFACE_CMD: D.parse_surface_cmd, TP.SENSOR_IMU: D.parse_imu,
                TP.SENSOR_VERTICAL_GYRO: D.parse_vertical_gyro, TP.SENSOR_CABLE_ANGLE: D.parse_cable_angle,
                TP.CABLE_POINTS: D.parse_cable_points, TP.AUTOPILOT_STATUS: D.parse_diagnostic_array,
-               TP.AUTOPILOT_COMMAND: D.parse_autopilot_command, TP.DIAGNOSTICS: lambda data: None,
+               TP.AUTOPILOT_COMMAND: D.parse_autopilot_command, TP.DIAGNOSTICS: D.parse_diagnostic_array,
                **{t: D.parse_wrench for t in VEHICLE_TENSION_TOPICS}}
 
     def messages():
         """One pass: count every topic, parse only the ones analysed (not /tow/scene...)."""
-        for topic, _tstr, log_ns, _pub, data in read_raw(bag):
+        for topic, _tstr, log_ns, _pub, data in read_raw(bag, info=bag_info):
             counts[topic] = counts.get(topic, 0) + 1
             p = parsers.get(topic)
-            if p is None:
+            if p is None or (topics is not None and topic not in topics):
                 continue
             if topic in (TP.SURFACE_CMD, TP.AUTOPILOT_COMMAND):
                 try:
@@ -405,6 +412,9 @@ def load_run(path: str, summary_path: str | None = None, label: str | None = Non
                 commands.append((_log_ns / 1e9, c))
             elif topic == TP.DIAGNOSTICS:
                 ndiag += 1
+                for st in d["status"]:
+                    if st["name"] == "tow_plant":      # its counters (verdict counters' fallback)
+                        plant_diag.append((d["t_ns"] / 1e9, st["level"], st["message"], st["values"]))
     except Exception as exc:  # noqa: BLE001 - keep what was read; the report says why it stopped
         err = f"{type(exc).__name__}: {exc}"
 
@@ -440,6 +450,9 @@ def load_run(path: str, summary_path: str | None = None, label: str | None = Non
                             values=[s[3] for s in status])
     run.commands = sorted(commands, key=lambda c: c[0])
     run.diagnostics_count = ndiag
+    run.plant_diagnostics = sorted(plant_diag, key=lambda x: x[0])
+    run.complete = bag_info.get("complete")
+    run.truncated_error = bag_info.get("error")
     finish_run(run, label)
     return run
 

@@ -16,7 +16,7 @@ tow_msgs_py.fastcdr: ``common.plant_state_cdr`` ...).  Per control period k (t_k
 
 Bad surface commands (docs/interfaces.md 6.2: bad_names, bad_length, non_finite - the reasons of
 tow_msgs_py.convert.SurfaceCmdError - and bad_stamp, split into past and future) are rejected;
-deflections beyond actuator.max_deflection_rad are clamped to it (out_of_range); each is counted
+deflections beyond the actuator limits (actuator.limits_rad) are clamped to it (out_of_range); each is counted
 and reported on /diagnostics; the failsafe command (network.failsafe) is used when no valid
 command of the tick arrived.
 
@@ -35,8 +35,7 @@ import numpy as np
 from ..runstats import RunStats
 from .common import (Every, Runtime, cable_points_cdr, emit, fail, load_cfg, network_cfg,
                      plant_state_cdr, run_main, trajectory_deviation, tug_samples)
-
-REJECT_REASONS = ("bad_names", "bad_length", "non_finite", "bad_stamp")   # docs/interfaces.md 6.2
+from tow_msgs_py.topics import REJECT_REASONS   # docs/interfaces.md 6.2
 
 
 def scene_markers(out, t_ns: int, vehicle_length_m: float) -> list:
@@ -103,8 +102,9 @@ def main(argv=None) -> int:
 def _main(argv) -> int:
     rt = Runtime("plant", argv, extra_params={"tug_node": True, "truth_every_tick": True,
                                               "progress_interval_s": 0.5, "recorder_lag_ticks": 0,
-                                              "end_timeout_s": 20.0})
+                                              "end_timeout_s": 20.0, "external_fc": False})
     from tow_msgs_py import convert as C
+    from tow_msgs_py import external as E
     from tow_msgs_py import fastcdr as X
     from tow_msgs_py import fastcdr_decode as D
     from tow_msgs_py import topics as TP
@@ -128,14 +128,11 @@ def _main(argv) -> int:
     every_cable = Every(cfg.record.cable_rate_hz, rate)
     every_scene = Every(net.scene_rate_hz, rate)
     every_diag = Every(net.diagnostics_rate_hz, rate)
-    lim = cfg.actuator.max_deflection_rad
+    lim = np.array(cfg.actuator.limits_rad)   # (aileron, elevator, rudder)
     trim_cmd = loop.trim.commands.copy()
 
-    for t in (TP.CLOCK, TP.TARGET_ODOM, TP.TARGET_ACCEL, TP.CABLE_POINTS, TP.CABLE_TENSION,
-              TP.REEL_STATE, TP.TARGET_SURFACES, TP.SCENE, TP.DIAGNOSTICS):
+    for t in TP.published_by("plant", faults=loop.faults is not None):
         rt.publisher(t)
-    if loop.faults is not None:
-        rt.publisher(TP.FAULTS)
 
     st = SimpleNamespace(
         tick_ns=0, cmd=None, traj=None, last_valid=None, last_valid_ns=-1, answered=False,
@@ -157,9 +154,13 @@ def _main(argv) -> int:
         st.rejected[reason] += 1
         report(reason, f"rejected surface command ({reason}): {detail}", st.rejected[reason])
 
+    # an outside flight computer's commands: rclpy's deserializer (any encapsulation: XCDR2,
+    # big endian; tow_msgs_py.external); ours (tow_msgs_py.fastcdr bytes): the fast path
+    parse_cmd = E.parse_surface_cmd if rt.p["external_fc"] else D.parse_surface_cmd
+
     def on_cmd(msg):
         try:
-            d = D.parse_surface_cmd(msg)
+            d = parse_cmd(msg)
         except C.SurfaceCmdError as exc:
             report_reject(exc.reason, str(exc))
             # lockstep: a command stamped with the tick the plant waits for is that tick's
@@ -173,7 +174,7 @@ def _main(argv) -> int:
                 if t_bad == st.tick_ns:
                     st.answered = True
             return
-        except D.CdrDecodeError as exc:      # not a JointState at all (cannot come from rclpy)
+        except D.CdrDecodeError as exc:      # not a JointState at all (E.ExternalDecodeError names why)
             report("undecodable", f"undecodable surface command: {exc}", 1)
             return
         t_cmd = d["t_ns"]
@@ -191,7 +192,7 @@ def _main(argv) -> int:
         defl = d["defl_cmd"]
         if np.any(np.abs(defl) > lim):
             st.clamped += 1
-            report("out_of_range", f"surface command {defl.tolist()} beyond +-{lim} rad: clamped "
+            report("out_of_range", f"surface command {defl.tolist()} beyond +-{lim.tolist()} rad: clamped "
                                    f"(out_of_range)", st.clamped)
             defl = np.clip(defl, -lim, lim)
         if t_cmd < st.tick_ns:
