@@ -17,6 +17,7 @@ Usage:  python fc_minimal.py [--gain K] [--offset A E R] [--stale-after N] [--ba
                     any actuator limit) instead of the good one
   --nan-every N     every N-th command (ticks N-1, 2N-1, ...) has a NaN deflection (prints
                     "FC NAN <count>" at the end)
+  --duplicate-at K  at tick K send the command twice (a protocol violation: exactly one per tick)
   --exit-after N    answer ticks 0..N-1, then leave (node destroyed: its writer disappears)
   --idle-exit S     exit S seconds after the last sensor message (default 5; 120 s if none
                     ever arrives)
@@ -60,6 +61,7 @@ def main():
     ap.add_argument("--idle-exit", type=float, default=5.0)
     ap.add_argument("--nan-every", type=int, default=0)
     ap.add_argument("--exit-after", type=int, default=None)
+    ap.add_argument("--duplicate-at", type=int, default=None)
     ap.add_argument("--first-delay", type=float, default=0.0,
                     help="sleep this long (s) before answering tick 0 (a slow start-up)")
     args = ap.parse_args()
@@ -116,6 +118,8 @@ def main():
             cmd = [cmd[0], math.nan, cmd[2]]
             state["nan"] += 1
         send(stamp, NAMES, cmd)
+        if k == args.duplicate_at:
+            send(stamp, NAMES, [c + 0.01 for c in cmd])
         state["ticks"] += 1
         if args.exit_after is not None and state["ticks"] >= args.exit_after:
             state["stop"] = True

@@ -46,13 +46,16 @@ def test_rejected_command_answers_its_tick_without_a_timeout(tmp_path):
     """A flight computer sending NaN in every 7th command over 3 s of Case 1 (the default 2 s
     lockstep timeout): before, each NaN cost a 2 s timeout and a failsafe tick (42 of them, a
     90 s run); now the rejected command ends the tick's wait and the held command is applied."""
-    lease, launcher, fc = _external_run(tmp_path, 3.0, ["--nan-every", "7"])
+    lease, launcher, fc = _external_run(tmp_path, 3.0, ["--nan-every", "7", "--duplicate-at", "22"])
     r = _finish(lease, launcher, fc)
     s = summary(tmp_path)
     assert r["rc"] == 0, r["stderr"][-2000:]
     assert "FC NAN 42" in r["fc_out"], r["fc_out"]
     assert s["ok"] and s["sim_time_s"] == pytest.approx(3.0)
-    assert s["rejected_by_reason"]["non_finite"] == 42 and s["rejected_commands"] == 42
+    assert s["rejected_by_reason"]["non_finite"] == 42
+    # the second command for tick 22 comes after the tick was answered: a past stamp, whatever
+    # its arrival timing (the first decides)
+    assert s["rejected_by_reason"]["bad_stamp_past"] == 1 and s["rejected_commands"] == 43
     assert s["held_command_ticks"] == 42
     assert s["lockstep_timeouts"] == 0 and s["failsafe_ticks"] == 0 and s["missed_deadlines"] == 0
 
