@@ -5,7 +5,9 @@ Each ``*_cdr`` function takes exactly the arguments of the builder of the same n
 that message as ROS 2 stores them: encapsulation header ``00 01 00 00`` (plain CDR = XCDR1,
 little endian), then the fields with each primitive aligned to its size relative to the byte after
 the header; strings as uint32 length (incl. the NUL) + UTF-8 + NUL; sequences as uint32 count +
-elements.  Padding bytes are zero and nothing follows the last field (Fast CDR, i.e.
+elements.  The byte layouts are not written here: each comes from the installed message
+definition (:class:`tow_msgs_py.msgdef.Template`, rosidl introspection) with the message's
+strings and sequence lengths filled in; this module computes only the values.  Padding bytes are zero and nothing follows the last field (Fast CDR, i.e.
 ``rclpy.serialization.serialize_message``, leaves uninitialised padding and, after empty trailing
 sequences, stray words; the *meaningful* bytes are identical - tests/test_fastcdr.py).
 
@@ -29,7 +31,8 @@ from numbers import Integral
 import numpy as np
 
 from . import frames as F
-from .topics import MAP, REEL_JOINT, SURFACE_NAMES, TARGET_BASE, TARGET_IMU
+from .msgdef import Template
+from .topics import MAP, REEL_JOINT, SURFACE_NAMES, TARGET_BASE, TARGET_IMU, TOW_POINT_JOINT
 
 __all__ = [
     "ENCAPSULATION", "stamp_parts",
@@ -121,16 +124,6 @@ class _Buf:
             self.f64(vals)
 
 
-def _strings_block(strings, align_to: int) -> bytes:
-    """The bytes of ``strings`` (CDR strings) written at offset 8 (after a stamp), then padded
-    to ``align_to``; returned without the 8 stamp bytes."""
-    w = _Buf(8)
-    for s in strings:
-        w.string(s)
-    w.pad(align_to)
-    return bytes(w.b[8:])
-
-
 _ZCOV9 = bytes(72)
 _ZCOV36 = bytes(288)
 _UNKNOWN_COV9 = struct.pack("<9d", -1.0, *([0.0] * 8))
@@ -214,13 +207,14 @@ def odometry_values(pos_ned, vel_ned, quat_ned_frd, omega_frd) -> tuple:
 
 
 # --------------------------------------------------------------------------- /clock
-_CLOCK = struct.Struct("<4siI")
+_CLOCK = Template("rosgraph_msgs/msg/Clock", vary=("clock",)).pack
+_STAMP = struct.Struct("<4siI")     # encapsulation + a leading stamp (the general paths' start)
 
 
 def clock_cdr(t_ns: int) -> bytes:
     """rosgraph_msgs/Clock."""
     sec, nsec = stamp_parts(t_ns)
-    return _CLOCK.pack(ENCAPSULATION, sec, nsec)
+    return _CLOCK(sec, nsec)
 
 
 # --------------------------------------------------------------------------- odometry
@@ -229,12 +223,13 @@ _ODOM_CACHE: dict = {}
 
 def _odom_layout(frame_id: str, child_frame_id: str):
     key = (frame_id, child_frame_id)
-    lay = _ODOM_CACHE.get(key)
-    if lay is None:
-        blk = _strings_block((frame_id, child_frame_id), 8)
-        lay = (struct.Struct(f"<4siI{len(blk)}s7d288s6d288s"), blk)
-        _ODOM_CACHE[key] = lay
-    return lay
+    pack = _ODOM_CACHE.get(key)
+    if pack is None:
+        pack = _ODOM_CACHE[key] = Template(
+            "nav_msgs/msg/Odometry", {"header.frame_id": frame_id, "child_frame_id": child_frame_id},
+            vary=("header.stamp", "pose.pose", "twist.twist"),
+            raw=("pose.covariance", "twist.covariance")).pack
+    return pack
 
 
 def odometry_cdr(t_ns: int, pos_ned, vel_ned, quat_ned_frd, omega_frd,
@@ -242,27 +237,26 @@ def odometry_cdr(t_ns: int, pos_ned, vel_ned, quat_ned_frd, omega_frd,
                  pose_cov=None, twist_cov=None) -> bytes:
     """nav_msgs/Odometry, as ``convert.odometry_msg``."""
     sec, nsec = stamp_parts(t_ns)
-    st, blk = _odom_layout(frame_id, child_frame_id)
+    pack = _odom_layout(frame_id, child_frame_id)
     v = odometry_values(pos_ned, vel_ned, quat_ned_frd, omega_frd)
     pc = _ZCOV36 if pose_cov is None else _cov_bytes(pose_cov, 36)
     tc = _ZCOV36 if twist_cov is None else _cov_bytes(twist_cov, 36)
-    return st.pack(ENCAPSULATION, sec, nsec, blk, v[0], v[1], v[2], v[3], v[4], v[5], v[6], pc,
-                   v[7], v[8], v[9], v[10], v[11], v[12], tc)
+    return pack(sec, nsec, v[0], v[1], v[2], v[3], v[4], v[5], v[6], pc,
+                v[7], v[8], v[9], v[10], v[11], v[12], tc)
 
 
 # --------------------------------------------------------------------------- header + doubles
 _HD_CACHE: dict = {}
 
 
-def _hd(frame_id: str, nd: int):
-    """Struct for: stamp, header.frame_id, then ``nd`` doubles (8-aligned)."""
-    key = (frame_id, nd)
-    lay = _HD_CACHE.get(key)
-    if lay is None:
-        blk = _strings_block((frame_id,), 8)
-        lay = (struct.Struct(f"<4siI{len(blk)}s{nd}d"), blk)
-        _HD_CACHE[key] = lay
-    return lay
+def _hd(type_str: str, field: str, frame_id: str):
+    """pack(sec, nsec, *doubles) of a stamped message: header, then the doubles of ``field``."""
+    key = (type_str, frame_id)
+    pack = _HD_CACHE.get(key)
+    if pack is None:
+        pack = _HD_CACHE[key] = Template(type_str, {"header.frame_id": frame_id},
+                                         vary=("header.stamp", field)).pack
+    return pack
 
 
 def _wire_vec(v, frame_id: str) -> tuple:
@@ -275,27 +269,27 @@ def _wire_vec(v, frame_id: str) -> tuple:
 def accel_cdr(t_ns: int, acc_ned, omega_dot_frd, frame_id: str = MAP) -> bytes:
     """geometry_msgs/AccelStamped, as ``convert.accel_msg``."""
     sec, nsec = stamp_parts(t_ns)
-    st, blk = _hd(frame_id, 6)
+    pack = _hd("geometry_msgs/msg/AccelStamped", "accel", frame_id)
     a = _f3(acc_ned)
     w = _f3(omega_dot_frd)
-    return st.pack(ENCAPSULATION, sec, nsec, blk, a[1], a[0], -a[2], w[0], -w[1], -w[2])
+    return pack(sec, nsec, a[1], a[0], -a[2], w[0], -w[1], -w[2])
 
 
 def wrench_cdr(t_ns: int, force, torque=None, frame_id: str = MAP) -> bytes:
     """geometry_msgs/WrenchStamped, as ``convert.wrench_msg`` (NED for 'map', else FRD)."""
     sec, nsec = stamp_parts(t_ns)
-    st, blk = _hd(frame_id, 6)
+    pack = _hd("geometry_msgs/msg/WrenchStamped", "wrench", frame_id)
     f = _wire_vec(force, frame_id)
     t = _wire_vec(np.zeros(3) if torque is None else torque, frame_id)
-    return st.pack(ENCAPSULATION, sec, nsec, blk, f[0], f[1], f[2], t[0], t[1], t[2])
+    return pack(sec, nsec, f[0], f[1], f[2], t[0], t[1], t[2])
 
 
 def cable_angle_cdr(t_ns: int, phi_t: float, theta_t: float,
                     frame_id: str = TARGET_BASE) -> bytes:
     """geometry_msgs/Vector3Stamped, as ``convert.cable_angle_msg``."""
     sec, nsec = stamp_parts(t_ns)
-    st, blk = _hd(frame_id, 3)
-    return st.pack(ENCAPSULATION, sec, nsec, blk, float(phi_t), float(theta_t), 0.0)
+    pack = _hd("geometry_msgs/msg/Vector3Stamped", "vector", frame_id)
+    return pack(sec, nsec, float(phi_t), float(theta_t), 0.0)
 
 
 # --------------------------------------------------------------------------- cable points
@@ -306,18 +300,17 @@ def cable_points_cdr(t_ns: int, p_pos_ned, node_pos_ned, veh_quat_ned_frd,
                      frame_id: str = MAP) -> bytes:
     """geometry_msgs/PoseArray, as ``convert.cable_points_msg`` (P first, vehicle last)."""
     sec, nsec = stamp_parts(t_ns)
-    pre = _PA_CACHE.get(frame_id)
-    if pre is None:
-        w = _Buf(8)
-        w.string(frame_id)
-        w.pad(4)
-        pad8 = -(len(w.b) + 4) % 8          # after the count, to the first float64
-        pre = (struct.Struct(f"<4siI{len(w.b) - 8}sI{pad8}x"), bytes(w.b[8:]))
-        _PA_CACHE[frame_id] = pre
-    st, blk = pre
     nodes = np.asarray(node_pos_ned, dtype=float).reshape(-1, 3)
     p = _f3(p_pos_ned)
     m = len(nodes) + 1
+    key = (frame_id, m)
+    pack = _PA_CACHE.get(key)
+    if pack is None:
+        if len(_PA_CACHE) > 256:
+            _PA_CACHE.clear()
+        pack = _PA_CACHE[key] = Template(
+            "geometry_msgs/msg/PoseArray", {"header.frame_id": frame_id, "poses": m},
+            vary=("header.stamp",), raw=("poses",)).pack
     a = np.empty((m, 7))
     a[0, 0] = p[1]
     a[0, 1] = p[0]
@@ -331,7 +324,7 @@ def cable_points_cdr(t_ns: int, p_pos_ned, node_pos_ned, veh_quat_ned_frd,
     a[:, 6] = 1.0
     if m > 1:
         a[-1, 3:7] = quat_wire(veh_quat_ned_frd)
-    return st.pack(ENCAPSULATION, sec, nsec, blk, m) + a.astype("<f8", copy=False).tobytes()
+    return pack(sec, nsec, a.astype("<f8", copy=False).tobytes())
 
 
 # --------------------------------------------------------------------------- joint states
@@ -339,27 +332,18 @@ _JS_CACHE: dict = {}
 
 
 def _js_layout(frame_id: str, names: tuple, n: tuple):
+    """pack(sec, nsec, *position, *velocity, *effort) of a JointState with these names and
+    sequence lengths."""
     key = (frame_id, names, n)
-    lay = _JS_CACHE.get(key)
-    if lay is None:
-        w = _Buf(8)
-        w.string(frame_id)
-        w.u32(len(names))
-        for s in names:
-            w.string(s)
-        fmt = "<4siI" + f"{len(w.b) - 8 + (-len(w.b) % 4)}s"
-        blk = bytes(w.b[8:]) + bytes(-len(w.b) % 4)
-        off = len(w.b) + (-len(w.b) % 4)
-        for k in n:
-            fmt += "I"
-            off += 4
-            if k:
-                pad = -off % 8
-                fmt += f"{pad}x{k}d"
-                off += pad + 8 * k
-        lay = (struct.Struct(fmt), blk)
-        _JS_CACHE[key] = lay
-    return lay
+    pack = _JS_CACHE.get(key)
+    if pack is None:
+        if len(_JS_CACHE) > 1024:
+            _JS_CACHE.clear()
+        pack = _JS_CACHE[key] = Template(
+            "sensor_msgs/msg/JointState", {"header.frame_id": frame_id, "name": list(names),
+                                           "position": n[0], "velocity": n[1], "effort": n[2]},
+            vary=("header.stamp", "position", "velocity", "effort")).pack
+    return pack
 
 
 def _floats(x) -> list:
@@ -372,8 +356,7 @@ def joint_state_cdr(t_ns: int, names, position=(), velocity=(), effort=(),
     sec, nsec = stamp_parts(t_ns)
     names = tuple(str(s) for s in names)
     p, v, e = _floats(position), _floats(velocity), _floats(effort)
-    st, blk = _js_layout(frame_id, names, (len(p), len(v), len(e)))
-    return st.pack(ENCAPSULATION, sec, nsec, blk, len(p), *p, len(v), *v, len(e), *e)
+    return _js_layout(frame_id, names, (len(p), len(v), len(e)))(sec, nsec, *p, *v, *e)
 
 
 _REEL = _js_layout("", (REEL_JOINT,), (1, 1, 0))
@@ -384,10 +367,9 @@ _SURF33 = _js_layout("", tuple(SURFACE_NAMES), (3, 3, 0))
 def reel_state_cdr(t_ns: int, length_m: float, rate_mps: float) -> bytes:
     """/tow/reel/state, as ``convert.reel_state_msg``."""
     sec, nsec = stamp_parts(t_ns)
-    st, blk = _REEL
     p, = _floats([length_m])
     v, = _floats([rate_mps])
-    return st.pack(ENCAPSULATION, sec, nsec, blk, 1, p, 1, v, 0)
+    return _REEL(sec, nsec, p, v)
 
 
 def surfaces_cdr(t_ns: int, defl, rate=None) -> bytes:
@@ -395,19 +377,16 @@ def surfaces_cdr(t_ns: int, defl, rate=None) -> bytes:
     sec, nsec = stamp_parts(t_ns)
     d = _f3(defl)
     if rate is None:
-        st, blk = _SURF3
-        return st.pack(ENCAPSULATION, sec, nsec, blk, 3, d[0], d[1], d[2], 0, 0)
+        return _SURF3(sec, nsec, d[0], d[1], d[2])
     r = _f3(rate)
-    st, blk = _SURF33
-    return st.pack(ENCAPSULATION, sec, nsec, blk, 3, d[0], d[1], d[2], 3, r[0], r[1], r[2], 0)
+    return _SURF33(sec, nsec, d[0], d[1], d[2], r[0], r[1], r[2])
 
 
 def surface_cmd_cdr(t_ns: int, defl_cmd) -> bytes:
     """/tow/autopilot/surface_cmd, as ``convert.surface_cmd_msg``."""
     sec, nsec = stamp_parts(t_ns)
     d = _f3(defl_cmd)
-    st, blk = _SURF3
-    return st.pack(ENCAPSULATION, sec, nsec, blk, 3, d[0], d[1], d[2], 0, 0)
+    return _SURF3(sec, nsec, d[0], d[1], d[2])
 
 
 # --------------------------------------------------------------------------- sensors
@@ -415,13 +394,17 @@ _IDQ = (0.0, 0.0, 0.0, 1.0)        # geometry_msgs/Quaternion default (x, y, z, 
 
 
 def _imu_layout(frame_id: str):
-    key = ("imu", frame_id)
-    lay = _HD_CACHE.get(key)
-    if lay is None:
-        blk = _strings_block((frame_id,), 8)
-        lay = (struct.Struct(f"<4siI{len(blk)}s4d72s3d72s3d72s"), blk)
-        _HD_CACHE[key] = lay
-    return lay
+    """pack(sec, nsec, orientation xyzw, its covariance bytes, angular velocity, covariance,
+    linear acceleration, covariance) of sensor_msgs/Imu."""
+    key = ("sensor_msgs/msg/Imu", frame_id)
+    pack = _HD_CACHE.get(key)
+    if pack is None:
+        pack = _HD_CACHE[key] = Template(
+            "sensor_msgs/msg/Imu", {"header.frame_id": frame_id},
+            vary=("header.stamp", "orientation", "angular_velocity", "linear_acceleration"),
+            raw=("orientation_covariance", "angular_velocity_covariance",
+                 "linear_acceleration_covariance")).pack
+    return pack
 
 
 def _cov9_flu(c) -> bytes:
@@ -432,13 +415,13 @@ def imu_cdr(t_ns: int, gyro_frd, specific_force_frd, frame_id: str = TARGET_IMU,
             gyro_cov_frd=None, accel_cov_frd=None) -> bytes:
     """sensor_msgs/Imu of /tow/sensors/imu, as ``convert.imu_msg``."""
     sec, nsec = stamp_parts(t_ns)
-    st, blk = _imu_layout(frame_id)
+    pack = _imu_layout(frame_id)
     g = _f3(gyro_frd)
     f = _f3(specific_force_frd)
     gc = _ZCOV9 if gyro_cov_frd is None else _cov9_flu(gyro_cov_frd)
     ac = _ZCOV9 if accel_cov_frd is None else _cov9_flu(accel_cov_frd)
-    return st.pack(ENCAPSULATION, sec, nsec, blk, 0.0, 0.0, 0.0, 1.0, _UNKNOWN_COV9,
-                   g[0], -g[1], -g[2], gc, f[0], -f[1], -f[2], ac)
+    return pack(sec, nsec, 0.0, 0.0, 0.0, 1.0, _UNKNOWN_COV9,
+                g[0], -g[1], -g[2], gc, f[0], -f[1], -f[2], ac)
 
 
 YAW0_COS = float(np.cos(np.multiply(0.0, 0.5)))      # quat_from_euler's cos/sin of psi = 0
@@ -463,11 +446,11 @@ def vertical_gyro_cdr(t_ns: int, phi: float, theta: float, frame_id: str = TARGE
                       orientation_cov=None) -> bytes:
     """sensor_msgs/Imu of /tow/sensors/vertical_gyro, as ``convert.vertical_gyro_msg``."""
     sec, nsec = stamp_parts(t_ns)
-    st, blk = _imu_layout(frame_id)
+    pack = _imu_layout(frame_id)
     x, y, z, w = _quat_from_roll_pitch(float(phi), -float(theta))
     oc = _ZCOV9 if orientation_cov is None else _cov_bytes(orientation_cov, 9)
-    return st.pack(ENCAPSULATION, sec, nsec, blk, x, y, z, w, oc,
-                   0.0, 0.0, 0.0, _UNKNOWN_COV9, 0.0, 0.0, 0.0, _UNKNOWN_COV9)
+    return pack(sec, nsec, x, y, z, w, oc,
+                0.0, 0.0, 0.0, _UNKNOWN_COV9, 0.0, 0.0, 0.0, _UNKNOWN_COV9)
 
 
 # --------------------------------------------------------------------------- diagnostics
@@ -500,7 +483,7 @@ def diagnostic_array_cdr(t_ns: int, statuses) -> bytes:
         for k, v in vals:
             w.string(k)
             w.string(v)
-    return _CLOCK.pack(ENCAPSULATION, sec, nsec) + bytes(w.b[8:])
+    return _STAMP.pack(ENCAPSULATION, sec, nsec) + bytes(w.b[8:])
 
 
 # Fast path of one status whose values are str()-ed (wire.status_message).  Every key/value
@@ -611,26 +594,43 @@ def status_cdr(t_ns: int, status_items: dict, name: str = "tow_autopilot", level
 
 
 # --------------------------------------------------------------------------- tow point trajectory
-def _tpt_prefix(frame_id: str) -> bytes:
-    """header.frame_id .. joint_names ['tow_point'], padded to 4 (the points count follows);
-    without the 8 stamp bytes."""
-    from .topics import TOW_POINT_JOINT
-    w = _Buf(8)
-    w.string(frame_id)
-    w.u32(1)
-    w.string(TOW_POINT_JOINT)
-    w.pad(4)
-    return bytes(w.b[8:])
-
-
 _TPT_CACHE: dict = {}
-# One MultiDOFJointTrajectoryPoint with one transform (translation, rotation (0, 0, 0, 1)), one
-# velocity and one acceleration twist (angular 0) and time_from_start (sec, nanosec).  After
-# each uint32 count the doubles need 4 pad bytes when the count sits at 0 (mod 8): a point that
-# starts at 0 (mod 8) has three such pads, one starting at 4 (mod 8) (only possible for the
-# first) two; both end at 0 (mod 8).
-_TPT_P0 = struct.Struct("<I4x7dI4x6dI4x6diI")
-_TPT_P4 = struct.Struct("<I7dI4x6dI4x6diI")
+_TPT_POINT: dict = {}
+
+
+def _tpt_point(start: int):
+    """Template of one MultiDOFJointTrajectoryPoint (one transform, velocity, acceleration)
+    starting at ``start`` (mod 8) of the CDR data: pack(7 transform doubles, 6 + 6 twist
+    doubles, time_from_start sec, nanosec)."""
+    t = _TPT_POINT.get(start)
+    if t is None:
+        t = _TPT_POINT[start] = Template(
+            "trajectory_msgs/msg/MultiDOFJointTrajectoryPoint",
+            {"transforms": 1, "velocities": 1, "accelerations": 1},
+            vary=("transforms", "velocities", "accelerations", "time_from_start"),
+            header=False, start=start)
+    return t
+
+
+def _tpt_layout(frame_id: str, n: int):
+    """(header pack(sec, nsec, points bytes), [pack of point i]) for n points."""
+    key = (frame_id, n)
+    lay = _TPT_CACHE.get(key)
+    if lay is None:
+        if len(_TPT_CACHE) > 256:
+            _TPT_CACHE.clear()
+        head = Template("trajectory_msgs/msg/MultiDOFJointTrajectory",
+                        {"header.frame_id": frame_id, "joint_names": [TOW_POINT_JOINT], "points": n},
+                        vary=("header.stamp",), raw=("points",))
+        points = []
+        if n:
+            off = head.offset("points") - 4            # relative to the CDR data
+            for _ in range(n):
+                t = _tpt_point(off % 8)
+                points.append(t.pack)
+                off += t.size
+        lay = _TPT_CACHE[key] = (head.pack, points)
+    return lay
 
 
 def tow_point_trajectory_cdr(t_ns: int, samples, frame_id: str = MAP) -> bytes:
@@ -638,16 +638,12 @@ def tow_point_trajectory_cdr(t_ns: int, samples, frame_id: str = MAP) -> bytes:
     ``convert.tow_point_trajectory_msg`` (same arguments, checks and values)."""
     sec, nsec = stamp_parts(t_ns)
     t0 = int(t_ns)
-    pre = _TPT_CACHE.get(frame_id)
-    if pre is None:
-        blk = _tpt_prefix(frame_id)
-        first = _TPT_P4 if (8 + len(blk) + 4) % 8 == 4 else _TPT_P0
-        pre = (struct.Struct(f"<4siI{len(blk)}sI"), blk, first)
-        _TPT_CACHE[frame_id] = pre
-    st, blk, pt = pre
+    if samples.__class__ is not list:
+        samples = list(samples)
+    head, points = _tpt_layout(frame_id, len(samples))
     parts = []
     last = None
-    for ts, pos, vel, acc in samples:
+    for pack, (ts, pos, vel, acc) in zip(points, samples):
         if ts.__class__ is not int:
             if isinstance(ts, bool) or not isinstance(ts, Integral):
                 raise TypeError(f"stamps are integer nanoseconds (got {ts!r}); use time_ns(t_s)")
@@ -659,11 +655,12 @@ def tow_point_trajectory_cdr(t_ns: int, samples, frame_id: str = MAP) -> bytes:
         dsec, dnsec = divmod(ts - t0, _NS)
         if dsec > _I32_MAX:
             raise ValueError(f"time_from_start {ts - t0} ns: seconds out of int32 range")
-        parts.append(pt.pack(1, p[1], p[0], -p[2], 0.0, 0.0, 0.0, 1.0,
-                             1, v[1], v[0], -v[2], 0.0, 0.0, 0.0,
-                             1, a[1], a[0], -a[2], 0.0, 0.0, 0.0, dsec, dnsec))
-        pt = _TPT_P0
-    return st.pack(ENCAPSULATION, sec, nsec, blk, len(parts)) + b"".join(parts)
+        parts.append(pack(p[1], p[0], -p[2], 0.0, 0.0, 0.0, 1.0,
+                          v[1], v[0], -v[2], 0.0, 0.0, 0.0,
+                          a[1], a[0], -a[2], 0.0, 0.0, 0.0, dsec, dnsec))
+    if not parts:
+        return head(sec, nsec)
+    return head(sec, nsec, b"".join(parts))
 
 
 __all__ += ["tow_point_trajectory_cdr"]

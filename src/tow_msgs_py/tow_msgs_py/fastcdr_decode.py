@@ -19,6 +19,9 @@ Two kinds of functions:
   calls whose rounding is numpy's own - the rotation matmul of ``parse_odometry``, the
   arctan2/arcsin of ``parse_vertical_gyro`` - are made through numpy on arrays of the same shape).
 
+The byte layouts are not written here: every field walk is a decoder generated from the
+installed message definition (:func:`tow_msgs_py.msgdef.reader`, rosidl introspection); this
+module only turns the values into views and core quantities.
 Every function is checked against ``rclpy.serialization.deserialize_message`` (+ the convert
 parser) in tests/test_fastcdr_decode.py.  Encapsulation: plain CDR (XCDR1) little or big
 endian (``00 01`` / ``00 00``), as Fast DDS writes for ROS 2; another encapsulation or a
@@ -31,12 +34,12 @@ from __future__ import annotations
 
 import math
 import struct
-from array import array
 
 import numpy as np
 
 from . import frames as F
 from .fastcdr import qmul as _qmul   # frames.quat_mul written out (one copy for both codecs)
+from .msgdef import reader, viewer
 from .topics import MAP, REEL_JOINT, SURFACE_NAMES, TOW_POINT_JOINT
 
 __all__ = [
@@ -67,75 +70,39 @@ class View:
         return "View(" + ", ".join(f"{k}={v!r}" for k, v in self.__dict__.items()) + ")"
 
 
-# --------------------------------------------------------------------------- reader
-_LE = {name: struct.Struct("<" + name) for name in ("I", "iI", "3d", "4d", "6d", "7d", "9d", "d")}
-_BE = {name: struct.Struct(">" + name) for name in _LE}
+# --------------------------------------------------------------------------- readers
+def _read(type_str: str, **kw):
+    """The generated reader of ``type_str`` behind the encapsulation check."""
+    r = reader(type_str, **kw)
+    le, be = r.le, r.be
+
+    def read(data):
+        if len(data) < 4 or data[0] != 0:
+            raise CdrDecodeError("not a plain CDR buffer (encapsulation header)")
+        flag = data[1]
+        if flag == 1:
+            return le(data)
+        if flag == 0:
+            return be(data)
+        raise CdrDecodeError(f"unsupported CDR encapsulation {bytes(data[:2]).hex()} (plain CDR only)")
+    return read
 
 
-def _structs(data):
-    if len(data) < 4 or data[0] != 0:
-        raise CdrDecodeError("not a plain CDR buffer (encapsulation header)")
-    if data[1] == 1:
-        return _LE
-    if data[1] == 0:
-        return _BE
-    raise CdrDecodeError(f"unsupported CDR encapsulation {bytes(data[:2]).hex()} (plain CDR only)")
-
-
-def _al(pos: int, n: int) -> int:
-    """``pos`` (absolute, header at 0..3) aligned to ``n`` relative to byte 4."""
-    return pos + (-(pos - 4) % n)
-
-
-def _count(S, data, pos: int):
-    """A uint32 (string length or sequence count) at the next 4-aligned position -> (n, pos after)."""
-    pos = _al(pos, 4)
-    (n,) = S["I"].unpack_from(data, pos)
-    return n, pos + 4
-
-
-def _string(S, data, pos: int):
-    """(str as rclpy gives it, position after it); ``pos`` is 4-aligned already or not."""
-    n, pos = _count(S, data, pos)
-    end = pos + n
-    if end > len(data):
-        raise CdrDecodeError("string runs past the end of the buffer")
-    raw = bytes(data[pos:end])
-    i = raw.find(b"\0")
-    if i >= 0:
-        raw = raw[:i]
-    return raw.decode("utf-8", "replace"), end
-
-
-def _strings(S, data, pos: int):
-    n, pos = _count(S, data, pos)
-    out = []
-    for _ in range(n):
-        s, pos = _string(S, data, pos)
-        out.append(s)
-    return out, pos
-
-
-def _doubles(S, data, pos: int):
-    """sequence<double> -> (array('d'), pos)."""
-    n, pos = _count(S, data, pos)
-    if n == 0:
-        return array("d"), pos
-    pos = _al(pos, 8)
-    end = pos + 8 * n
-    if end > len(data):
-        raise CdrDecodeError("sequence runs past the end of the buffer")
-    a = array("d", bytes(data[pos:end]))
-    if S is _BE:
-        a.byteswap()
-    return a, end
-
-
-def _header(S, data):
-    """(t_ns, frame_id, position after the header)."""
-    sec, nsec = S["iI"].unpack_from(data, 4)
-    frame_id, pos = _string(S, data, 12)
-    return sec * _NS + nsec, frame_id, pos
+_R_CLOCK = _read("rosgraph_msgs/msg/Clock")
+_R_STAMP = _read("builtin_interfaces/msg/Time")       # the leading stamp of every stamped type
+_R_STRING = _read("std_msgs/msg/String")
+_R_JS = _read("sensor_msgs/msg/JointState")
+_R_DIAG = _read("diagnostic_msgs/msg/DiagnosticArray")
+_R_TRAJ = _read("trajectory_msgs/msg/MultiDOFJointTrajectory")
+_R_ODOM = _read("nav_msgs/msg/Odometry", skip=("pose.covariance", "twist.covariance"))
+_R_ACCEL = _read("geometry_msgs/msg/AccelStamped")
+_R_WRENCH = _read("geometry_msgs/msg/WrenchStamped")
+_R_VEC3 = _read("geometry_msgs/msg/Vector3Stamped")
+_R_POSES = _read("geometry_msgs/msg/PoseArray", raw=("poses",))
+_R_IMU = _read("sensor_msgs/msg/Imu", skip=("orientation",))
+_R_IMU_LEAN = _read("sensor_msgs/msg/Imu", skip=("orientation", "angular_velocity_covariance",
+                                                 "linear_acceleration_covariance"))
+_R_VG = _read("sensor_msgs/msg/Imu", skip=("angular_velocity", "linear_acceleration"))
 
 
 def _guard(fn):
@@ -184,113 +151,55 @@ def _rotmat(w, x, y, z) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- views
+_V_JS = viewer("sensor_msgs/msg/JointState", View)
+_V_DIAG = viewer("diagnostic_msgs/msg/DiagnosticArray", View)
+_V_TRAJ = viewer("trajectory_msgs/msg/MultiDOFJointTrajectory", View)
+
+
 @_guard
 def decode_header_stamp_ns(data) -> int:
     """header.stamp (or Clock.clock) of any stamped contract message, in ns."""
-    S = _structs(data)
-    sec, nsec = S["iI"].unpack_from(data, 4)
+    sec, nsec = _R_STAMP(data)
     return sec * _NS + nsec
 
 
 @_guard
 def decode_clock(data) -> View:
     """rosgraph_msgs/Clock."""
-    S = _structs(data)
-    sec, nsec = S["iI"].unpack_from(data, 4)
+    sec, nsec = _R_CLOCK(data)
     return View(clock=View(sec=sec, nanosec=nsec))
 
 
 @_guard
 def decode_string(data) -> View:
     """std_msgs/String."""
-    S = _structs(data)
-    s, _ = _string(S, data, 4)
+    (s,) = _R_STRING(data)
     return View(data=s)
 
 
 @_guard
 def decode_joint_state(data) -> View:
     """sensor_msgs/JointState."""
-    S = _structs(data)
-    t, frame_id, pos = _header(S, data)
-    names, pos = _strings(S, data, pos)
-    position, pos = _doubles(S, data, pos)
-    velocity, pos = _doubles(S, data, pos)
-    effort, pos = _doubles(S, data, pos)
-    return View(header=View(stamp=_stamp_view(t), frame_id=frame_id), name=names,
-                position=position, velocity=velocity, effort=effort)
+    return _V_JS(_R_JS(data))
 
 
 @_guard
 def decode_diagnostic_array(data) -> View:
     """diagnostic_msgs/DiagnosticArray (level as 1-byte bytes, like rclpy)."""
-    S = _structs(data)
-    t, frame_id, pos = _header(S, data)
-    n, pos = _count(S, data, pos)
-    status = []
-    for _ in range(n):
-        level = bytes(data[pos:pos + 1])
-        if len(level) != 1:
-            raise CdrDecodeError("status level past the end of the buffer")
-        pos += 1
-        name, pos = _string(S, data, pos)
-        message, pos = _string(S, data, pos)
-        hw, pos = _string(S, data, pos)
-        m, pos = _count(S, data, pos)
-        values = []
-        for _ in range(m):
-            k, pos = _string(S, data, pos)
-            v, pos = _string(S, data, pos)
-            values.append(View(key=k, value=v))
-        status.append(View(level=level, name=name, message=message, hardware_id=hw,
-                           values=values))
-    return View(header=View(stamp=_stamp_view(t), frame_id=frame_id), status=status)
+    return _V_DIAG(_R_DIAG(data))
 
 
 @_guard
 def decode_tow_point_trajectory(data) -> View:
     """trajectory_msgs/MultiDOFJointTrajectory (every field; see parse_tow_point_trajectory)."""
-    S = _structs(data)
-    t, frame_id, pos = _header(S, data)
-    joint_names, pos = _strings(S, data, pos)
-    n, pos = _count(S, data, pos)
-    d7, d6, u32 = S["7d"], S["6d"], S["I"]
-    points = []
-    for _ in range(n):
-        seqs = []
-        for kind in ("tf", "tw", "tw"):
-            pos = _al(pos, 4)
-            (m,) = u32.unpack_from(data, pos)
-            pos += 4
-            items = []
-            for _ in range(m):
-                pos = _al(pos, 8)
-                if kind == "tf":
-                    tx, ty, tz, rx, ry, rz, rw = d7.unpack_from(data, pos)
-                    pos += 56
-                    items.append(View(translation=View(x=tx, y=ty, z=tz),
-                                      rotation=View(x=rx, y=ry, z=rz, w=rw)))
-                else:
-                    lx, ly, lz, ax, ay, az = d6.unpack_from(data, pos)
-                    pos += 48
-                    items.append(View(linear=View(x=lx, y=ly, z=lz),
-                                      angular=View(x=ax, y=ay, z=az)))
-            seqs.append(items)
-        pos = _al(pos, 4)
-        sec, nsec = S["iI"].unpack_from(data, pos)
-        pos += 8
-        points.append(View(transforms=seqs[0], velocities=seqs[1], accelerations=seqs[2],
-                           time_from_start=View(sec=sec, nanosec=nsec)))
-    return View(header=View(stamp=_stamp_view(t), frame_id=frame_id), joint_names=joint_names,
-                points=points)
+    return _V_TRAJ(_R_TRAJ(data))
 
 
 # --------------------------------------------------------------------------- parsers
 @_guard
 def parse_clock(data) -> dict:
     """= convert.parse_clock."""
-    S = _structs(data)
-    sec, nsec = S["iI"].unpack_from(data, 4)
+    sec, nsec = _R_CLOCK(data)
     t = sec * _NS + nsec
     return {"t_ns": t, "t": t / 1e9}
 
@@ -298,16 +207,8 @@ def parse_clock(data) -> dict:
 @_guard
 def parse_odometry(data) -> dict:
     """= convert.parse_odometry (nav_msgs/Odometry)."""
-    S = _structs(data)
-    t, frame_id, pos = _header(S, data)
-    child, pos = _string(S, data, pos)
-    pos = _al(pos, 8)
-    px, py, pz, ox, oy, oz, ow = S["7d"].unpack_from(data, pos)
-    pos += 56 + 288
-    lx, ly, lz, ax, ay, az = S["6d"].unpack_from(data, pos)
-    if pos + 48 + 288 > len(data):
-        raise CdrDecodeError("odometry: buffer too short")
-    d = _hdr_dict(t, frame_id)
+    sec, nsec, frame_id, child, px, py, pz, ox, oy, oz, ow, lx, ly, lz, ax, ay, az = _R_ODOM(data)
+    d = _hdr_dict(sec * _NS + nsec, frame_id)
     d["child_frame_id"] = child
     d["pos_ned"] = np.array([py, px, -pz])
     q = _enu_flu_to_ned_frd(ow, ox, oy, oz)
@@ -319,17 +220,11 @@ def parse_odometry(data) -> dict:
     return d
 
 
-def _hdr_6d(data):
-    S = _structs(data)
-    t, frame_id, pos = _header(S, data)
-    return t, frame_id, S["6d"].unpack_from(data, _al(pos, 8))
-
-
 @_guard
 def parse_accel(data) -> dict:
     """= convert.parse_accel (geometry_msgs/AccelStamped)."""
-    t, frame_id, (lx, ly, lz, ax, ay, az) = _hdr_6d(data)
-    d = _hdr_dict(t, frame_id)
+    sec, nsec, frame_id, lx, ly, lz, ax, ay, az = _R_ACCEL(data)
+    d = _hdr_dict(sec * _NS + nsec, frame_id)
     d["acc_ned"] = np.array([ly, lx, -lz])
     d["omega_dot_frd"] = np.array([ax, -ay, -az])
     return d
@@ -338,8 +233,8 @@ def parse_accel(data) -> dict:
 @_guard
 def parse_wrench(data) -> dict:
     """= convert.parse_wrench (geometry_msgs/WrenchStamped; NED for 'map', else FRD)."""
-    t, frame_id, (fx, fy, fz, tx, ty, tz) = _hdr_6d(data)
-    d = _hdr_dict(t, frame_id)
+    sec, nsec, frame_id, fx, fy, fz, tx, ty, tz = _R_WRENCH(data)
+    d = _hdr_dict(sec * _NS + nsec, frame_id)
     if frame_id == MAP:
         d["force"] = np.array([fy, fx, -fz])
         d["torque"] = np.array([ty, tx, -tz])
@@ -352,10 +247,8 @@ def parse_wrench(data) -> dict:
 @_guard
 def parse_cable_angle(data) -> dict:
     """= convert.parse_cable_angle (geometry_msgs/Vector3Stamped)."""
-    S = _structs(data)
-    t, frame_id, pos = _header(S, data)
-    x, y, _z = S["3d"].unpack_from(data, _al(pos, 8))
-    d = _hdr_dict(t, frame_id)
+    sec, nsec, frame_id, x, y, _z = _R_VEC3(data)
+    d = _hdr_dict(sec * _NS + nsec, frame_id)
     d["phi_t"], d["theta_t"] = x, y
     return d
 
@@ -363,15 +256,11 @@ def parse_cable_angle(data) -> dict:
 @_guard
 def parse_cable_points(data) -> dict:
     """= convert.parse_cable_points (geometry_msgs/PoseArray)."""
-    S = _structs(data)
-    t, frame_id, pos = _header(S, data)
-    m, pos = _count(S, data, pos)
+    sec, nsec, frame_id, (m, pos, _size) = _R_POSES(data)
+    t = sec * _NS + nsec
     if m == 0:
         raise ValueError("cable PoseArray holds no poses (P must be first)")
-    pos = _al(pos, 8)
-    if pos + 56 * m > len(data):
-        raise CdrDecodeError("cable points: buffer too short")
-    a = np.frombuffer(data, dtype="<f8" if S is _LE else ">f8", count=7 * m,
+    a = np.frombuffer(data, dtype="<f8" if data[1] == 1 else ">f8", count=7 * m,
                       offset=pos).reshape(m, 7)
     ned = a[:, [1, 0, 2]].astype(np.float64)      # enu_to_ned: (e, n, u) -> (n, e, -u)
     ned[:, 2] = -ned[:, 2]
@@ -392,39 +281,46 @@ def parse_joint_state(data) -> dict:
     return p(decode_joint_state(data))
 
 
+@_guard
+def _js(data):
+    return _R_JS(data)
+
+
 def parse_reel_state(data) -> dict:
     """= convert.parse_reel_state (ValueError on a bad reel state, as there)."""
-    v = decode_joint_state(data)
-    if v.name == _REEL_NAMES and len(v.position) == 1 and len(v.velocity) == 1:
-        t = v.header.stamp.sec * _NS + v.header.stamp.nanosec
-        return {"t_ns": t, "t": t / 1e9, "length_m": v.position[0], "rate_mps": v.velocity[0]}
+    v = _js(data)
+    sec, nsec, _frame, names, pos, vel, _eff = v
+    if names == _REEL_NAMES and len(pos) == 1 and len(vel) == 1:
+        t = sec * _NS + nsec
+        return {"t_ns": t, "t": t / 1e9, "length_m": pos[0], "rate_mps": vel[0]}
     from .convert import parse_reel_state as p
-    return p(v)
+    return p(_V_JS(v))
 
 
 def parse_surfaces(data) -> dict:
     """= convert.parse_surfaces."""
-    v = decode_joint_state(data)
-    if v.name == _SURF_NAMES and len(v.position) == 3 and len(v.velocity) in (0, 3):
-        t = v.header.stamp.sec * _NS + v.header.stamp.nanosec
-        return {"t_ns": t, "t": t / 1e9, "defl": np.array(v.position),
-                "rate": np.array(v.velocity) if len(v.velocity) == 3 else None}
+    v = _js(data)
+    sec, nsec, _frame, names, pos, vel, _eff = v
+    if names == _SURF_NAMES and len(pos) == 3 and len(vel) in (0, 3):
+        t = sec * _NS + nsec
+        return {"t_ns": t, "t": t / 1e9, "defl": np.array(pos),
+                "rate": np.array(vel) if len(vel) == 3 else None}
     from .convert import parse_surfaces as p
-    return p(v)
+    return p(_V_JS(v))
 
 
 def parse_surface_cmd(data, expected_t_ns: int | None = None) -> dict:
     """= convert.parse_surface_cmd (the same validation: convert.SurfaceCmdError with its
     ``reason``); a buffer that is not a JointState raises CdrDecodeError."""
-    v = decode_joint_state(data)
-    pos = v.position
-    if v.name == _SURF_NAMES and len(pos) == 3 and len(v.velocity) in (0, 3) \
-            and len(v.effort) in (0, 3) and expected_t_ns is None \
+    v = _js(data)
+    sec, nsec, _frame, names, pos, vel, eff = v
+    if names == _SURF_NAMES and len(pos) == 3 and len(vel) in (0, 3) \
+            and len(eff) in (0, 3) and expected_t_ns is None \
             and _isfinite(pos[0]) and _isfinite(pos[1]) and _isfinite(pos[2]):
-        t = v.header.stamp.sec * _NS + v.header.stamp.nanosec
+        t = sec * _NS + nsec
         return {"t_ns": t, "t": t / 1e9, "defl_cmd": np.array(pos)}
     from .convert import parse_surface_cmd as p       # every other case, its checks
-    return p(v, expected_t_ns)
+    return p(_V_JS(v), expected_t_ns)
 
 
 _REEL_NAMES = [REEL_JOINT]
@@ -436,18 +332,12 @@ _isfinite = math.isfinite
 def parse_imu(data, covariances: bool = True) -> dict:
     """= convert.parse_imu (sensor_msgs/Imu of /tow/sensors/imu); ``covariances=False``
     leaves out gyro_cov_frd / accel_cov_frd (the rest is the same)."""
-    S = _structs(data)
-    t, frame_id, pos = _header(S, data)
-    pos = _al(pos, 8)
-    d9 = S["9d"]
-    oc0 = S["d"].unpack_from(data, pos + 32)[0]
-    pos += 32 + 72
-    wx, wy, wz = S["3d"].unpack_from(data, pos)
-    gcov = d9.unpack_from(data, pos + 24)
-    pos += 24 + 72
-    fx, fy, fz = S["3d"].unpack_from(data, pos)
-    acov = d9.unpack_from(data, pos + 24)
-    d = _hdr_dict(t, frame_id)
+    if covariances:
+        sec, nsec, frame_id, ocov, wx, wy, wz, gcov, fx, fy, fz, acov = _R_IMU(data)
+    else:
+        sec, nsec, frame_id, ocov, wx, wy, wz, fx, fy, fz = _R_IMU_LEAN(data)
+    oc0 = ocov[0]
+    d = _hdr_dict(sec * _NS + nsec, frame_id)
     d["gyro_frd"] = np.array([wx, -wy, -wz])
     d["specific_force_frd"] = np.array([fx, -fy, -fz])
     if covariances:
@@ -471,12 +361,8 @@ def _flu_to_frd_cov(c9) -> np.ndarray:
 def parse_vertical_gyro(data) -> dict:
     """= convert.parse_vertical_gyro (roll/pitch through frames.euler_from_quat, numpy's
     arctan2/arcsin)."""
-    S = _structs(data)
-    t, frame_id, pos = _header(S, data)
-    pos = _al(pos, 8)
-    qx, qy, qz, qw = S["4d"].unpack_from(data, pos)
-    cov = S["9d"].unpack_from(data, pos + 32)
-    d = _hdr_dict(t, frame_id)
+    sec, nsec, frame_id, qx, qy, qz, qw, cov, _c1, _c2 = _R_VG(data)
+    d = _hdr_dict(sec * _NS + nsec, frame_id)
     roll, pitch, _yaw = F.euler_from_quat(np.array([qw, qx, qy, qz]))
     d["phi"], d["theta"] = float(roll), float(-pitch)
     d["orientation_cov"] = np.array(cov).reshape(3, 3)
@@ -488,35 +374,18 @@ def tow_point_samples(data) -> tuple:
     """(t_ns, frame_id, [(ts_ns, (n, e, d) position, velocity, acceleration), ...]) of a
     /tug/tow_point_trajectory: the samples of parse_tow_point_trajectory as tuples of floats
     (NED), without numpy; the same checks."""
-    S = _structs(data)
-    t, frame_id, pos = _header(S, data)
-    names, pos = _strings(S, data, pos)
+    sec, nsec, frame_id, names, points = _R_TRAJ(data)
+    t = sec * _NS + nsec
     if names != [TOW_POINT_JOINT]:
         raise ValueError(f"expected joint_names ['tow_point'], got {names}")
-    u32, d3, ii = S["I"], S["3d"], S["iI"]
-    pos = _al(pos, 4)
-    (n,) = u32.unpack_from(data, pos)
-    pos += 4
     out = []
-    for _ in range(n):
-        firsts = []
-        for size in (56, 48, 48):
-            pos = _al(pos, 4)
-            (m,) = u32.unpack_from(data, pos)
-            pos += 4
-            if m == 0:
-                raise ValueError("tow point trajectory point without a transform, velocity "
-                                 "or acceleration")
-            pos = _al(pos, 8)
-            x, y, z = d3.unpack_from(data, pos)
-            firsts.append((y, x, -z))                # enu_to_ned
-            pos += size * m
-        pos = _al(pos, 4)
-        sec, nsec = ii.unpack_from(data, pos)
-        pos += 8
-        out.append((t + sec * _NS + nsec, firsts[0], firsts[1], firsts[2]))
-    if pos > len(data):
-        raise CdrDecodeError("trajectory: buffer too short")
+    for tfs, vels, accs, dsec, dnsec in points:
+        if not (tfs and vels and accs):
+            raise ValueError("tow point trajectory point without a transform, velocity "
+                             "or acceleration")
+        p, v, a = tfs[0], vels[0], accs[0]
+        out.append((t + dsec * _NS + dnsec, (p[1], p[0], -p[2]), (v[1], v[0], -v[2]),
+                    (a[1], a[0], -a[2])))                # enu_to_ned
     return t, frame_id, out
 
 
