@@ -6,9 +6,11 @@ Layers (every import statement of every module counts, also the ones inside func
     .config, .topics) import no ROS / rclpy / message / bag package and, of tow_msgs_py, only
     those pure modules;
   * tow_autopilot (all of it) never imports tow_sim;
-  * tow_sim.core never imports tow_sim's or tow_autopilot's node, launcher or CLI code (only cores
-    and the pure contract modules); tow_autopilot.core never imports tow_autopilot.nodes;
-  * tow_msgs_py (the contract) imports neither tow_sim nor tow_autopilot.
+  * tow_sim.core never imports tow_sim's or tow_autopilot's node, launcher or CLI code (only cores,
+    the pure contract modules and the pure modules of tests/test_core_purity.py);
+    tow_autopilot.core never imports tow_autopilot.nodes;
+  * tow_msgs_py (the contract) imports neither tow_sim nor tow_autopilot;
+  * no module imports another module's private (``_name``) names.
 """
 import ast
 import subprocess
@@ -26,6 +28,17 @@ ROS = ("rclpy", "rosidl_runtime_py", "rosidl_parser", "rosidl_pycommon", "rmw", 
        "diagnostic_msgs", "visualization_msgs", "rosgraph_msgs", "trajectory_msgs", "mcap",
        "mcap_ros2", "rosbags", "ament_index_python")
 PURE_CONTRACT = ("tow_msgs_py.frames", "tow_msgs_py.config", "tow_msgs_py.topics")
+
+
+def _pure_modules() -> tuple:
+    """tow_sim's pure modules outside the cores (the lists of tests/test_core_purity.py, which
+    proves they import no ROS package): cores may import them."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    import test_core_purity as P
+    return tuple(m for m in P.CORE_MODULES + P.OPTIONAL_PURE if m.startswith("tow_"))
+
+
+PURE_OTHER = _pure_modules()
 
 
 def module_name(path: Path) -> str:
@@ -72,7 +85,7 @@ def violations(mod: str, imported: list[tuple[int, str]]) -> list[str]:
         elif _under(mod, ("tow_autopilot",)) and _under(name, ("tow_sim",)):
             why = "tow_autopilot imports tow_sim"
         elif _under(mod, ("tow_sim.core",)) and _under(name, ("tow_sim", "tow_autopilot")) \
-                and not _under(name, ("tow_sim.core", "tow_autopilot.core")) \
+                and not _under(name, ("tow_sim.core", "tow_autopilot.core") + PURE_OTHER) \
                 and name not in ("tow_sim", "tow_autopilot"):
             why = "tow_sim.core imports non-core code"
         elif _under(mod, ("tow_autopilot.core",)) and _under(name, ("tow_autopilot",)) \
@@ -93,6 +106,37 @@ def all_violations() -> list[str]:
         mod = module_name(p)
         out += violations(mod, imports_of(p.read_text(), mod, p.name == "__init__.py"))
     return out
+
+
+#: private names imported across modules that predate the check (to be made public by their owners)
+PRIVATE_IMPORT_DEBT = {("tow_sim.suite", "tow_sim.verdict.criteria._BOUND_TEXT"),
+                       ("tow_sim.suite", "tow_sim.verdict.criteria._fmt")}
+
+
+def private_imports(source: str, mod: str, is_pkg: bool) -> list[tuple[int, str]]:
+    """(line, module.name) of every ``from X import _name`` (a private name of another module;
+    ``import x as _x`` aliases and dunders are fine)."""
+    out = []
+    for n in ast.walk(ast.parse(source)):
+        if isinstance(n, ast.ImportFrom):
+            for a in n.names:
+                if a.name.startswith("_") and not a.name.startswith("__"):
+                    base = imports_of(ast.unparse(n), mod, is_pkg)[0][1]
+                    out.append((n.lineno, f"{base}.{a.name}"))
+    return out
+
+
+def test_no_private_names_imported_across_modules():
+    found = []
+    for p in sorted(SRC.glob("*/*/**/*.py")):
+        mod = module_name(p)
+        for line, name in private_imports(p.read_text(), mod, p.name == "__init__.py"):
+            if (mod, name) not in PRIVATE_IMPORT_DEBT:
+                found.append(f"{mod}:{line}: imports the private {name}")
+    assert not found, "make these names public (or keep them inside their module):\n" + "\n".join(found)
+    assert private_imports("from tow_msgs_py.config import _build\n", "tow_sim.x", False) == \
+        [(1, "tow_msgs_py.config._build")]
+    assert private_imports("from .fastcdr import qmul as _qmul\n", "tow_msgs_py.y", False) == []
 
 
 def test_import_layers():

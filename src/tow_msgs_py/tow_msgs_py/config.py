@@ -34,6 +34,7 @@ __all__ = [
     "split_key",
     "build",
     "build_section",
+    "Tree",
     "load_config",
     "to_dict",
     "assumptions",
@@ -85,6 +86,10 @@ class _Tree:
                 return self.origins[k]
             parts.pop()
         return self.root_file
+
+
+#: the type of load_yaml_tree's result (a YAML tree with the file each key came from)
+Tree = _Tree
 
 
 def _read_yaml(path: str, key_prefix: str, origins: dict, stack: tuple) -> Any:

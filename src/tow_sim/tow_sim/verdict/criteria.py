@@ -55,7 +55,7 @@ from typing import Optional
 
 import numpy as np
 
-from tow_msgs_py.config import ConfigError, _Tree, build, spec
+from tow_msgs_py.config import ConfigError, Tree, build, spec
 
 from . import signals as S
 
@@ -184,7 +184,7 @@ class ExpectFile:
 def parse_criteria(items, origin: str = "<criteria>", duration_s: float | None = None) -> tuple:
     """Criteria from plain dicts (as in YAML), validated like a scenario's ``expect:``
     (:class:`ConfigError` naming ``origin``, ``expect[i].key`` and the value)."""
-    tree = _Tree({"expect": list(items)}, {}, origin)
+    tree = Tree({"expect": list(items)}, {}, origin)
     crit = build(ExpectFile, tree).expect
     if duration_s is not None:
         try:
