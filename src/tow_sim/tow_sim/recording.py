@@ -86,6 +86,10 @@ class Recorder:
         return out
 
     # -- wire.py groups (tow_sim.wire: the same rows, fastcdr encoders)
+    def group(self, group, obj, t_ns: int) -> None:
+        """Any tow_sim.wire group (``group.cdr(obj, t_ns)``) as one write."""
+        self._write(group.cdr(obj, t_ns), t_ns)
+
     def clock(self, t_ns: int) -> None:
         """/clock (wire.clock_message)."""
         self._write(W.CLOCK.cdr(None, t_ns), t_ns)
