@@ -526,13 +526,25 @@ def _gen_dynamic(g: _Gen, f: Field, path: str, ind: int, v: str, e: str) -> None
         codes = [(c, 1, False) for c in _flat_prims(f.type)]
         al = _size(codes[0][0])
         st = g.var("s")
+        one = _run_struct(e, codes, 0)
+        if (al == 8 or all(_size(c) == al for c, _, _ in codes)) and one.size % al == 0:
+            # one layout whatever the start, elements back to back: align once
+            g.ns[st] = one
+            if al > 1:
+                g.emit(ind, f"if {cnt}:")
+                g.emit(ind + 1, f"p += -(p - 4) % {al}")
+            g.emit(ind, f"{v} = []")
+            g.emit(ind, f"for _ in range({cnt}):")
+            g.emit(ind + 1, f"{v}.append({st}.unpack_from(data, p))")
+            g.emit(ind + 1, f"p += {one.size}")
+            return
         g.emit(ind, f"{v} = []")
         g.emit(ind, f"for _ in range({cnt}):")
         if al > 1:
             g.emit(ind + 1, f"p += -(p - 4) % {al}")
         if al == 8 or all(_size(c) == al for c, _, _ in codes):
             # one layout whatever the start: aligned to 8, or no padding inside the element
-            g.ns[st] = _run_struct(e, codes, 0)
+            g.ns[st] = one
         else:
             table = g.const([_run_struct(e, codes, m) for m in range(8)], "_R")
             g.emit(ind + 1, f"{st} = {table}[(p - 4) & 7]")
@@ -645,7 +657,9 @@ def reader(type_str: str, skip: tuple = (), raw: tuple = ()) -> callable:
                     _seqd=_seqd_le if e == "<" else _seqd_be)
         body = "\n".join(g.lines)
         ret = ", ".join(outs) + ("," if len(outs) == 1 else "")
-        src = f"def read(data):\n    p = 4\n{body}\n    return ({ret})\n"
+        # every helper bound as a default argument: local lookups in the generated code
+        binds = "".join(f", {k}={k}" for k in g.ns)
+        src = f"def read(data{binds}):\n    p = 4\n{body}\n    return ({ret})\n"
         exec(compile(src, f"<reader {type_str} {e}>", "exec"), g.ns)   # noqa: S102
         out[flag] = g.ns["read"]
     le, be = out[1], out[0]
