@@ -265,10 +265,10 @@ def test_bad_fault_specs_exit_2_with_one_line(capsys):
     assert rc == 2 and "\n" not in err and "faults[1].id" in err and "used twice" in err and "--fault" in err
     rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault", "id=a,target"])
     assert rc == 2 and "faults[0]" in capsys.readouterr().err
-    # a SIL-only fault in a headless run: the run has no links
+    # a fault of a group this build does not implement (link., node., cable) is refused, not ignored
     rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault",
                "id=d,target=link./tow/sensors/imu,kind=drop,probability=0.1,start_s=1"])
-    assert rc == 2 and "SIL node network only" in capsys.readouterr().err
+    assert rc == 2 and "not implemented in this build" in capsys.readouterr().err
     # a sensor fault in a scenario without sensors
     with pytest.raises(ConfigError, match="no sensors section"):
         load_scenario("config/scenarios/towed_trim.yaml", [],

@@ -82,6 +82,11 @@ class ClosedLoop:
         self.cfg = cfg
         self.seed = cfg.seed if seed is None else int(seed)
         self.plant, self.trim = build_plant(cfg)
+        if cfg.disturbance.turbulence is not None:
+            # the frozen Dryden field (seeded by the run's seed) after the flow parameters: the
+            # kernel adds it to the local air velocity of every segment and of the vehicle
+            from .core.turbulence import flow_tail
+            self.plant.flowp = np.concatenate([self.plant.flowp, flow_tail(cfg, self.seed)])
         self.rate = cfg.sim.control_rate_hz
         self.nsub = int(round(1.0 / (cfg.sim.plant_dt_s * self.rate)))
         self.k = 0

@@ -15,6 +15,7 @@ from typing import Any, Literal, Optional
 from tow_msgs_py.config import ConfigError, spec, load_yaml_tree, apply_overrides, build, _build
 
 from .faults import FaultConfig, check_schedule, parse_fault_option
+from .turbulence import TurbulenceConfig
 
 Vec3 = tuple[float, ...]
 
@@ -183,6 +184,7 @@ class PerturbationConfig:
 class DisturbanceConfig:
     roll_moment_Nm: float = spec(0.0, doc="external rolling moment D (N m), Fig. 5a")
     start_s: float = spec(0.0, ge=0.0, doc="time the disturbance moment starts (s)")
+    turbulence: Optional[TurbulenceConfig] = spec(None, doc="Dryden turbulence, a frozen field along the flight path, seeded by the run's seed (core/turbulence.py, docs/faults.md)")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -77,6 +77,10 @@ E_RHO, E_A, E_G = 0, 1, 2
 # flow
 F_MODEL, F_WX, F_WY, F_WZ, F_GAMMA, F_RC, F_HALF = 0, 1, 2, 3, 4, 5, 6
 NFLOW = 7
+# optional turbulence tail of the flow vector (core/turbulence.py: flow_tail): present only when
+# the scenario has disturbance.turbulence (flowp longer than NFLOW); samples (N, 3) from F_TURB_DATA
+F_TURB, F_TURB_T0, F_TURB_V, F_TURB_XI0, F_TURB_DXI, F_TURB_N = 7, 8, 9, 10, 11, 12
+F_TURB_DATA = 13
 # actuator
 A_W, A_Z, A_K, A_EPS, A_MAX, A_RATE = 0, 1, 2, 3, 4, 5
 # external moments (body, N m) and forces (NED, N) on the vehicle
@@ -192,6 +196,48 @@ def _air(flowp, tug, x, y, z):
 
 
 @njit(cache=True)
+def _gust(flowp, t, tug, wx, wy, wz, x, y, z):
+    """Turbulence velocity (NED) at (x, y, z) at time t: the frozen Dryden field of
+    core/turbulence.py at xi = V t + (r - r_tug) . e (e: the tug's air-velocity direction; gust
+    axes u along e, v to its right in the horizontal, w = e x v), linearly interpolated."""
+    if t < flowp[F_TURB_T0]:
+        return 0.0, 0.0, 0.0
+    ex = tug[3] - wx
+    ey = tug[4] - wy
+    ez = tug[5] - wz
+    en = math.sqrt(ex * ex + ey * ey + ez * ez)
+    ex /= en
+    ey /= en
+    ez /= en
+    rx = -ey
+    ry = ex
+    rn = math.sqrt(rx * rx + ry * ry)
+    if rn < 1e-9:
+        rx, ry, rn = 0.0, 1.0, 1.0
+    rx /= rn
+    ry /= rn
+    dx = ey * 0.0 - ez * ry          # d = e x r (r has no z component)
+    dy = ez * rx - ex * 0.0
+    dz = ex * ry - ey * rx
+    xi = flowp[F_TURB_V] * t + (x - tug[0]) * ex + (y - tug[1]) * ey + (z - tug[2]) * ez
+    f = (xi - flowp[F_TURB_XI0]) / flowp[F_TURB_DXI]
+    nmax = flowp[F_TURB_N] - 1.0
+    if f < 0.0:
+        f = 0.0
+    elif f > nmax:
+        f = nmax
+    i = int(f)
+    if i >= nmax:
+        i = int(nmax) - 1
+    a = f - i
+    b = F_TURB_DATA + 3 * i
+    gu = (1.0 - a) * flowp[b] + a * flowp[b + 3]
+    gv = (1.0 - a) * flowp[b + 1] + a * flowp[b + 4]
+    gw = (1.0 - a) * flowp[b + 2] + a * flowp[b + 5]
+    return (gu * ex + gv * rx + gw * dx, gu * ey + gv * ry + gw * dy, gu * ez + gw * dz)
+
+
+@njit(cache=True)
 def cable_coeffs(cablep, mn, mp):
     """Crossflow C_c(M_n) and pi*C_f(M_p) of Sec. IV (or the constants)."""
     if cablep[C_MODEL] != 0.0:
@@ -290,6 +336,7 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
     tug = np.empty(31)
     tug_kinematics(tugpieces, tugscal, t, glx, glw, tug)
     rtop, Ld, Ldd = top_segment(reelp, seglen, n, t)
+    turb = flowp.shape[0] > NFLOW and flowp[F_TURB] != 0.0
     mu = cablep[C_MU]
     g = envp[E_G]
     i6 = 6 * n
@@ -390,6 +437,12 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
         wk[s, 8] = (rs * wk[s, 17] + wk[s, 16] * wk[s, 16] - (ddx * ddx + ddy * ddy + ddz * ddz)) / dn
         if cablep[C_AERO] != 0.0:
             ax_, ay_, az_ = _air(flowp, tug, 0.5 * (bx + ux), 0.5 * (by + uy), 0.5 * (bz + uz))
+            if turb:
+                gx, gy, gz = _gust(flowp, t, tug, flowp[F_WX], flowp[F_WY], flowp[F_WZ],
+                                   0.5 * (bx + ux), 0.5 * (by + uy), 0.5 * (bz + uz))
+                ax_ += gx
+                ay_ += gy
+                az_ += gz
             wk[s, 18], wk[s, 19], wk[s, 20] = _segment_aero(
                 cablep, envp, wk[s, 0], wk[s, 1], wk[s, 2],
                 0.5 * (bvx + uvx) - ax_, 0.5 * (bvy + uvy) - ay_, 0.5 * (bvz + uvz) - az_, rs)
@@ -411,6 +464,11 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
         wk[j, 7] = fz
     # vehicle aerodynamics at the c.g.
     air0, air1, air2 = _air(flowp, tug, y[0], y[1], y[2])
+    if turb:
+        gx, gy, gz = _gust(flowp, t, tug, flowp[F_WX], flowp[F_WY], flowp[F_WZ], y[0], y[1], y[2])
+        air0 += gx
+        air1 += gy
+        air2 += gz
     rvx = y[3 * n] - air0
     rvy = y[3 * n + 1] - air1
     rvz = y[3 * n + 2] - air2

@@ -206,9 +206,7 @@ def check_schedule(faults, cfg) -> list[tuple[int, str, str]]:
                 and abs(f.position_rad) > cfg.actuator.max_deflection_rad:
             errs.append((i, "position_rad", f"{who}: beyond actuator.max_deflection_rad = "
                                             f"{cfg.actuator.max_deflection_rad} ({f.position_rad})"))
-        if grp == "reel" and f.kind == "runaway":
-            pass
-        if grp not in IMPLEMENTED_GROUPS and grp not in SIL_ONLY_GROUPS:
+        if grp not in IMPLEMENTED_GROUPS:
             errs.append((i, "kind", f"{who}: {f.target} {f.kind} is not implemented in this build"))
     return errs
 

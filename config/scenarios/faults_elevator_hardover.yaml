@@ -1,0 +1,12 @@
+# Stationkeeping at Case 1's start point (Phi_T = 0, Theta_T = 45 deg); the elevator runs hard
+# over to +20 deg (nose up) at t = 5 s for 0.1 s, then the actuator recovers. (0.2 s and longer:
+# the vehicle loops over the tow point and the SKA does not regain the station; docs/faults.md.)
+include: case1_lateral_maneuver.yaml
+name: faults_elevator_hardover
+description: SKA at Phi_T = 0, Theta_T = 45 deg; elevator hardover +1 (to the +0.349 rad limit) for 0.1 s from t = 5 s.
+sim: {duration_s: 15.0}
+autopilot:
+  mission:
+    - {t_s: 0.0, mode: stationkeep, phi_t_deg: 0.0, theta_t_deg: 45.0}
+faults:
+  - {id: elevator_hardover, target: actuators.elevator, kind: hardover, direction: 1, start_s: 5.0, end_s: 5.1}
