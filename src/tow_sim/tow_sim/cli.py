@@ -10,8 +10,8 @@ import argparse
 import importlib
 import sys
 
-COMMANDS = ["run", "trim", "trim_table", "linearize", "margins", "report", "stability_boundary",
-            "play", "demo"]
+COMMANDS = ["run", "check", "test", "trim", "trim_table", "linearize", "margins", "report", "stability_boundary",
+            "play", "demo", "campaign", "campaign_report"]
 
 
 def _load(name):

@@ -59,26 +59,13 @@ class NetworkError(RuntimeError):
 # --------------------------------------------------------------------------- topology
 def topology(sensors: bool, autopilot_internal: bool, faults: bool = False) -> dict:
     """{role: {"pub": [topics], "sub": [topics]}} of the network's nodes (explicit entities only;
-    the /clock subscription rclpy makes for use_sim_time is not counted).  ``faults``: the
+    the /clock subscription rclpy makes for use_sim_time is not counted), from the contract's
+    tables (``tow_msgs_py.topics.published_by`` / ``subscribed_by``).  ``faults``: the
     scenario has a fault schedule (the plant publishes /tow/faults)."""
-    t = {
-        "plant": {"pub": [TP.CLOCK, TP.TARGET_ODOM, TP.TARGET_ACCEL, TP.CABLE_POINTS,
-                          TP.CABLE_TENSION, TP.REEL_STATE, TP.TARGET_SURFACES, TP.SCENE,
-                          TP.DIAGNOSTICS],
-                  "sub": [TP.SURFACE_CMD, TP.TUG_TRAJECTORY, TP.DIAGNOSTICS]},
-        "tug": {"pub": [TP.TUG_ODOM, TP.TUG_TRAJECTORY, TP.DIAGNOSTICS], "sub": [TP.CLOCK]},
-        "recorder": {"pub": [TP.DIAGNOSTICS], "sub": list(TP.CONTRACT_TOPICS)},
-    }
-    if faults:
-        t["plant"]["pub"].append(TP.FAULTS)
-    if sensors:
-        t["sensors"] = {"pub": list(TP.SENSOR_TOPICS) + [TP.DIAGNOSTICS],
-                        "sub": list(TP.SENSED_TRUTH_TOPICS)}
-    if autopilot_internal:
-        t["autopilot"] = {"pub": [TP.SURFACE_CMD, TP.AUTOPILOT_STATUS, TP.DIAGNOSTICS],
-                          "sub": (list(TP.SENSOR_TOPICS) if sensors else [TP.CLOCK])
-                          + [TP.AUTOPILOT_COMMAND]}
-    return t
+    roles = ["plant", "tug", "recorder"] + (["sensors"] if sensors else []) \
+        + (["autopilot"] if autopilot_internal else [])
+    return {r: {"pub": list(TP.published_by(r, faults=faults)),
+                "sub": list(TP.subscribed_by(r, sensors=sensors))} for r in roles}
 
 
 #: topics our nodes publish with rclpy-built messages (no tow_msgs_py.fastcdr encoder)
@@ -148,7 +135,7 @@ def published_rates(cfg, sensors: bool) -> dict:
 
 
 # --------------------------------------------------------------------------- processes
-def _preexec(rt_priority: int = 0):
+def _preexec(rt_priority: int = 0, launcher_pid: int = 0):
     """In the child: its own session, SIGTERM when the launcher dies; with ``rt_priority`` > 0
     SCHED_FIFO at that priority (inherited by every thread the node creates: the DDS receive
     threads too), else nice -10, else unchanged (the launcher reads back what took effect)."""
@@ -158,6 +145,8 @@ def _preexec(rt_priority: int = 0):
         libc.prctl(1, signal.SIGTERM)          # PR_SET_PDEATHSIG
     except OSError:
         pass
+    if launcher_pid and os.getppid() != launcher_pid:
+        os._exit(1)        # the launcher died before PDEATHSIG was set: it would never come
     if rt_priority > 0:
         try:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
@@ -206,11 +195,13 @@ class NodeProc:
         self.ready = False
         self.error = None
         self.exit_code = None
+        self.signalled: set = set()      # signals the launcher itself sent (shutdown)
         self._log = open(log_path, "w", buffering=1, encoding="utf-8")
+        launcher = os.getpid()
         self.proc = subprocess.Popen(_command(role) + ["--ros-args", "--params-file", params_file],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, env=env,
-                                     preexec_fn=lambda: _preexec(rt_priority),
+                                     preexec_fn=lambda: _preexec(rt_priority, launcher),
                                      text=True, bufsize=1)
         self._reader = threading.Thread(target=self._read, name=f"log-{role}", daemon=True)
         self._reader.start()
@@ -218,6 +209,14 @@ class NodeProc:
     @property
     def pid(self) -> int:
         return self.proc.pid
+
+    def stopped_by_signal(self) -> int | None:
+        """The signal that stopped this node before it reported 'done' (its 'done' says so),
+        unless the launcher sent it itself; else None."""
+        sig = (self.done or {}).get("signal")
+        if sig is None or int(sig) in self.signalled:
+            return None
+        return int(sig)
 
     def _read(self):
         for line in self.proc.stdout:
@@ -242,6 +241,7 @@ class NodeProc:
 
     def signal(self, sig) -> None:
         if self.proc.poll() is None:
+            self.signalled.add(int(sig))
             try:
                 self.proc.send_signal(sig)
             except ProcessLookupError:
@@ -293,6 +293,81 @@ class NodeProc:
                 return [ln.rstrip("\n") for ln in fh.readlines()[-n:]]
         except OSError:
             return []
+
+
+# --------------------------------------------------------------------------- shared memory
+SHM_DIR = "/dev/shm"
+SHM_PREFIX = "fastrtps_"
+
+
+def shm_files_of(pid: int) -> set:
+    """Names (in /dev/shm) of the Fast DDS shared-memory files process ``pid`` maps or holds
+    open: its segments ``fastrtps_<id>``, the port queues ``fastrtps_port<n>`` it listens on or
+    writes to, and their ``_el`` lock files."""
+    out = set()
+    pre = os.path.join(SHM_DIR, SHM_PREFIX)
+    try:
+        with open(f"/proc/{pid}/maps", encoding="utf-8", errors="replace") as fh:
+            for ln in fh:
+                i = ln.find(pre)
+                if i >= 0:
+                    out.add(os.path.basename(ln[i:].split()[0]))
+    except OSError:
+        pass
+    try:
+        for fd in os.listdir(f"/proc/{pid}/fd"):
+            try:
+                link = os.readlink(f"/proc/{pid}/fd/{fd}")
+            except OSError:
+                continue
+            if link.startswith(pre):
+                out.add(os.path.basename(link))
+    except OSError:
+        pass
+    return out
+
+
+def remove_zombie_shm(names) -> list:
+    """Remove the Fast DDS shared-memory files among ``names`` that no living process owns.
+
+    A Fast DDS segment or port ``F`` is owned while its creator holds ``flock(F_el)`` (Fast DDS
+    RobustExclusiveLock, which also re-checks after locking that a clean-up did not remove the
+    file meanwhile): we take that lock ourselves (LOCK_NB), and only then remove ``F``, ``F_el``
+    and the port's named semaphore ``sem.F_mutex``.  The nodes leave with os._exit (no DDS
+    release: it can deadlock), so nothing else removes them; about 33 files (3 MB) per run
+    accumulated otherwise.  Returns the removed names."""
+    import fcntl
+    removed = []
+    bases = {n[:-3] if n.endswith("_el") else n for n in names if n.startswith(SHM_PREFIX)}
+    for base in sorted(bases):
+        el = os.path.join(SHM_DIR, base + "_el")
+        try:
+            fd = os.open(el, os.O_RDONLY)
+        except OSError:
+            continue                 # no lock file: not a Fast DDS object we can judge
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                continue             # owned by a living process
+            for name in (base, "sem." + base + "_mutex", base + "_el"):
+                try:
+                    os.remove(os.path.join(SHM_DIR, name))
+                    removed.append(name)
+                except FileNotFoundError:
+                    pass
+                except OSError:
+                    pass
+        finally:
+            os.close(fd)
+    return removed
+
+
+def _signame(sig: int) -> str:
+    try:
+        return signal.Signals(sig).name
+    except ValueError:
+        return f"signal {sig}"
 
 
 def _write_params(path: str, params: dict) -> None:
@@ -384,7 +459,7 @@ def run_network(cfg, args) -> dict:
               "use_sim_time": bool(net.use_sim_time),
               "faults_json": json.dumps(list(getattr(args, "fault", None) or []))}
     extra = {
-        "plant": {"tug_node": True, "truth_every_tick": sensors,
+        "plant": {"tug_node": True, "truth_every_tick": sensors, "external_fc": external,
                   "recorder_lag_ticks": net.recorder_lag_ticks, "end_timeout_s": net.end_timeout_s},
         "recorder": {"end_timeout_s": net.end_timeout_s,
                      "canonical_topics_json": json.dumps(canonical_topics(topo))},
@@ -400,6 +475,7 @@ def run_network(cfg, args) -> dict:
     procs: dict[str, NodeProc] = {}
     status = {"error": None, "failed_node": None, "interrupted": False}
     stop_flag = threading.Event()
+    shm_seen: set = set()        # Fast DDS shared-memory files of this run's node processes
     old_handlers = {}
 
     def on_signal(signum, _frame):
@@ -444,6 +520,19 @@ def run_network(cfg, args) -> dict:
                 status["error"] = (f"node {role} (pid {p.pid}) exited with code {p.exit_code}"
                                    + (f": {p.error}" if p.error else ""))
 
+        def node_signalled(role: str, p: NodeProc, sig: int) -> None:
+            """A node stopped by a signal (not the launcher's) before the end of the run."""
+            if status["error"] is None:
+                status["failed_node"] = role
+                t = (p.done.get("physics") or {}).get("sim_time_s") if role == "plant" else None
+                if t is None:
+                    t = p.done.get("ros_time_s")
+                at = f" at t = {t:.2f} s" if isinstance(t, (int, float)) else ""
+                status["error"] = (f"node {role} (pid {p.pid}) was stopped by signal {sig} "
+                                   f"({_signame(sig)}){at}, before the end of the scenario "
+                                   f"({cfg.sim.duration_s:g} s)")
+                say(f"error: {status['error']}")
+
         def pump(timeout: float) -> None:
             """Handle control lines and process exits for up to ``timeout`` s."""
             try:
@@ -457,8 +546,14 @@ def run_network(cfg, args) -> dict:
                     p.ready = True
                 elif kind == "done":
                     p.done = ev
+                    sig = p.stopped_by_signal()
+                    if sig is not None and not stop_flag.is_set():
+                        node_signalled(role, p, sig)
                 elif kind == "error":
                     p.error = ev.get("message")
+                elif kind == "fc_lost":
+                    status["fc_lost"] = ev
+                    print(f"tow-sil: error: {ev.get('message')}", file=sys.stderr, flush=True)
                 elif kind == "progress" and not quiet and sys.stderr.isatty():
                     print(f"\r{cfg.name}: t = {ev.get('t', 0):7.2f} / {cfg.sim.duration_s:.2f} s",
                           end="", file=sys.stderr, flush=True)
@@ -473,6 +568,9 @@ def run_network(cfg, args) -> dict:
                         r2, e2 = events.get_nowait()
                         if e2.get("event") == "done":
                             procs[r2].done = e2
+                            sig = procs[r2].stopped_by_signal()
+                            if sig is not None and not stop_flag.is_set():
+                                node_signalled(r2, procs[r2], sig)
                         elif e2.get("event") == "error":
                             procs[r2].error = e2.get("message")
                     if p.done is None:
@@ -488,6 +586,12 @@ def run_network(cfg, args) -> dict:
                 waiting = [r for r, p in procs.items() if not p.ready]
                 status["error"] = f"start-up timeout: not ready: {', '.join(waiting)}"
                 break
+        def capture_shm() -> None:
+            for p in procs.values():
+                if p.poll() is None:
+                    shm_seen.update(shm_files_of(p.pid))
+
+        capture_shm()
         if status["error"] is None and not stop_flag.is_set():
             t_go = time.perf_counter()
             say(f"all nodes matched in {t_go - t_start:.2f} s; running {cfg.sim.duration_s:g} s of simulated time")
@@ -532,6 +636,7 @@ def run_network(cfg, args) -> dict:
             while rec.done is None and rec.poll() is None and time.perf_counter() < end:
                 pump(0.05)
         # every node has reported (and waits for 'exit' so its last samples stay deliverable)
+        capture_shm()
         for r in roles:
             procs[r].send("exit")
         for r in roles:
@@ -540,11 +645,16 @@ def run_network(cfg, args) -> dict:
         for r in roles:
             if procs[r].done is None and procs[r].poll() is not None and status["error"] is None:
                 node_died(r, procs[r])
+            sig = procs[r].stopped_by_signal()
+            if sig is not None and not status["interrupted"]:
+                node_signalled(r, procs[r], sig)
     finally:
         for p in procs.values():
             if p.poll() is None:
                 p.stop(2.0)
             p.close()
+        if all(p.poll() is not None for p in procs.values()):
+            status["shm_removed"] = len(remove_zombie_shm(shm_seen))
         for sig, h in old_handlers.items():
             signal.signal(sig, h)
         if lease is not None:
@@ -561,6 +671,11 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
     phys = plant.get("physics") or {}
     cmds = plant.get("commands") or {}
     error = status["error"] or plant.get("error")
+    lost = plant.get("flight_computer_lost") or status.get("fc_lost")
+    if lost and error is None:
+        # the run may have gone on (network.on_timeout=continue), but without its controller
+        error = (f"flight computer lost at t = {lost.get('t_s', lost.get('t', 0.0)):.2f} s (no "
+                 f"writer of {TP.SURFACE_CMD}); the rest of the run flew on the failsafe")
     warnings = []
     if rec and not rec.get("complete", False) and error is None:
         if mode == "lockstep":
@@ -575,7 +690,8 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
     # own SIGALRM backstop, when rclpy/Fast DDS hung in the DDS release) has lost nothing: that
     # is a warning.  Any other non-zero exit makes the run not ok.
     killed_after_done = [r for r in roles if procs[r].done is not None
-                         and procs[r].exit_code is not None and procs[r].exit_code < 0]
+                         and procs[r].exit_code is not None and procs[r].exit_code < 0
+                         and procs[r].stopped_by_signal() is None]
     for r in killed_after_done:
         warnings.append(f"node {r} was ended by signal {-procs[r].exit_code} at shutdown, after "
                         f"reporting done (DDS release hung; its results are in)")
@@ -600,7 +716,8 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
             nodes[r]["last_log_lines"] = p.tail()
     if failed:
         lines = "\n  ".join(nodes[failed]["last_log_lines"])
-        print(f"tow-sil: node {failed} died (exit {procs[failed].exit_code}); last lines of "
+        how = "died" if procs[failed].done is None else "was stopped"
+        print(f"tow-sil: node {failed} {how} (exit {procs[failed].exit_code}); last lines of "
               f"{procs[failed].log_path}:\n  {lines}", file=sys.stderr)
     wall = time.perf_counter() - t0
     loop_wall = phys.get("loop_wall_time_s")
@@ -624,6 +741,8 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "late_commands": int(cmds.get("late", 0)),
         "lockstep_timeouts": int(cmds.get("lockstep_timeouts", 0)),
         "failsafe_ticks": int(cmds.get("failsafe_ticks", 0)),
+        "held_command_ticks": int(cmds.get("held_ticks", 0)),
+        "flight_computer_lost": plant.get("flight_computer_lost"),
         "tug_trajectory": plant.get("tug_trajectory"),
         "timing": plant.get("timing"),
         "messages": rec.get("received"), "recorder_complete": rec.get("complete"),
@@ -631,6 +750,7 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "warnings": warnings + list(phys.get("fault_warnings") or []),
         "notes": list(status.get("notes") or []),
         "scheduling": status.get("scheduling"),
+        "shm_files_removed": status.get("shm_removed"),
         "published_rates_hz": published_rates(cfg, sensors),
         "nodes": nodes, "bag": bag, "logs": os.path.join(out_dir, "logs"),
     }

@@ -61,8 +61,12 @@ V_RHOX, V_RHOY, V_RHOZ = 23, 24, 25
 V_THRUST = 26
 NVEH = 27
 # cable
-C_D, C_MU, C_MODEL, C_CC, C_PICF, C_AERO, C_ATTACHED, C_TENSION = 0, 1, 2, 3, 4, 5, 6, 7
-NCAB = 8
+C_D, C_MU, C_MODEL, C_CC, C_PICF, C_AERO, C_ATTACHED, C_TENSION, C_LUMP = 0, 1, 2, 3, 4, 5, 6, 7, 8
+NCAB = 9
+# C_LUMP: where Eq. (10)'s drag of a segment acts (cable.drag_lumping, docs/physics.md 'Lumping')
+LUMP_MIDPOINT = 0.0       # mean end velocity, air at the midpoint, half to each end (P's half on the tug)
+LUMP_PAPER = 1.0          # Eqs. (4), (10): velocity and air of the lower mass m_j, all of it on m_j
+LUMP_NODE = 2.0           # MoorDyn's: each end carries half, with its own velocity and air
 # C_TENSION: 0 bilateral (the paper's model); 1 unilateral, deriv classifies the segments from
 # its state; 2 unilateral with the classification given in wk[:, WK_TAUT] (RK4 stages 2-4)
 WK_COLS = 24              # deriv's workspace columns, bilateral
@@ -82,7 +86,7 @@ NFLOW = 7
 F_TURB, F_TURB_T0, F_TURB_V, F_TURB_XI0, F_TURB_DXI, F_TURB_N = 7, 8, 9, 10, 11, 12
 F_TURB_DATA = 13
 # actuator
-A_W, A_Z, A_K, A_EPS, A_MAX, A_RATE = 0, 1, 2, 3, 4, 5
+A_W, A_Z, A_K, A_EPS, A_MAX, A_RATE, A_MAXA = 0, 1, 2, 3, 4, 5, 6   # A_MAX elevator/rudder, A_MAXA aileron limit
 # external moments (body, N m) and forces (NED, N) on the vehicle
 # aux output layout (per evaluation), see AUX_* below
 AUX_FIXED = 40
@@ -238,6 +242,16 @@ def _gust(flowp, t, tug, wx, wy, wz, x, y, z):
 
 
 @njit(cache=True)
+def _air_t(flowp, t, tug, turb, x, y, z):
+    """:func:`_air` plus, when ``turb`` (the flow vector has the turbulence tail), the gust."""
+    ax, ay, az = _air(flowp, tug, x, y, z)
+    if turb:
+        gx, gy, gz = _gust(flowp, t, tug, flowp[F_WX], flowp[F_WY], flowp[F_WZ], x, y, z)
+        return ax + gx, ay + gy, az + gz
+    return ax, ay, az
+
+
+@njit(cache=True)
 def cable_coeffs(cablep, mn, mp):
     """Crossflow C_c(M_n) and pi*C_f(M_p) of Sec. IV (or the constants)."""
     if cablep[C_MODEL] != 0.0:
@@ -318,9 +332,10 @@ def _vehicle_aero(vehp, envp, ub, vb, wb, p, q, r, da, de, dr):
 
 
 @njit(cache=True)
-def actuator_output(actp, xs, cmd):
-    """Eq. (14): delta = x + eps*delta_c with x the 2nd-order filter state; position-limited."""
-    lim = actp[A_MAX]
+def actuator_output(actp, xs, cmd, axis):
+    """Eq. (14): delta = x + eps*delta_c with x the 2nd-order filter state; position-limited
+    (axis 0, the aileron, by actp[A_MAXA]; 1, 2 by actp[A_MAX])."""
+    lim = actp[A_MAXA] if axis == 0 else actp[A_MAX]
     d = xs + actp[A_EPS] * cmd
     return max(-lim, min(lim, d))
 
@@ -435,40 +450,56 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
         rs = wk[s, 15]
         # e . d_ddot = (r rddot + rdot^2 - |d_dot|^2) / |d|
         wk[s, 8] = (rs * wk[s, 17] + wk[s, 16] * wk[s, 16] - (ddx * ddx + ddy * ddy + ddz * ddz)) / dn
+        # segment aero: wk 18-20 the share on the lower end, 21-23 the share on the upper end
+        # (21-23 are reused for the tridiagonal system below, after the external forces are summed)
         if cablep[C_AERO] != 0.0:
-            ax_, ay_, az_ = _air(flowp, tug, 0.5 * (bx + ux), 0.5 * (by + uy), 0.5 * (bz + uz))
-            if turb:
-                gx, gy, gz = _gust(flowp, t, tug, flowp[F_WX], flowp[F_WY], flowp[F_WZ],
-                                   0.5 * (bx + ux), 0.5 * (by + uy), 0.5 * (bz + uz))
-                ax_ += gx
-                ay_ += gy
-                az_ += gz
-            wk[s, 18], wk[s, 19], wk[s, 20] = _segment_aero(
-                cablep, envp, wk[s, 0], wk[s, 1], wk[s, 2],
-                0.5 * (bvx + uvx) - ax_, 0.5 * (bvy + uvy) - ay_, 0.5 * (bvz + uvz) - az_, rs)
+            lump = cablep[C_LUMP]
+            if lump == LUMP_MIDPOINT:
+                ax_, ay_, az_ = _air_t(flowp, t, tug, turb, 0.5 * (bx + ux), 0.5 * (by + uy), 0.5 * (bz + uz))
+                fax, fay, faz = _segment_aero(
+                    cablep, envp, wk[s, 0], wk[s, 1], wk[s, 2],
+                    0.5 * (bvx + uvx) - ax_, 0.5 * (bvy + uvy) - ay_, 0.5 * (bvz + uvz) - az_, rs)
+                wk[s, 18] = 0.5 * fax
+                wk[s, 19] = 0.5 * fay
+                wk[s, 20] = 0.5 * faz
+                wk[s, 21] = 0.5 * fax
+                wk[s, 22] = 0.5 * fay
+                wk[s, 23] = 0.5 * faz
+            elif lump == LUMP_PAPER:
+                ax_, ay_, az_ = _air_t(flowp, t, tug, turb, bx, by, bz)
+                wk[s, 18], wk[s, 19], wk[s, 20] = _segment_aero(
+                    cablep, envp, wk[s, 0], wk[s, 1], wk[s, 2], bvx - ax_, bvy - ay_, bvz - az_, rs)
+                wk[s, 21] = 0.0
+                wk[s, 22] = 0.0
+                wk[s, 23] = 0.0
+            else:
+                ax_, ay_, az_ = _air_t(flowp, t, tug, turb, bx, by, bz)
+                wk[s, 18], wk[s, 19], wk[s, 20] = _segment_aero(
+                    cablep, envp, wk[s, 0], wk[s, 1], wk[s, 2], bvx - ax_, bvy - ay_, bvz - az_, 0.5 * rs)
+                ax_, ay_, az_ = _air_t(flowp, t, tug, turb, ux, uy, uz)
+                wk[s, 21], wk[s, 22], wk[s, 23] = _segment_aero(
+                    cablep, envp, wk[s, 0], wk[s, 1], wk[s, 2], uvx - ax_, uvy - ay_, uvz - az_, 0.5 * rs)
         else:
-            wk[s, 18] = 0.0
-            wk[s, 19] = 0.0
-            wk[s, 20] = 0.0
-    # external forces on the masses: gravity + half the aero of the adjacent segments
+            for i in range(18, 24):
+                wk[s, i] = 0.0
+    # the top segment's upper share acts on the tug at P
+    ptx = wk[n - 1, 21]
+    pty = wk[n - 1, 22]
+    ptz = wk[n - 1, 23]
+    # external forces on the masses: gravity + the aero shares of the adjacent segments
     for j in range(n):
-        fx = 0.5 * wk[j, 18]
-        fy = 0.5 * wk[j, 19]
-        fz = 0.5 * wk[j, 20] + wk[j, 4] * g
+        fx = wk[j, 18]
+        fy = wk[j, 19]
+        fz = wk[j, 20] + wk[j, 4] * g
         if j > 0:
-            fx += 0.5 * wk[j - 1, 18]
-            fy += 0.5 * wk[j - 1, 19]
-            fz += 0.5 * wk[j - 1, 20]
+            fx += wk[j - 1, 21]
+            fy += wk[j - 1, 22]
+            fz += wk[j - 1, 23]
         wk[j, 5] = fx
         wk[j, 6] = fy
         wk[j, 7] = fz
     # vehicle aerodynamics at the c.g.
-    air0, air1, air2 = _air(flowp, tug, y[0], y[1], y[2])
-    if turb:
-        gx, gy, gz = _gust(flowp, t, tug, flowp[F_WX], flowp[F_WY], flowp[F_WZ], y[0], y[1], y[2])
-        air0 += gx
-        air1 += gy
-        air2 += gz
+    air0, air1, air2 = _air_t(flowp, t, tug, turb, y[0], y[1], y[2])
     rvx = y[3 * n] - air0
     rvy = y[3 * n + 1] - air1
     rvz = y[3 * n + 2] - air2
@@ -476,9 +507,9 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
     vb = R01 * rvx + R11 * rvy + R21 * rvz
     wb = R02 * rvx + R12 * rvy + R22 * rvz
     ia = i6 + 7
-    da = actuator_output(actp, y[ia], cmd[0])
-    de = actuator_output(actp, y[ia + 1], cmd[1])
-    dr = actuator_output(actp, y[ia + 2], cmd[2])
+    da = actuator_output(actp, y[ia], cmd[0], 0)
+    de = actuator_output(actp, y[ia + 1], cmd[1], 1)
+    dr = actuator_output(actp, y[ia + 2], cmd[2], 2)
     Fab_x, Fab_y, Fab_z, MA_x, MA_y, MA_z, v_alpha, v_beta, v_V = _vehicle_aero(
         vehp, envp, ub, vb, wb, p, q, r, da, de, dr)
     Fab_x += vehp[V_THRUST]
@@ -593,9 +624,9 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
     # actuators: x'' = w^2 (K c - x) - 2 zeta w x', command position-limited, rate-limited state
     wa = actp[A_W]
     za = actp[A_Z]
-    lim = actp[A_MAX]
     rl = actp[A_RATE]
     for i in range(3):
+        lim = actp[A_MAXA] if i == 0 else actp[A_MAX]
         c = max(-lim, min(lim, cmd[i]))
         x = y[ia + i]
         xd = y[ia + 3 + i]
@@ -612,8 +643,8 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
             aux[X_ACC0 + i] = dy[3 * n + i]
             aux[X_PPOS + i] = tug[18 + i]
             aux[X_PVEL + i] = tug[21 + i]
-            # force on the tug: -T e_top plus the P-end half of the top segment's aero
-            aux[X_FTUG + i] = -T[n - 1] * wk[n - 1, i] + 0.5 * wk[n - 1, 18 + i]
+            # force on the tug: -T e_top plus the P-end share of the top segment's aero
+            aux[X_FTUG + i] = -T[n - 1] * wk[n - 1, i] + (ptx if i == 0 else (pty if i == 1 else ptz))
             aux[X_FVEH + i] = T[0] * wk[0, i]
         aux[X_WDOT] = pd
         aux[X_WDOT + 1] = qd
