@@ -68,8 +68,6 @@ def _feed(h, x) -> None:
     if is_dataclass(x):
         h.update(type(x).__name__.encode())
         for f in fields(x):
-            if f.name == "missing" and getattr(x, f.name) == ():
-                continue      # Measurements.missing (issue 12, dropout faults): empty = as before
             h.update(f.name.encode())
             _feed(h, getattr(x, f.name))
     elif isinstance(x, dict):
