@@ -196,9 +196,10 @@ class Autopilot:
         (a dropout: ``meas.missing``, or NaN/inf values) each invalid value is replaced by the
         last valid value of the same quantity (0 before any), and the period is counted per
         sensor topic (status ``held_samples_<topic>``)."""
-        tb = meas.tension_body_N
+        # one sum: finite iff every term is (an overflow to inf only sends a valid sample down
+        # the slow path); tension_N = |tension_body_N| is non-finite when a component is
         s = (meas.p + meas.q + meas.r + meas.fx + meas.fy + meas.fz + meas.phi + meas.theta
-             + meas.tension_N + meas.phi_t + meas.theta_t + float(tb[0] + tb[1] + tb[2]))
+             + meas.tension_N + meas.phi_t + meas.theta_t)
         if s - s == 0.0 and not meas.missing:
             self._last_ok = meas
             self._held = None
@@ -222,7 +223,7 @@ class Autopilot:
                     bad = True
                 kw[nm] = held[nm]
             if topic == "tension":
-                tbv = np.asarray(tb, float)
+                tbv = np.asarray(meas.tension_body_N, float)
                 if np.all(np.isfinite(tbv)):
                     held["tension_body_N"] = tbv.copy()
                 else:

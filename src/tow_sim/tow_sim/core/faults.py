@@ -228,9 +228,9 @@ class FaultSchedule:
         self.rate = float(rate_hz)
         self.k_on = [tick_on(f.start_s, self.rate) for f in self.faults]
         self.k_off = [self.OPEN if f.end_s is None else tick_on(f.end_s, self.rate) for f in self.faults]
-        # first/last tick a fault was seen active (run bookkeeping: summary.json)
-        self.first_active = [None] * len(self.faults)
-        self.last_active = [None] * len(self.faults)
+        #: the ticks where some fault starts or ends (O(1) test per tick)
+        self.change_ticks = frozenset(self.k_on) | frozenset(k for k in self.k_off if k != self.OPEN)
+        self.last_tick = None          # the last tick that ran (note): the summary's times
 
     def __len__(self):
         return len(self.faults)
@@ -239,19 +239,15 @@ class FaultSchedule:
         return self.k_on[i] <= k < self.k_off[i]
 
     def changes_at(self, k: int) -> bool:
-        return any(k == a or k == b for a, b in zip(self.k_on, self.k_off))
+        return k in self.change_ticks
 
     def note(self, k: int) -> None:
         """Record that tick k ran (for the activation/end times of the summary)."""
-        for i in range(len(self.faults)):
-            if self.k_on[i] <= k < self.k_off[i]:
-                if self.first_active[i] is None:
-                    self.first_active[i] = k
-                self.last_active[i] = k
+        self.last_tick = k
 
     # -- /tow/faults
     def status_due(self, k: int, every: int) -> bool:
-        return k % every == 0 or self.changes_at(k)
+        return k % every == 0 or k in self.change_ticks
 
     def statuses(self, k: int) -> list[dict]:
         """One DiagnosticStatus per fault (tow_msgs_py.fastcdr.diagnostic_array_cdr dicts):
@@ -272,13 +268,16 @@ class FaultSchedule:
         """(summary.json 'faults' list, warnings): each fault with its activation and end times
         (simulation s, tick resolution); a fault that never became active is a warning."""
         rows, warns = [], []
+        last = -1 if self.last_tick is None else self.last_tick
         for i, f in enumerate(self.faults):
-            a, b = self.first_active[i], self.last_active[i]
+            on, off = self.k_on[i], self.k_off[i]
+            ran = on <= last and on < off
+            a = on if ran else None
+            b = min(off - 1, last) if ran else None
             row = {"id": f.id, "target": f.target, "kind": f.kind, "start_s": f.start_s, "end_s": f.end_s,
                    "parameters": {p: getattr(f, p) for p in PARAMS if getattr(f, p) is not None},
                    "activated_s": None if a is None else a / self.rate,
-                   "ended_s": None if (b is None or self.k_off[i] == self.OPEN or b + 1 < self.k_off[i])
-                   else self.k_off[i] / self.rate,
+                   "ended_s": None if (b is None or off == self.OPEN or b + 1 < off) else off / self.rate,
                    "active_ticks": 0 if a is None else b - a + 1}
             rows.append(row)
             if a is None:
@@ -308,88 +307,137 @@ def fault_rng(seed: int, fault_id: str) -> np.random.Generator:
 _NAN = float("nan")
 
 
+CHANNELS = ("rate_gyro", "accelerometer", "vertical_gyro", "tension", "cable_angle")
+_TENSION = CHANNELS.index("tension")
+
+
 class SensorFaults:
     """Sensor faults on the outputs of the sensor pipeline (``Sensors.sample``), tick by tick.
 
-    ``apply(k, t, vals)`` with ``vals`` = {channel: tuple} (rate_gyro (p, q, r), accelerometer
-    (fx, fy, fz), vertical_gyro (phi, theta), tension (Fx, Fy, Fz, |F|), cable_angle (phi_t,
-    theta_t)) returns the faulted tuples and the sensor topic keys without a sample this tick
-    (dropout).  Faults of one channel act in the order of the list."""
+    ``apply(k, vals)`` with ``vals`` the list of the five channel outputs in :data:`CHANNELS`
+    order (rate_gyro (p, q, r), accelerometer (fx, fy, fz), vertical_gyro (phi, theta), tension
+    (Fx, Fy, Fz, |F|), cable_angle (phi_t, theta_t)) replaces the faulted tuples in place and
+    returns the sensor topic keys without a sample this tick (dropout).  Faults of one channel
+    act in the order of the list.  The active set is rebuilt only at the ticks where a fault
+    starts or ends; each active fault is a small closure on the channel's values."""
 
     def __init__(self, faults, rate_hz: float, seed: int):
         self.sched = FaultSchedule(faults, rate_hz)
         self.rate = float(rate_hz)
         self.items = []          # (index, fault, channel, axis indices, topic key, rng)
-        self.hist: dict[str, list] = {}      # channel -> ring of the last outputs (delay faults)
-        self.hist_len: dict[str, int] = {}
+        hist_len: dict[int, int] = {}
         for i, f in enumerate(self.sched.faults):
             if f.target not in SENSOR_TARGETS:
                 continue
-            ch, axes, topic = SENSOR_TARGETS[f.target]
+            ch_name, axes, topic = SENSOR_TARGETS[f.target]
+            ch = CHANNELS.index(ch_name)
             idx = tuple(range(len(axes))) if f.axis is None else (axes.index(f.axis),)
             rng = fault_rng(seed, f.id) if f.kind == "noise" else None
             self.items.append([i, f, ch, idx, topic, rng, None])
             if f.kind == "delay":
-                self.hist_len[ch] = max(self.hist_len.get(ch, 0), int(f.ticks) + 1)
-        for ch in self.hist_len:
-            self.hist[ch] = []
+                hist_len[ch] = max(hist_len.get(ch, 0), int(f.ticks) + 1)
+        from collections import deque
+        #: channel -> the last outputs (nominal, before the faults), for delay faults
+        self.hist = [(ch, deque(maxlen=n)) for ch, n in sorted(hist_len.items())]
+        for it in self.items:                # one closure per fault, kept (stuck holds its value)
+            if it[1].kind != "dropout":
+                it[6] = self._closure(*it[:4], it[5])
+        self._act = []           # [(channel, [closures])] of the active faults
+        self._missing = ()
+        self._built = None
 
     def __bool__(self):
         return bool(self.items)
 
-    def apply(self, k: int, vals: dict):
-        for ch, n in self.hist_len.items():          # the nominal outputs, for delay faults
-            h = self.hist[ch]
-            h.append(vals[ch])
-            if len(h) > n:
-                del h[0]
-        missing = ()
+    def _build(self, k: int) -> None:
         sched = self.sched
-        t = k / self.rate
-        for it in self.items:
-            i, f, ch, idx, topic, rng, held = it
+        by_ch: dict[int, list] = {}
+        missing = []
+        for i, f, ch, _idx, topic, _rng, fn in self.items:
             if not sched.active(i, k):
                 continue
-            kind = f.kind
-            if kind == "dropout":
+            if f.kind == "dropout":
                 if topic not in missing:
-                    missing = missing + (topic,)
+                    missing.append(topic)
                 continue
-            x = list(vals[ch])
-            if kind == "bias" or kind == "drift":
-                off = f.value if kind == "bias" else f.rate * (t - sched.k_on[i] / self.rate)
-                if ch == "tension" and f.axis is None:      # along the measured force
+            by_ch.setdefault(ch, []).append(fn)
+        self._act = sorted(by_ch.items())
+        self._missing = tuple(missing)
+        self._built = k
+
+    def _closure(self, i, f, ch, idx, rng):
+        kind = f.kind
+        t_on = self.sched.k_on[i] / self.rate
+        rate = self.rate
+        if kind in ("bias", "drift"):
+            along = ch == _TENSION and f.axis is None       # a load-cell offset along the force
+            val, drift = (f.value, 0.0) if kind == "bias" else (0.0, f.rate)
+
+            def fn(k, x):
+                off = val if drift == 0.0 else drift * (k / rate - t_on)
+                if along:
                     mag = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
                     if mag > 0:
-                        for j in range(3):
-                            x[j] += off * x[j] / mag
+                        x[0] += off * x[0] / mag
+                        x[1] += off * x[1] / mag
+                        x[2] += off * x[2] / mag
                 else:
                     for j in idx:
                         x[j] += off
-            elif kind == "scale":
+        elif kind == "scale":
+            fac = f.factor
+
+            def fn(k, x):
                 for j in idx:
-                    x[j] *= f.factor
-            elif kind == "stuck":
-                if held is None or k == sched.k_on[i]:
-                    it[6] = held = tuple(x)
+                    x[j] *= fac
+        elif kind == "stuck":
+            held = []
+
+            def fn(k, x):
+                if not held:
+                    held.append(tuple(x))      # the value at the first active tick
+                h = held[0]
                 for j in idx:
-                    x[j] = held[j]
-            elif kind == "noise":
-                n = rng.normal(0.0, f.sigma, len(idx)).tolist() if f.sigma > 0 else [0.0] * len(idx)
-                for j, e in zip(idx, n):
-                    x[j] += e
-            elif kind == "delay":
-                h = self.hist[ch]
-                old = h[max(0, len(h) - 1 - int(f.ticks))]
+                    x[j] = h[j]
+        elif kind == "noise":
+            sig, n = f.sigma, len(idx)
+            st = [[], 0]          # normals drawn 256 samples at a time (one generator call)
+
+            def fn(k, x):
+                buf, i = st
+                if i >= len(buf):
+                    buf = st[0] = (rng.standard_normal((256, n)) * sig).tolist()
+                    i = 0
+                st[1] = i + 1
+                for j, v in zip(idx, buf[i]):
+                    x[j] += v
+        elif kind == "delay":
+            dq = dict(self.hist)[ch]
+            back = int(f.ticks)
+
+            def fn(k, x):
+                old = dq[max(0, len(dq) - 1 - back)]
                 for j in idx:
                     x[j] = old[j]
-            elif kind == "nan":
+        else:   # nan
+            def fn(k, x):
                 for j in idx:
                     x[j] = _NAN
-            if ch == "tension":
+        return fn
+
+    def apply(self, k: int, vals: list) -> tuple:
+        for ch, dq in self.hist:            # the nominal outputs, for delay faults
+            dq.append(vals[ch])
+        if self._built is None or k in self.sched.change_ticks:
+            self._build(k)
+        for ch, fns in self._act:
+            x = list(vals[ch])
+            for fn in fns:
+                fn(k, x)
+            if ch == _TENSION:
                 x[3] = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
             vals[ch] = tuple(x)
-        return vals, missing
+        return self._missing
 
 
 # ----------------------------------------------------------------------------- plant
@@ -432,16 +480,17 @@ class PlantFaults:
         self.reel_jam_s = 0.0
         self.lim = float(plant.actp[dyn.A_MAX])
         self.has_cmd = any(f.kind in ("stuck", "hardover", "bias") for _i, f, _s, _h in self.act)
+        self._cmd_act = None          # the active command faults, rebuilt where the set changes
 
     def __bool__(self):
         return bool(self.act or self.reel)
 
     def apply(self, k: int, plant) -> None:
         """State and parameter changes at tick k (before the plant's outputs of t_k)."""
-        from . import dynamics as dyn
         sched = self.sched
-        if not sched.changes_at(k):
+        if k not in sched.change_ticks:
             return
+        from . import dynamics as dyn
         eff = [1.0, 1.0, 1.0]
         for it in self.act:
             i, f, s, _ = it
@@ -493,16 +542,18 @@ class PlantFaults:
         if not self.has_cmd:
             return cmd
         sched = self.sched
-        out = None
-        for i, f, s, hold in self.act:
-            if f.kind == "effectiveness" or not sched.active(i, k):
-                continue
-            if out is None:
-                out = np.array(cmd, dtype=float)
-            if f.kind == "bias":
-                out[s] = max(-self.lim, min(self.lim, out[s] + f.value))
-            elif f.kind == "hardover":
-                out[s] = f.direction * self.lim
+        if self._cmd_act is None or k in sched.change_ticks:
+            self._cmd_act = [it for it in self.act if it[1].kind != "effectiveness" and sched.active(it[0], k)]
+        if not self._cmd_act:
+            return cmd
+        out = np.array(cmd, dtype=float)
+        lim = self.lim
+        for _i, f, s, hold in self._cmd_act:
+            kind = f.kind
+            if kind == "bias":
+                out[s] = max(-lim, min(lim, float(out[s]) + f.value))
+            elif kind == "hardover":
+                out[s] = f.direction * lim
             else:
                 out[s] = hold
-        return cmd if out is None else out
+        return out

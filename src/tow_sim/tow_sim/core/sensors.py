@@ -292,10 +292,9 @@ class Sensors:
     def _faulted(self, k, out, w, f, v, T, an):
         """The outputs with the sensor faults active at tick k (``faults.SensorFaults``); a
         dropped-out sensor's values are NaN and its topic key is in ``Measurements.missing``."""
-        vals = {"rate_gyro": w, "accelerometer": f, "vertical_gyro": v, "tension": T, "cable_angle": an}
-        vals, missing = self._fx.apply(k, vals)
-        w, f, v, T, an = (vals["rate_gyro"], vals["accelerometer"], vals["vertical_gyro"], vals["tension"],
-                          vals["cable_angle"])
+        vals = [w, f, v, T, an]            # faults.CHANNELS order
+        missing = self._fx.apply(k, vals)
+        w, f, v, T, an = vals
         nan = math.nan
         if missing:
             if "imu" in missing:
