@@ -294,3 +294,28 @@ def test_no_faults_no_machinery():
     assert loop.faults is None and loop.plant_faults is None and loop.sensors._fx is None
     assert loop.fault_statuses() is None
     assert dataclasses.fields(loop.cfg)    # the config is untouched
+
+
+def test_report_lists_and_shades_the_faults(tmp_path):
+    import matplotlib
+    matplotlib.use("Agg")
+    from tow_sim.analysis import plots as P
+    from tow_sim.analysis.report import build_report
+    from tow_sim.headless import run_headless
+    cfg = _cfg(sets=["sim.duration_s=0.5"],
+               faults=[{"id": "ebias", "target": "actuators.elevator", "kind": "bias", "value": 0.01,
+                        "start_s": 0.2, "end_s": 0.3}])
+    s = run_headless(cfg, str(tmp_path / "run"), progress=False)
+    man = build_report([s["bag"]], str(tmp_path / "rep"))
+    assert man["runs"][0]["faults"][0]["id"] == "ebias"
+    html = (tmp_path / "rep" / "index.html").read_text()
+    assert "id='faults'" in html and "ebias" in html and "actuators.elevator" in html
+    # every time plot of the run shades the window [0.2, 0.3) s on each of its axes
+    from tow_sim.analysis.run import load_run
+    run = load_run(s["bag"])
+    assert P.fault_windows(run) == [("ebias", 0.2, 0.3)]
+    f = P.fig_surfaces(run)
+    for ax in f.fig.axes:
+        if not getattr(ax, "_tow_twin", False):
+            spans = [p for p in ax.patches if abs(p.get_x() - 0.2) < 1e-12]
+            assert len(spans) == 1 and spans[0].get_width() == pytest.approx(0.1)

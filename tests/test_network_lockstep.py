@@ -103,10 +103,10 @@ def test_bag_holds_every_topic_at_its_rate(runs):
     s = runs["summaries"][0]
     bag = rosbags_read(s["bag"])
     n = int(round(DURATION * 100))
-    # published by someone in this run: every contract topic but the operator command and the
-    # topics of runs with faults (this run has none)
-    assert set(bag) == set(TP.CONTRACT_TOPICS) - {TP.AUTOPILOT_COMMAND} \
-        - {t.name for t in TP.TOPICS if t.when == "faults"}
+    # published by someone in this run: every contract topic but the operator command (this run
+    # has faults: /tow/faults, a topic of runs with faults, is there)
+    assert set(bag) == set(TP.CONTRACT_TOPICS) - {TP.AUTOPILOT_COMMAND}
+    assert {t.name for t in TP.TOPICS if t.when == "faults"} == {TP.FAULTS}
     for topic, rate in s["published_rates_hz"].items():
         stamps = [t for t, _m in bag[topic]]
         per_tick = topic in (TP.TUG_TRAJECTORY, TP.SURFACE_CMD, TP.AUTOPILOT_STATUS) \

@@ -118,9 +118,45 @@ def save(f: Figure, out_dir: str) -> dict:
             "runs": f.runs, "caption": f.caption, "size_px": [W, H], "axes": info}
 
 
-def _time_axes(axs, label="time t (s)"):
+def _time_axes(axs, label="time t (s)", runs=()):
     for ax in np.ravel(axs):
         ax.set_xlabel(label)
+    if runs:
+        shade_faults(np.ravel(axs)[0].figure, runs)
+
+
+def fault_windows(run) -> list[tuple[str, float, float]]:
+    """(id, start, end) in simulation s of every fault that acted in the run (summary.json
+    'faults': activated_s, ended_s; an open-ended one or one the run ended in runs to the end)."""
+    s = getattr(run, "summary", None) or {}
+    out = []
+    rate = s.get("control_rate_hz") or 100.0
+    for f in s.get("faults") or []:
+        a = f.get("activated_s")
+        if a is None:
+            continue
+        b = f.get("ended_s")
+        if b is None:
+            b = a + (f.get("active_ticks") or 1) / rate
+        out.append((str(f.get("id")), float(a), float(b)))
+    return out
+
+
+def shade_faults(fig, runs) -> None:
+    """Shade each fault window on every time axis of ``fig`` (not the twins) and name it at the
+    top of the first axis (docs/report.md)."""
+    wins = [w for r in runs for w in fault_windows(r)]
+    if not wins:
+        return
+    axes = [ax for ax in fig.axes if not getattr(ax, "_tow_twin", False)]
+    cols = ("#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22")
+    for i, (fid, a, b) in enumerate(wins):
+        c = cols[i % len(cols)]
+        for ax in axes:
+            ax.axvspan(a, b, color=c, alpha=0.12, lw=0, zorder=0)
+        if axes:
+            axes[0].text(a, 1.0, f" {fid}", transform=axes[0].get_xaxis_transform(), fontsize=7,
+                         color=c, va="top", ha="left", clip_on=True)
 
 
 def _twin(ax):
@@ -174,7 +210,7 @@ def fig_tension_reel(run: Run) -> Figure | None:
             h2, l2 = ax2.get_legend_handles_labels()
             ax.legend(h1 + h2, l1 + l2, loc="best")
         ax.set_title("b) reel (/tow/reel/state)", loc="left")
-        _time_axes(axs[-1])
+        _time_axes(axs[-1], runs=[run])
     return f
 
 
@@ -200,7 +236,7 @@ def fig_surfaces(run: Run) -> Figure | None:
             _min_span(ax, 0.5)
             if i == 0:
                 _legend(ax, loc="upper right")
-        _time_axes(axs[-1])
+        _time_axes(axs[-1], runs=[run])
     return f
 
 
@@ -288,7 +324,7 @@ def fig_mode(run: Run) -> Figure | None:
             c.set_ylim(-0.6, len(names) - 0.4)
             c.set_title(f"{'bc'[r - 1]}) flags (bar = on, grey line = off)", loc="left")
             c.grid(axis="y", visible=False)
-        _time_axes(axs[-1])
+        _time_axes(axs[-1], runs=[run])
     return f
 
 
@@ -330,7 +366,7 @@ def fig_flight_state(run: Run) -> Figure | None:
         ax.set_ylabel("alpha, beta (deg)")
         _min_span(ax, 1.0)
         _legend(ax, loc="upper right", ncols=2)
-        _time_axes(axs[-1])
+        _time_axes(axs[-1], runs=[run])
     return f
 
 
@@ -428,7 +464,7 @@ def fig07_nz(run: Run) -> Figure | None:
         ax.set_ylabel(r"elevator $\delta_e$ (deg)")
         _min_span(ax, 0.5)
         _legend(ax, loc="upper right")
-        _time_axes(axs[-1])
+        _time_axes(axs[-1], runs=[run])
     return f
 
 
@@ -602,7 +638,7 @@ def fig10_phi_t(run: Run) -> Figure | None:
         ax.set_title(r"b) cable elevation $\Theta_T$ (from the trailing direction)", loc="left")
         _legend(ax, loc="best")
         _min_span(ax, 1.0)
-        _time_axes(axs[-1])
+        _time_axes(axs[-1], runs=[run])
     return f
 
 
@@ -641,7 +677,7 @@ def fig11_rates(runs: list[Run]) -> Figure | None:
         for ax in axs[:, 0]:
             _min_span(ax, 1.0)
         _legend(axs[0, 0], loc="upper left")
-        _time_axes(axs[-1])
+        _time_axes(axs[-1], runs=runs)
     return f
 
 

@@ -82,6 +82,7 @@ def render_runs(runs: list[Run], out_dir: str, kinds: dict | None = None, stabil
                          "kinds": sorted(run_kinds[r.label]),
                          "topics": {k: v for k, v in sorted(r.counts.items())},
                          "summary_found": r.summary is not None,
+                         "faults": list((r.summary or {}).get("faults") or []),
                          "metrics": [{"key": m.key, "label": m.label, "value": _jsonable(m.value),
                                       "text": m.text(), "unit": m.unit, "note": m.note,
                                       "paper": PAPER_REF.get(m.key)} for m in ms]})
@@ -178,6 +179,22 @@ def _html(man: dict) -> str:
                    f"<td class='l'>{e(', '.join(r['kinds']) or '-')}</td><td class='l' style='font-size:0.8em'>"
                    f"{e(tops)}</td></tr>")
     out.append("</table>")
+    faulted = [r for r in runs if r.get("faults")]
+    if faulted:
+        out.append("<h2 id='faults'>Faults</h2><p class='sub'>The scenario's fault schedule as the run "
+                   "applied it (summary.json); each window is shaded on the time plots.</p>"
+                   "<table><tr><th class='l'>run</th><th class='l'>id</th><th class='l'>target</th>"
+                   "<th class='l'>kind</th><th class='l'>parameters</th><th>active from (s)</th>"
+                   "<th>to (s)</th></tr>")
+        for r in faulted:
+            for f in r["faults"]:
+                par = ", ".join(f"{k}={v}" for k, v in (f.get("parameters") or {}).items())
+                a, b = f.get("activated_s"), f.get("ended_s")
+                out.append(f"<tr><td class='l'>{e(r['label'])}</td><td class='l'>{e(str(f.get('id')))}</td>"
+                           f"<td class='l'>{e(str(f.get('target')))}</td><td class='l'>{e(str(f.get('kind')))}</td>"
+                           f"<td class='l'>{e(par)}</td><td>{'never' if a is None else f'{a:g}'}</td>"
+                           f"<td>{'-' if a is None else ('end' if b is None else f'{b:g}')}</td></tr>")
+        out.append("</table>")
     paper = [f for f in man["figures"] if f["paper_fig"]]
     other = [f for f in man["figures"] if not f["paper_fig"]]
     if paper:
