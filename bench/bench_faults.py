@@ -2,6 +2,7 @@
 
   cost       Case 1 headless (tow_sim.headless.run_headless, 20 s), real-time factor on CPU time
              with no fault and with 10 faults active from t = 0.5 s to the end; best of --repeat
+  turbulence Case 1 without, in light and in moderate Dryden turbulence (seed 0)
   scenarios  each config/scenarios/faults_*.yaml headless (in-process ClosedLoop, truth every
              tick) against the same scenario without its faults, and the figures docs/faults.md
              quotes
@@ -132,10 +133,34 @@ def scenarios() -> None:
           f"|Theta_T - 45| max after 25 s {np.abs(f['theta_t'][_w(f, 25.0)] - 45).max():.2f} deg")
 
 
+def turbulence() -> None:
+    from tow_sim.closedloop import ClosedLoop
+    from tow_sim.core.config import load_scenario
+    from tow_sim.core.turbulence import dryden_parameters
+    for inten in (None, "light", "moderate"):
+        sets = [] if inten is None else [f"disturbance.turbulence.intensity={inten}"]
+        cfg = load_scenario(os.path.join(SC, "turbulence_moderate.yaml" if inten else "case1_lateral_maneuver.yaml"), sets)
+        loop = ClosedLoop(cfg)
+        rows = []
+        while not loop.done():
+            r = loop.tick()
+            o = r.out
+            rows.append((r.t, math.degrees(o.alpha), math.degrees(o.beta), math.degrees(o.cable_phi_t),
+                         math.degrees(o.cable_theta_t), float(np.linalg.norm(o.force_on_tug_ned)), *o.air_vel_ned))
+        a = np.array(rows)
+        late = a[:, 0] >= 12.0
+        par = "" if inten is None else " (sigma %.2f m/s, L %.0f m)" % tuple(x[0] for x in dryden_parameters(inten, 1000.0))
+        print(f"  Case 1, {inten or 'no'} turbulence{par}: gust at the vehicle std (u, v, w) "
+              f"{a[:, 6].std():.2f}, {a[:, 7].std():.2f}, {a[:, 8].std():.2f} m/s; alpha std {a[:, 1].std():.2f} deg, "
+              f"range {a[:, 1].min():.1f}..{a[:, 1].max():.1f}; beta std {a[:, 2].std():.2f} deg; after 12 s Phi_T "
+              f"{a[late, 3].min():.1f}..{a[late, 3].max():.1f}, Theta_T {a[late, 4].min():.1f}..{a[late, 4].max():.1f} deg; "
+              f"peak tension {a[:, 5].max():.0f} N")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--only", choices=["cost", "scenarios"])
+    ap.add_argument("--only", choices=["cost", "scenarios", "turbulence"])
     a = ap.parse_args()
     sys.path.insert(0, ROOT)
     t0 = time.perf_counter()
@@ -145,6 +170,9 @@ def main() -> int:
     if a.only in (None, "scenarios"):
         print("shipped fault scenarios (headless, faulted vs the same scenario without faults)")
         scenarios()
+    if a.only in (None, "turbulence"):
+        print("Dryden turbulence on Case 1 (turbulence_moderate.yaml; --set disturbance.turbulence.intensity=...)")
+        turbulence()
     print(f"({time.perf_counter() - t0:.0f} s)")
     return 0
 
