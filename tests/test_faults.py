@@ -319,3 +319,24 @@ def test_report_lists_and_shades_the_faults(tmp_path):
         if not getattr(ax, "_tow_twin", False):
             spans = [p for p in ax.patches if abs(p.get_x() - 0.2) < 1e-12]
             assert len(spans) == 1 and spans[0].get_width() == pytest.approx(0.1)
+
+
+def test_docs_table_lists_exactly_the_kinds_of_the_schema():
+    """docs/faults.md's target/kind table is the KINDS table (one source of truth)."""
+    import re
+    from pathlib import Path
+    from tow_sim.core.faults import group_of
+    text = (Path(__file__).resolve().parents[1] / "docs" / "faults.md").read_text()
+    start = text.index("| target | kind |")
+    rows = []
+    group = None
+    for line in text[start:].splitlines()[2:]:
+        if not line.startswith("|"):
+            break
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if cells[0]:
+            first = re.findall(r"`([^`]+)`", cells[0])[0]
+            group = group_of(first.replace("<topic>", "/clock").replace("<autopilot, sensors, tug>", "autopilot"))
+        for kind in re.findall(r"`(\w+)`", re.sub(r"\([^)]*\)", "", cells[1])):
+            rows.append((group, kind))
+    assert sorted(rows) == sorted(KINDS)
