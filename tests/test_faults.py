@@ -269,6 +269,12 @@ def test_bad_fault_specs_exit_2_with_one_line(capsys):
     rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault",
                "id=d,target=link./tow/sensors/imu,kind=drop,probability=0.1,start_s=1"])
     assert rc == 2 and "not implemented in this build" in capsys.readouterr().err
+    # every sensor topic dropped at once
+    four = [f"id=d{i},target={t},kind=dropout,start_s={1 + 0.1 * i},end_s=3" for i, t in
+            enumerate(("sensors.imu.accel", "sensors.vertical_gyro", "sensors.tension", "sensors.cable_angle"))]
+    with pytest.raises(ConfigError, match="every sensor topic is in a dropout"):
+        load_scenario(CASE1, [], four)
+    load_scenario(CASE1, [], four[:3] + ["id=d3,target=sensors.cable_angle,kind=dropout,start_s=3"])   # no overlap
     # a sensor fault in a scenario without sensors
     with pytest.raises(ConfigError, match="no sensors section"):
         load_scenario("config/scenarios/towed_trim.yaml", [],

@@ -208,6 +208,19 @@ def check_schedule(faults, cfg) -> list[tuple[int, str, str]]:
                                             f"{cfg.actuator.max_deflection_rad} ({f.position_rad})"))
         if grp not in IMPLEMENTED_GROUPS:
             errs.append((i, "kind", f"{who}: {f.target} {f.kind} is not implemented in this build"))
+    # a tick with every sensor topic dropped leaves the flight computer nothing to answer (in a
+    # SIL run it could not even tell the tick came): refused.  If the four windows overlap, the
+    # latest of the starts of the overlapping windows is such a tick.
+    drops = [(i, f) for i, f in enumerate(faults) if f.kind == "dropout" and f.target in SENSOR_TARGETS]
+    if drops:
+        sched = FaultSchedule([f for _i, f in drops], cfg.sim.control_rate_hz)
+        for j, (i, f) in enumerate(drops):
+            k = sched.k_on[j]
+            gone = {SENSOR_TARGETS[g.target][2] for m, (_n, g) in enumerate(drops) if sched.active(m, k)}
+            if len(gone) == len(SENSOR_TOPIC_KEYS):
+                errs.append((i, "start_s", f"fault {f.id!r}: at t = {k / cfg.sim.control_rate_hz:g} s every sensor "
+                                           f"topic is in a dropout (nothing for the flight computer to answer)"))
+                break
     return errs
 
 
