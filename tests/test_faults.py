@@ -346,3 +346,21 @@ def test_docs_table_lists_exactly_the_kinds_of_the_schema():
         for kind in re.findall(r"`(\w+)`", re.sub(r"\([^)]*\)", "", cells[1])):
             rows.append((group, kind))
     assert sorted(rows) == sorted(KINDS)
+
+
+def test_a_copy_of_the_faulted_sensors_does_not_touch_the_original():
+    """The SIL nodes warm up on deep copies of their cores before the run: sampling a copy must
+    leave the original's fault state (noise stream, stuck value, delay history) alone."""
+    import copy
+    faults = [{"id": "n", "target": "sensors.imu.gyro", "kind": "noise", "sigma": 0.01, "start_s": 0.0},
+              {"id": "s", "target": "sensors.vertical_gyro", "kind": "stuck", "start_s": 0.0},
+              {"id": "d", "target": "sensors.cable_angle", "kind": "delay", "ticks": 2, "start_s": 0.0}]
+    cfg = _cfg(faults=faults)
+    a, b = ClosedLoop(cfg), ClosedLoop(cfg)
+    out = a.observe()
+    b.observe()
+    c = copy.deepcopy(a.sensors)
+    c.sample(b.plant.outputs())           # the copy consumes its own state
+    for _ in range(5):
+        ma, mb = a.sensors.sample(out), b.sensors.sample(out)
+        assert _mvec(ma) == _mvec(mb)

@@ -352,10 +352,13 @@ class SensorFaults:
         from collections import deque
         #: channel -> the last outputs (nominal, before the faults), for delay faults
         self.hist = [(ch, deque(maxlen=n)) for ch, n in sorted(hist_len.items())]
-        for it in self.items:                # one closure per fault, kept (stuck holds its value)
+        hist = dict(self.hist)
+        for it in self.items:
+            # one function per fault and its mutable state (kept in self.items, so that a
+            # deepcopy of this object copies the state: the nodes warm up on copies)
             if it[1].kind != "dropout":
-                it[6] = self._closure(*it[:4], it[5])
-        self._act = []           # [(channel, [closures])] of the active faults
+                it[6] = self._closure(*it[:4], it[5], hist)
+        self._act = []           # [(channel, [(function, state)])] of the active faults
         self._missing = ()
         self._built = None
 
@@ -366,19 +369,20 @@ class SensorFaults:
         sched = self.sched
         by_ch: dict[int, list] = {}
         missing = []
-        for i, f, ch, _idx, topic, _rng, fn in self.items:
+        for i, f, ch, _idx, topic, _rng, fn_st in self.items:
             if not sched.active(i, k):
                 continue
             if f.kind == "dropout":
                 if topic not in missing:
                     missing.append(topic)
                 continue
-            by_ch.setdefault(ch, []).append(fn)
+            by_ch.setdefault(ch, []).append(fn_st)
         self._act = sorted(by_ch.items())
         self._missing = tuple(missing)
         self._built = k
 
-    def _closure(self, i, f, ch, idx, rng):
+    def _closure(self, i, f, ch, idx, rng, hist):
+        """(function(k, x, state), state) of one fault: the function captures constants only."""
         kind = f.kind
         t_on = self.sched.k_on[i] / self.rate
         rate = self.rate
@@ -386,7 +390,7 @@ class SensorFaults:
             along = ch == _TENSION and f.axis is None       # a load-cell offset along the force
             val, drift = (f.value, 0.0) if kind == "bias" else (0.0, f.rate)
 
-            def fn(k, x):
+            def fn(k, x, st):
                 off = val if drift == 0.0 else drift * (k / rate - t_on)
                 if along:
                     mag = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
@@ -397,46 +401,48 @@ class SensorFaults:
                 else:
                     for j in idx:
                         x[j] += off
-        elif kind == "scale":
+            return fn, None
+        if kind == "scale":
             fac = f.factor
 
-            def fn(k, x):
+            def fn(k, x, st):
                 for j in idx:
                     x[j] *= fac
-        elif kind == "stuck":
-            held = []
-
-            def fn(k, x):
-                if not held:
-                    held.append(tuple(x))      # the value at the first active tick
-                h = held[0]
+            return fn, None
+        if kind == "stuck":
+            def fn(k, x, st):
+                if not st:
+                    st.append(tuple(x))        # the value at the first active tick
+                h = st[0]
                 for j in idx:
                     x[j] = h[j]
-        elif kind == "noise":
+            return fn, []
+        if kind == "noise":
             sig, n = f.sigma, len(idx)
-            st = [[], 0]          # normals drawn 256 samples at a time (one generator call)
 
-            def fn(k, x):
-                buf, i = st
-                if i >= len(buf):
-                    buf = st[0] = (rng.standard_normal((256, n)) * sig).tolist()
-                    i = 0
-                st[1] = i + 1
-                for j, v in zip(idx, buf[i]):
+            def fn(k, x, st):               # st = [generator, block, position]
+                buf, pos = st[1], st[2]
+                if pos >= len(buf):           # normals drawn 256 samples at a time
+                    buf = st[1] = (st[0].standard_normal((256, n)) * sig).tolist()
+                    pos = 0
+                st[2] = pos + 1
+                for j, v in zip(idx, buf[pos]):
                     x[j] += v
-        elif kind == "delay":
-            dq = dict(self.hist)[ch]
+            return fn, [rng, [], 0]
+        if kind == "delay":
             back = int(f.ticks)
 
-            def fn(k, x):
+            def fn(k, x, st):               # st = [the channel's history]
+                dq = st[0]
                 old = dq[max(0, len(dq) - 1 - back)]
                 for j in idx:
                     x[j] = old[j]
-        else:   # nan
-            def fn(k, x):
-                for j in idx:
-                    x[j] = _NAN
-        return fn
+            return fn, [hist[ch]]
+
+        def fn(k, x, st):                   # nan
+            for j in idx:
+                x[j] = _NAN
+        return fn, None
 
     def apply(self, k: int, vals: list) -> tuple:
         for ch, dq in self.hist:            # the nominal outputs, for delay faults
@@ -445,8 +451,8 @@ class SensorFaults:
             self._build(k)
         for ch, fns in self._act:
             x = list(vals[ch])
-            for fn in fns:
-                fn(k, x)
+            for fn, st in fns:
+                fn(k, x, st)
             if ch == _TENSION:
                 x[3] = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
             vals[ch] = tuple(x)
