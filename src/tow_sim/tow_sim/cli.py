@@ -10,7 +10,7 @@ import argparse
 import importlib
 import sys
 
-COMMANDS = ["run", "check", "test", "trim", "trim_table", "linearize", "margins", "report", "stability_boundary",
+COMMANDS = ["run", "check", "test", "replay", "trim", "trim_table", "linearize", "margins", "report", "stability_boundary",
             "play", "demo", "campaign", "campaign_report"]
 
 
