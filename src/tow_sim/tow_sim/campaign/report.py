@@ -237,7 +237,7 @@ def write_report(out_dir: str, run_reports: int = 5) -> str:
                         if np.isfinite(Zs[i, j]):
                             ax.text(j, i, _fmt(float(Zs[i, j]), 3), ha="center", va="center", fontsize=7, color="w")
                 fig.colorbar(im, ax=ax, label=what)
-                ax.set_title(f"{what} over the sweep" + (f" (mean over the other keys)" if len(sweep) > 2 else ""),
+                ax.set_title(f"{what} over the sweep" + (" (mean over the other keys)" if len(sweep) > 2 else ""),
                              fontsize=9)
                 fig.tight_layout()
                 save(fig, f"sweep_{_slug(what)}.png", f"{what} over the sweep grid ({p} x {q}).")

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from typing import Any, Literal, Optional
 
 from tow_msgs_py.config import ConfigError, spec, load_yaml_tree, apply_overrides, build, build_section
-from tow_sim.verdict.criteria import Criterion, check_criteria
 
 from .faults import FaultConfig, check_schedule, parse_fault_option
 
@@ -272,10 +271,9 @@ class ScenarioConfig:
     sensors: Any = spec(None, doc="tow_sim.core.sensors.SensorsConfig")
     autopilot: Any = spec(None, doc="tow_autopilot.core.config.AutopilotConfig")
     network: Any = spec(None, doc="tow_sim.network config (node rates, lockstep timeout, failsafe)")
-    expect: tuple[Criterion, ...] = spec(default_factory=tuple, doc="pass/fail criteria of the run (tow_sim.verdict, docs/verdict.md)")
+    expect: Any = spec(default_factory=tuple, doc="pass/fail criteria of the run: tow_sim.verdict.criteria.Criterion entries (docs/verdict.md), built by load_scenario")
 
     def validate(self):
-        check_criteria(self.expect)        # ids; the windows against sim.duration_s: load_scenario
         if not self.cable.attached:
             if self.cable.n_segments != 1:
                 raise ValueError(f"cable.n_segments: free flight (cable.attached=false) needs n_segments=1 ({self.cable.n_segments})")
@@ -345,16 +343,20 @@ def load_scenario(path: str, overrides: list[str] | None = None,
     apply_overrides(tree, overrides)
     add_fault_options(tree, fault_options)
     cfg = build(ScenarioConfig, tree)
-    if tree.origin("sim.duration_s") != "--set":
-        # a criterion's window beyond the file's own duration is a mistake in the file; a run
-        # shortened with --set sim.duration_s=... skips the criteria beyond its end instead
+    repl = {}
+    if tree.data.get("expect") is not None:
+        # the criteria section, owned by tow_sim.verdict (like the sections below): unique ids;
+        # a window beyond the file's own duration is a mistake in the file, while a run shortened
+        # with --set sim.duration_s=... skips the criteria beyond its end instead
         # (tow_sim.verdict.evaluate(skip_beyond=True), said in the verdict table)
+        crit = importlib.import_module("tow_sim.verdict.criteria")
+        repl["expect"] = build_section(crit.ExpectFile, {"expect": tree.data["expect"]}, tree, "").expect
         try:
-            check_criteria(cfg.expect, cfg.sim.duration_s)
+            if tree.origin("sim.duration_s") != "--set":
+                crit.check_criteria(repl["expect"], cfg.sim.duration_s)
         except ValueError as exc:
             key, _, rest = str(exc).partition(": ")
             raise ConfigError(tree.origin(key), key, rest) from None
-    repl = {}
     for key, (mod, cls) in _SECTION_BUILDERS.items():
         raw = tree.data.get(key)
         if raw is None:

@@ -17,7 +17,6 @@ signal names against it, ``docs/verdict.md`` prints it (a test checks they agree
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Callable
 
