@@ -160,3 +160,5 @@ def test_shipped_suites_load():
         load_suite(os.path.join(SCEN, "case1_lateral_maneuver.yaml"))     # a scenario is not a suite
     suite, cases = load_suite(os.path.join(SUITES, "smoke.yaml"))
     assert sum(c.duration_s for c in cases) <= 10.0                         # under a minute in lockstep
+    suite, cases = load_suite(os.path.join(SUITES, "faults.yaml"))
+    assert all(c.fault_options for c in cases) and all(len(c.criteria) >= 7 for c in cases)
