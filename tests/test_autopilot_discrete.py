@@ -83,3 +83,34 @@ def test_closed_loop_discrete_vs_continuous_within_2pct():
         err = np.max(np.abs(r[key] - yc)) / abs(amp)
         print(f"{axis}: discrete vs continuous closed loop, max error {100 * err:.3f} % of the step")
         assert err < 0.02
+
+
+def test_tf2ss_and_cont2discrete_are_scipy_signals_bit_for_bit():
+    """discrete.py writes out scipy.signal's tf2ss/cont2discrete (scipy.signal cost 1.5-1.9 s of
+    every process start): the same matrices, bit for bit, on random SISO blocks of order 0-4."""
+    import numpy as np
+    from scipy import signal
+
+    from tow_autopilot.core import discrete as Dm
+
+    rng = np.random.default_rng(1)
+    cases = [([1.0], [1.0]), ([2.0], [1.0, 3.0]), ([1.0, 0.0], [1.0, 1.0]), ([0.0, 0.0, 5.0], [2.0, 3.0, 4.0]),
+             ([0.0, 1.0], [0.0, 2.0, 1.0])]
+    for _ in range(100):
+        K = int(rng.integers(1, 6))
+        M = int(rng.integers(1, K + 1))
+        cases.append((list(rng.normal(size=M)), [abs(rng.normal()) + 0.1] + list(rng.normal(size=K - 1))))
+    for num, den in cases:
+        a, b = signal.tf2ss(num, den), Dm.tf2ss(num, den)
+        assert all(x.shape == y.shape and np.array_equal(x, y) for x, y in zip(a, b)), (num, den)
+        if a[0].size == 0:
+            continue
+        for m in ("zoh", "bilinear"):
+            A, B = signal.cont2discrete(a, 0.01, method=m), Dm.cont2discrete(b, 0.01, method=m)
+            assert all(np.array_equal(x, y) for x, y in zip(A[:4], B[:4])), (num, den, m)
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-c", "import sys, tow_sim.closedloop, tow_autopilot.core.autopilot; "
+                        "print('scipy.signal' in sys.modules)"], capture_output=True, text=True)
+    assert r.stdout.strip() == "False", r.stderr

@@ -6,6 +6,11 @@
 * :class:`Integrator` with clamping anti-windup: the state is not advanced when the loop's
   output is saturated and the increment would drive it further into saturation.
 No rclpy; numpy/scipy only.
+
+The conversions ``tf2ss`` and ``cont2discrete`` are those of ``scipy.signal`` written out here
+(the same numpy/scipy.linalg operations in the same order, so the matrices are bit-identical,
+tests/test_autopilot_discrete.py): importing scipy.signal took 1.5-1.9 s of every process start
+(``tow-sil run``, each SIL node), scipy.linalg 0.3 s.
 """
 from __future__ import annotations
 
@@ -13,7 +18,6 @@ import math
 from typing import Optional, Sequence
 
 import numpy as np
-from scipy import signal
 
 
 def _normalize(num: Sequence[float], den: Sequence[float]):
@@ -26,15 +30,82 @@ def _normalize(num: Sequence[float], den: Sequence[float]):
     return num / den[0], den / den[0]
 
 
+def tf2ss(num, den):
+    """= ``scipy.signal.tf2ss`` for a SISO transfer function (controller canonical form)."""
+    num = np.atleast_1d(np.asarray(num, dtype=float))
+    den = np.atleast_1d(np.asarray(den, dtype=float))
+    # scipy.signal.normalize: trim the denominator's leading zeros, divide by den[0], drop the
+    # numerator's leading coefficients of magnitude <= 1e-14 (at least one stays)
+    nz = np.nonzero(den)[0]
+    if not nz.size:
+        raise ValueError("Denominator must have at least on nonzero element.")
+    den = den[nz[0]:]
+    num, den = num / den[0], den / den[0]
+    lead = 0
+    for x in num:
+        if abs(x) <= 1e-14:
+            lead += 1
+        else:
+            break
+    if lead == num.size:
+        lead -= 1
+    num = np.asarray([num[lead:]], num.dtype)
+    M = num.shape[1]
+    K = len(den)
+    if M > K:
+        raise ValueError("Improper transfer function. `num` is longer than `den`.")
+    if M == 0 or K == 0:
+        return (np.array([], float), np.array([], float), np.array([], float), np.array([], float))
+    num = np.hstack((np.zeros((num.shape[0], K - M), dtype=num.dtype), num))
+    D = np.atleast_2d(num[:, 0]) if num.shape[-1] > 0 else np.array([[0]], float)
+    if K == 1:
+        D = D.reshape(num.shape)
+        return (np.zeros((1, 1)), np.zeros((1, D.shape[1])), np.zeros((D.shape[0], 1)), D)
+    frow = -np.array([den[1:]])
+    A = np.r_[frow, np.eye(K - 2, K - 1)]
+    B = np.eye(K - 1, 1)
+    C = num[:, 1:] - np.outer(num[:, 0], den[1:])
+    D = D.reshape((C.shape[0], B.shape[1]))
+    return A, B, C, D
+
+
+def cont2discrete(system, dt: float, method: str = "zoh"):
+    """= ``scipy.signal.cont2discrete`` for a state space (a, b, c, d) and method zoh or bilinear."""
+    from scipy import linalg
+
+    a, b, c, d = system
+    if method == "bilinear":
+        alpha = 0.5
+        ima = np.eye(a.shape[0]) - alpha * dt * a
+        ad = linalg.solve(ima, np.eye(a.shape[0]) + (1.0 - alpha) * dt * a)
+        bd = linalg.solve(ima, dt * b)
+        cd = linalg.solve(ima.transpose(), c.transpose())
+        cd = cd.transpose()
+        dd = d + alpha * np.dot(c, bd)
+    elif method == "zoh":
+        em_upper = np.hstack((a, b))
+        em_lower = np.hstack((np.zeros((b.shape[1], a.shape[0])), np.zeros((b.shape[1], b.shape[1]))))
+        em = np.vstack((em_upper, em_lower))
+        ms = linalg.expm(dt * em)
+        ms = ms[:a.shape[0], :]
+        ad = ms[:, 0:a.shape[1]]
+        bd = ms[:, a.shape[1]:]
+        cd = c
+        dd = d
+    else:
+        raise ValueError(f"Unknown transformation method '{method}'")
+    return ad, bd, cd, dd, dt
+
+
 def c2d(num, den, dt: float, method: str = "tustin", prewarp_radps: Optional[float] = None):
     """Discretise ``num/den`` (descending powers of s).  Returns (A, B, C, D) of the discrete
     state space x[k+1] = A x[k] + B u[k], y[k] = C x[k] + D u[k]."""
     num, den = _normalize(num, den)
-    A, B, C, D = signal.tf2ss(num, den)
+    A, B, C, D = tf2ss(num, den)
     if A.size == 0:
         return (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.atleast_2d(D))
     if method == "zoh":
-        Ad, Bd, Cd, Dd, _ = signal.cont2discrete((A, B, C, D), dt, method="zoh")
+        Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, D), dt, method="zoh")
     elif method == "tustin":
         if prewarp_radps:
             # prewarping: s = w/tan(w dt/2) (z-1)/(z+1), i.e. plain bilinear applied to G(k s)
@@ -43,9 +114,9 @@ def c2d(num, den, dt: float, method: str = "tustin", prewarp_radps: Optional[flo
             if w * dt / 2.0 >= math.pi / 2.0:
                 raise ValueError(f"prewarp frequency {w} rad/s above Nyquist for dt={dt}")
             k = w / (2.0 / dt * math.tan(w * dt / 2.0))
-            Ad, Bd, Cd, Dd, _ = signal.cont2discrete((A / k, B / k, C, D), dt, method="bilinear")
+            Ad, Bd, Cd, Dd, _ = cont2discrete((A / k, B / k, C, D), dt, method="bilinear")
         else:
-            Ad, Bd, Cd, Dd, _ = signal.cont2discrete((A, B, C, D), dt, method="bilinear")
+            Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, D), dt, method="bilinear")
     else:
         raise ValueError(f"unknown discretisation method {method!r}")
     return Ad, Bd, Cd, Dd

@@ -38,6 +38,7 @@ import itertools
 import json
 import math
 import os
+import re
 import zlib
 from dataclasses import dataclass
 from typing import Any, Literal, Optional
@@ -311,6 +312,27 @@ def load_campaign(path: str) -> Campaign:
         if k in ("seed",):
             raise ConfigError(file, k, "the run seed is drawn per run from the campaign seed; it cannot be swept or dispersed")
 
+    # a list element of a key the scenario leaves at its default (e.g. a sensor bias vector):
+    # the whole default list is set first, so that name[i] has a list to go into
+    from tow_msgs_py.config import apply_overrides
+
+    tree_b = apply_overrides(load_yaml_tree(base), list(set_ov))
+    for k in list(sweep) + list(disp):
+        parts = split_key(k)
+        if not isinstance(parts[-1], int):
+            continue
+        parent = re.sub(r"(\[\d+\])+$", "", k)
+        if _tree_get(tree_b.data, split_key(parent)) is None:
+            try:
+                dv = _get(base_cfg, split_key(parent))
+            except KeyError:
+                raise ConfigError(file, f"{'sweep' if k in sweep else 'dispersions'}.{k}",
+                                  "not a key of the base scenario") from None
+            if isinstance(dv, (list, tuple)):
+                ov = f"{parent}={format_value(list(dv))}"
+                set_ov.append(ov)
+                apply_overrides(tree_b, [ov])
+
     base_values = {}
     for k, d in disp.items():
         try:
@@ -343,6 +365,19 @@ def load_campaign(path: str) -> Campaign:
                 raise ConfigError(file, f"metrics[{j}]", f"unknown metric (known: {', '.join(METRIC_KEYS)})", m)
     expect = _expect(cfg.expect, file)
     return Campaign(cfg, path, base, set_ov, disp, sweep, expect, base_cfg, base_values)
+
+
+def _tree_get(node, parts):
+    for p in parts:
+        if isinstance(p, int):
+            if not isinstance(node, list) or p >= len(node):
+                return None
+            node = node[p]
+        else:
+            if not isinstance(node, dict) or p not in node:
+                return None
+            node = node[p]
+    return node
 
 
 def _check_key(file, section, k):
