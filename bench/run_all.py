@@ -7,6 +7,7 @@
   bench_moordyn.py      tow_sim vs MoorDyn at matched accuracy (--quick here; run it alone for the full table)
   bench_crumpled_cable.py  flutter of a crumpled cable, tow_sim vs MoorDyn (--quick here)
   bench_deployment.py   slack deployment over SKA engagement times, Theta_T vs segment length, flutter
+  bench_campaign.py     campaign engine: per-run overhead, 2-worker throughput, worker memory (--quick here)
   bench_network.py      lockstep SIL real-time factor, start-up time, real-time jitter (if present)
 """
 import os
@@ -15,7 +16,7 @@ import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 RUNS = [["validation_figures.py"], ["bench_plant.py"], ["bench_recording.py"], ["bench_closedloop.py"], ["bench_moordyn.py", "--quick"],
-        ["bench_crumpled_cable.py", "--quick"], ["bench_deployment.py"], ["bench_network.py"]]
+        ["bench_crumpled_cable.py", "--quick"], ["bench_deployment.py"], ["bench_campaign.py", "--quick"], ["bench_network.py"]]
 
 rc = 0
 for args in RUNS:

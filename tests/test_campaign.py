@@ -333,3 +333,13 @@ def test_reproduction_command_gives_the_rows_metrics(small, tmp_path):
     num = {m.key for m in run_metrics(run, {"maneuver", "roll", "nz_step", "retrieval"})
            if isinstance(m.value, (int, float)) and not isinstance(m.value, bool)}
     assert num <= set(METRIC_KEYS), num - set(METRIC_KEYS)
+
+
+@pytest.mark.parametrize("name,n", [("case1_dispersion.yaml", 100), ("cable_length_speed_sweep.yaml", 25)])
+def test_shipped_campaigns_validate(name, n):
+    c = load_campaign(os.path.join(ROOT, "config", "campaigns", name))
+    assert len(c) == n
+    p = c.params(n - 1)
+    from tow_sim.core.config import load_scenario
+
+    load_scenario(c.base_path, list(p.overrides))        # the last run's scenario loads
