@@ -16,7 +16,7 @@ tow_msgs_py.fastcdr: ``common.plant_state_cdr`` ...).  Per control period k (t_k
 
 Bad surface commands (docs/interfaces.md 6.2: bad_names, bad_length, non_finite - the reasons of
 tow_msgs_py.convert.SurfaceCmdError - and bad_stamp, split into past and future) are rejected;
-deflections beyond actuator.max_deflection_rad are clamped to it (out_of_range); each is counted
+deflections beyond the actuator limits (actuator.limits_rad) are clamped to it (out_of_range); each is counted
 and reported on /diagnostics; the failsafe command (network.failsafe) is used when no valid
 command of the tick arrived.
 
@@ -35,8 +35,7 @@ import numpy as np
 from ..runstats import RunStats
 from .common import (Every, Runtime, cable_points_cdr, emit, fail, load_cfg, network_cfg,
                      plant_state_cdr, run_main, trajectory_deviation, tug_samples)
-
-REJECT_REASONS = ("bad_names", "bad_length", "non_finite", "bad_stamp")   # docs/interfaces.md 6.2
+from tow_msgs_py.topics import REJECT_REASONS   # docs/interfaces.md 6.2
 
 
 def scene_markers(out, t_ns: int, vehicle_length_m: float) -> list:
@@ -103,8 +102,9 @@ def main(argv=None) -> int:
 def _main(argv) -> int:
     rt = Runtime("plant", argv, extra_params={"tug_node": True, "truth_every_tick": True,
                                               "progress_interval_s": 0.5, "recorder_lag_ticks": 0,
-                                              "end_timeout_s": 20.0})
+                                              "end_timeout_s": 20.0, "external_fc": False})
     from tow_msgs_py import convert as C
+    from tow_msgs_py import external as E
     from tow_msgs_py import fastcdr as X
     from tow_msgs_py import fastcdr_decode as D
     from tow_msgs_py import topics as TP
@@ -128,18 +128,15 @@ def _main(argv) -> int:
     every_cable = Every(cfg.record.cable_rate_hz, rate)
     every_scene = Every(net.scene_rate_hz, rate)
     every_diag = Every(net.diagnostics_rate_hz, rate)
-    lim = cfg.actuator.max_deflection_rad
+    lim = np.array(cfg.actuator.limits_rad)   # (aileron, elevator, rudder)
     trim_cmd = loop.trim.commands.copy()
 
-    for t in (TP.CLOCK, TP.TARGET_ODOM, TP.TARGET_ACCEL, TP.CABLE_POINTS, TP.CABLE_TENSION,
-              TP.REEL_STATE, TP.TARGET_SURFACES, TP.SCENE, TP.DIAGNOSTICS):
+    for t in TP.published_by("plant", faults=loop.faults is not None):
         rt.publisher(t)
-    if loop.faults is not None:
-        rt.publisher(TP.FAULTS)
 
     st = SimpleNamespace(
         tick_ns=0, cmd=None, traj=None, last_valid=None, last_valid_ns=-1, answered=False,
-        held_ticks=0,
+        held_ticks=0, fc_lost=None, had_writer=False,
         rejected={r: 0 for r in REJECT_REASONS}, stamp_past=0, stamp_future=0, clamped=0, late=0, missing=0, timeouts=0,
         failsafe_ticks=0, traj_missing=0, traj_mismatch=0, traj_max_dev=0.0,
         reported={}, error=None, overruns=0)
@@ -157,9 +154,13 @@ def _main(argv) -> int:
         st.rejected[reason] += 1
         report(reason, f"rejected surface command ({reason}): {detail}", st.rejected[reason])
 
+    # an outside flight computer's commands: rclpy's deserializer (any encapsulation: XCDR2,
+    # big endian; tow_msgs_py.external); ours (tow_msgs_py.fastcdr bytes): the fast path
+    parse_cmd = E.parse_surface_cmd if rt.p["external_fc"] else D.parse_surface_cmd
+
     def on_cmd(msg):
         try:
-            d = D.parse_surface_cmd(msg)
+            d = parse_cmd(msg)
         except C.SurfaceCmdError as exc:
             report_reject(exc.reason, str(exc))
             # lockstep: a command stamped with the tick the plant waits for is that tick's
@@ -173,7 +174,7 @@ def _main(argv) -> int:
                 if t_bad == st.tick_ns:
                     st.answered = True
             return
-        except D.CdrDecodeError as exc:      # not a JointState at all (cannot come from rclpy)
+        except D.CdrDecodeError as exc:      # not a JointState at all (E.ExternalDecodeError names why)
             report("undecodable", f"undecodable surface command: {exc}", 1)
             return
         t_cmd = d["t_ns"]
@@ -191,7 +192,7 @@ def _main(argv) -> int:
         defl = d["defl_cmd"]
         if np.any(np.abs(defl) > lim):
             st.clamped += 1
-            report("out_of_range", f"surface command {defl.tolist()} beyond +-{lim} rad: clamped "
+            report("out_of_range", f"surface command {defl.tolist()} beyond +-{lim.tolist()} rad: clamped "
                                    f"(out_of_range)", st.clamped)
             defl = np.clip(defl, -lim, lim)
         if t_cmd < st.tick_ns:
@@ -260,6 +261,24 @@ def _main(argv) -> int:
             if st.traj_missing == 1:
                 rt.diag("WARN", f"no tow point trajectory for t={k / rate:.3f} s; the plant uses "
                                 f"its own tug core (same prescription)")
+
+    FC_CHECK_S = 0.25
+    cmd_sub = rt.subs[TP.SURFACE_CMD]
+
+    def cmd_writers() -> int:
+        try:
+            return cmd_sub.get_publisher_count()
+        except Exception:  # noqa: BLE001
+            return 0
+
+    def fc_lost(k: int) -> None:
+        """The flight computer's writer is gone (its process ended or lost its DDS
+        participant): loud, once; network.on_timeout decides whether the run goes on."""
+        st.fc_lost = {"t_s": k / rate, "tick": k}
+        msg = (f"flight computer lost: no writer of {TP.SURFACE_CMD} matched at t={k / rate:.3f} s; "
+               f"failsafe '{net.failsafe}', network.on_timeout={net.on_timeout}")
+        rt.diag("ERROR", msg, {"tick": k})
+        emit("fc_lost", t=k / rate, tick=k, message=msg)
 
     def failsafe_cmd():
         if net.failsafe == "neutral":
@@ -363,11 +382,28 @@ def _main(argv) -> int:
             # start-up (imports, first-call caches) -- wait up to the start-up timeout once
             wait_limit = (net.lockstep_timeout_s if k > 0
                           else max(net.lockstep_timeout_s, net.startup_timeout_s))
-            ok = rt.spin_until(lambda: st.answered and (st.traj is not None or not need_traj),
-                               wait_limit)
+            gone = st.fc_lost is not None and cmd_writers() == 0   # still lost: no wait for it
+            have = (lambda: (st.answered or gone) and (st.traj is not None or not need_traj))
+            # the first slice is the normal case; past it, also watch the flight computer's
+            # writer: one that is gone (unmatched) cannot answer, waiting for it is pointless
+            ok = rt.spin_until(have, min(wait_limit, FC_CHECK_S))
+            while not ok and not rt.stopping and time.perf_counter() - tw0 < wait_limit:
+                if not gone and st.had_writer and cmd_writers() == 0:
+                    gone = True
+                    fc_lost(k)
+                ok = rt.spin_until(have, min(FC_CHECK_S, wait_limit - (time.perf_counter() - tw0)))
+            if not st.had_writer:
+                st.had_writer = cmd_writers() > 0
             wait_s += time.perf_counter() - tw0
             if rt.stopping and not ok:
                 interrupted = True
+                break
+            if st.cmd is None and st.fc_lost is not None and net.on_timeout == "stop":
+                st.timeouts += 1
+                st.missing += 1
+                st.failsafe_ticks += 1
+                st.error = (f"flight computer lost at t={st.fc_lost['t_s']:.3f} s (no writer of "
+                            f"{TP.SURFACE_CMD} matched); stopped (network.on_timeout=stop)")
                 break
             if st.cmd is None and st.answered:
                 # the tick's command was rejected for its content: the held command (the last
@@ -443,6 +479,7 @@ def _main(argv) -> int:
         timing.update({"recorder_waits": rec.waits, "recorder_wait_s": rec.wait_s,
                        "recorder_gave_up": rec.gave_up})
     return rt.finish(0, interrupted=interrupted, error=st.error, physics=phys, commands=cmds,
+                     flight_computer_lost=st.fc_lost,
                      tug_trajectory={"missing": st.traj_missing, "mismatch": st.traj_mismatch,
                                      "max_deviation": st.traj_max_dev},
                      timing=timing)
