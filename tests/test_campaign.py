@@ -98,6 +98,9 @@ BAD = [
      "dispersions.vehicle.mass_kg", "either swept or dispersed"),
     ("metrics: [phi_t_within_s, happiness]\n", "metrics[1]", "unknown metric"),
     ("set: {sim.duration_s: -1}\n", "base", "does not load"),
+    ("expect: [{id: x, signal: happiness, max: 1}]\n", "expect[0].signal", "unknown signal"),
+    ("expect: [{id: starts_behind_p, signal: tension_tug_N, max: 1}]\n", "expect[0].id", "duplicate id"),
+    ("expect: [{id: late, signal: tension_tug_N, from_s: 30.0, max: 1}]\n", "expect[0].from_s", "beyond sim.duration_s"),
     ("set: {'vehicle.inertia_kg_m2[5]': 1}\n", "base", "no [5]"),
 ]
 
@@ -343,3 +346,47 @@ def test_shipped_campaigns_validate(name, n):
     from tow_sim.core.config import load_scenario
 
     load_scenario(c.base_path, list(p.overrides))        # the last run's scenario loads
+
+
+def test_criteria_columns_and_the_verdict_of_the_reproduction_command(tmp_path):
+    """The campaign's expect: (added to the scenario's) gives per-criterion measured / margin / pass
+    columns through the verdict core; the row's command makes tow-sil run store the same verdict."""
+    text = f"""name: judged
+base: {CASE1}
+set: {{sim.duration_s: 0.3}}
+runs: 2
+seed: 9
+dispersions: {{vehicle.mass_kg: {{dist: normal, sd_rel: 0.02}}}}
+expect:
+  - {{id: tension_cap, signal: tension_tug_N, max: 1.0}}
+  - {{id: level, signal: phi_t_deg, within: [-1.0, 1.0]}}
+metrics: [peak_tension_tug_N]
+keep_bags: none
+"""
+    c = load_campaign(_write(tmp_path, text))
+    out = str(tmp_path / "o")
+    E.run_campaign(c, out, workers=0, progress=False)
+    rows = _table(out)
+    for r in rows:
+        assert r["status"] == "fail" and r["pass"] is False
+        assert r["expect.tension_cap.pass"] is False and r["expect.tension_cap.measured"] > 1.0
+        assert r["expect.tension_cap.margin"] < 0
+        assert r["expect.tension_cap.measured"] == r["peak_tension_tug_N"]
+        assert r["expect.level.pass"] is True and r["expect.level.margin"] > 0
+        assert r["expect.on_the_cable_sphere.pass"] is True          # the scenario's own
+        assert r["expect.phi_t_45_by_12s.pass"] is None              # beyond the shortened run: skipped
+    import shlex
+
+    argv = shlex.split(rows[1]["command"])
+    argv[argv.index("--out") + 1] = str(tmp_path / "repro")
+    r = subprocess.run(TOW_SIL + argv[1:] + ["--quiet"], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    v = json.load(open(tmp_path / "repro" / "summary.json"))["verdict"]
+    got = {x["id"]: x for x in v["criteria"]}
+    assert v["status"] == "fail"
+    for cid in ("tension_cap", "level", "on_the_cable_sphere"):
+        assert got[cid]["passed"] == rows[1][f"expect.{cid}.pass"]
+        assert got[cid]["margin"] == rows[1][f"expect.{cid}.margin"]
+    page = __import__("tow_sim.campaign.report", fromlist=["write_report"]).write_report(out)
+    html = open(page).read()
+    assert "tension_cap" in html and "[0, 0.658]" in html        # 0 of 2 passed: Wilson [0, 0.658]

@@ -8,6 +8,13 @@ description: >
 base: ../scenarios/case1_lateral_maneuver.yaml
 runs: 1
 seed: 1
+# the scenario's criteria without on_the_cable_sphere (written for its 50 m cable): Case 1's
+# Phi_T criteria of Sec. IV; the verdict then says where on the grid the maneuver still works
+set:
+  expect:
+    - {id: starts_behind_p, signal: phi_t_deg, to_s: 2.0, within: [-0.5, 0.5]}
+    - {id: phi_t_45_by_12s, signal: phi_t_deg, from_s: 12.0, within: [40.0, 50.0]}
+    - {id: phi_t_sensed_45_by_12s, signal: phi_t_sensed_deg, from_s: 12.0, within: [40.0, 50.0]}
 sweep:
   cable.length_m: [20.0, 35.0, 50.0, 75.0, 100.0]
   tug.speed_mps: [80.0, 90.0, 100.0, 110.0, 120.0]

@@ -47,6 +47,10 @@ dispersions:
   flow.wind_ned_mps[0]: {dist: truncnormal, mean: 0.0, sd: 2.0, low: -6.0, high: 6.0}
   flow.wind_ned_mps[1]: {dist: truncnormal, mean: 0.0, sd: 2.0, low: -6.0, high: 6.0}
   flow.wind_ned_mps[2]: {dist: truncnormal, mean: 0.0, sd: 0.5, low: -1.5, high: 1.5}
+# criteria: the scenario's own expect: (Case 1 of Sec. IV: Phi_T 45 +- 5 deg from 12 s, truth and
+# sensed; the vehicle stays on the 50 m sphere), plus the cable load
+expect:
+  - {id: tension_below_1kN, signal: tension_tug_N, max: 1000.0, note: "ASSUMPTION: a load limit for the dispersed runs"}
 metrics: [phi_t_within_s, phi_t_entry_s, phi_t_overshoot_deg, phi_t_final_error_deg, final_theta_t_deg,
           peak_tension_tug_N, max_cmd_aileron_deg, max_cmd_elevator_deg, max_cmd_rudder_deg]
 keep_bags: failed

@@ -192,7 +192,7 @@ def make_task(camp: Campaign, i: int, out_dir: str) -> dict:
             "overrides": list(p.overrides), "base": os.path.abspath(camp.base_path),
             "out_dir": os.path.abspath(out_dir), "keep_bags": camp.cfg.keep_bags,
             "timeout_s": camp.cfg.timeout_s, "metrics": list(camp.cfg.metrics) or None,
-            "expect": camp.expect, "name": camp.name}
+            "name": camp.name}
 
 
 def _finish_row(camp: Campaign, row: dict, out_dir: str) -> dict:
@@ -295,7 +295,7 @@ def _prepare(camp: Campaign, out_dir: str, resume: bool) -> dict:
             "seed": camp.cfg.seed, "parameters": camp.parameter_keys, "sweep": list(camp.sweep),
             "dispersions": {k: _dist_text(d) for k, d in camp.dispersions.items()},
             "metrics": list(camp.cfg.metrics), "keep_bags": camp.cfg.keep_bags, "timeout_s": camp.cfg.timeout_s,
-            "expect": camp.expect, "set": camp.set_overrides,
+            "expect": [c.id for c in tuple(camp.base_cfg.expect) + tuple(camp.expect)], "set": camp.set_overrides,
             "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
     with open(meta_p + ".part", "w", encoding="utf-8") as fh:
         json.dump(meta, fh, indent=2, default=str)

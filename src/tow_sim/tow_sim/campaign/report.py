@@ -111,8 +111,12 @@ def write_report(out_dir: str, run_reports: int = 5) -> str:
         params = [k for k in (rows[0] if rows else {}) if "." in k and not k.startswith("expect.")]
     crit_pass = sorted({k for r in rows for k in r if k.startswith("expect.") and k.endswith(".pass")})
     crit_val = {k[:-5] for k in crit_pass}
-    metrics = [k for k in (rows[0] if rows else {}) if k not in NON_DATA and k not in params
-               and not k.startswith("expect.") and any(_is_num(r.get(k)) for r in rows)]
+    keys = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    # the metrics and each criterion's margin (signed distance to its bound, > 0 inside)
+    metrics = [k for k in keys if k not in NON_DATA and k not in params
+               and (not k.startswith("expect.") or k.endswith(".margin")) and any(_is_num(r.get(k)) for r in rows)]
     num_params = [p for p in params if any(_is_num(r.get(p)) for r in rows)]
     fail = np.array([r.get("status") != "pass" for r in rows])
     figs = []

@@ -10,6 +10,7 @@ raises FloatingPointError) and the wall-clock limit are all a row with ``status`
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 import shutil
@@ -56,8 +57,10 @@ def _numeric(v):
     return None
 
 
-def evaluate(bag_dir: str, metrics: list | None, expect) -> tuple[dict, dict, bool]:
-    """(metric columns, criterion columns, all criteria passed) of the run in ``bag_dir``."""
+def evaluate(bag_dir: str, metrics: list | None, cfg, overrides) -> tuple[dict, dict, object]:
+    """(metric columns, criterion columns, Verdict or None) of the run in ``bag_dir``: the run
+    metrics of ``tow-sil report`` and the verdict of ``tow-sil run``/``check`` on the scenario's
+    criteria (``cfg.expect``: the scenario's and the campaign's), from one read of the bag."""
     from tow_sim.analysis.run import classify, load_run
     from tow_sim.analysis.runmetrics import run_metrics
 
@@ -75,11 +78,25 @@ def evaluate(bag_dir: str, metrics: list | None, expect) -> tuple[dict, dict, bo
         cols[m.key] = v
     for k in metrics or ():
         cols.setdefault(k, math.nan)          # does not apply to this run
-    crit, ok = {}, True
-    if expect:
-        from .criteria import evaluate_criteria
-        crit, ok = evaluate_criteria(expect, run)
-    return cols, crit, ok
+    crit, verdict = {}, None
+    if cfg.expect:
+        from tow_sim.core.config import duration_overridden
+        from tow_sim.verdict import verdict_of_run
+
+        verdict = verdict_of_run(run, cfg.expect, t_end=cfg.sim.duration_s, label=cfg.name,
+                                 skip_beyond=duration_overridden(overrides))
+        for r in verdict.results:
+            m = r.measured
+            if isinstance(m, (list, tuple)):
+                m = json.dumps([None if not isinstance(x, (int, float)) or not math.isfinite(x) else x for x in m])
+            elif isinstance(m, (int, float)) and not isinstance(m, bool):
+                m = float(m)
+            else:
+                m = None if m is None else str(m)
+            crit[f"expect.{r.id}.measured"] = m
+            crit[f"expect.{r.id}.margin"] = float(r.margin) if isinstance(r.margin, (int, float)) else math.nan
+            crit[f"expect.{r.id}.pass"] = None if (r.error or r.skipped) else bool(r.passed)
+    return cols, crit, verdict
 
 
 def run_one(task: dict) -> dict:
@@ -118,11 +135,16 @@ def run_one(task: dict) -> dict:
             row["error"] = err
         t2 = time.perf_counter()
         try:
-            cols, crit, ok = evaluate(work, task.get("metrics"), task.get("expect"))
+            cols, crit, verdict = evaluate(work, task.get("metrics"), cfg, task["overrides"])
             row.update(cols)
             row.update(crit)
             if row["error"] is None:
-                row["status"] = "pass" if ok else "fail"
+                st = verdict.status if verdict is not None else "none"
+                if st == "error":
+                    row["error"] = "criteria not evaluated: " + "; ".join(
+                        f"{r.id}: {r.error}" for r in verdict.errors())
+                else:
+                    row["status"] = "pass" if st in ("pass", "none") else "fail"
         except Exception as exc:  # noqa: BLE001 - the row says why
             if row["error"] is None:
                 row["error"] = f"metrics: {type(exc).__name__}: {exc}"

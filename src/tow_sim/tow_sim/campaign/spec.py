@@ -363,7 +363,8 @@ def load_campaign(path: str) -> Campaign:
         for j, m in enumerate(metrics):
             if m not in METRIC_KEYS:
                 raise ConfigError(file, f"metrics[{j}]", f"unknown metric (known: {', '.join(METRIC_KEYS)})", m)
-    expect = _expect(cfg.expect, file)
+    expect = _expect(cfg.expect, file, base_cfg)
+    set_ov = set_ov + expect_override(base_cfg, expect)
     return Campaign(cfg, path, base, set_ov, disp, sweep, expect, base_cfg, base_values)
 
 
@@ -399,12 +400,28 @@ def _try(base, set_ov, key, value, file, where):
         raise ConfigError(file, where, prob, value) from None
 
 
-def _expect(raw, file):
-    """The campaign's criteria, parsed by the verdict core (one source of truth for criteria)."""
+def _expect(raw, file, base_cfg):
+    """The campaign's criteria, parsed and checked by the verdict core (one source of truth):
+    ids unique across the scenario's and the campaign's, windows inside the base run."""
     if raw is None or raw == []:
-        return None
-    try:
-        from tow_sim import verdict  # noqa: F401  (issue 13)
-    except ImportError:
-        raise ConfigError(file, "expect", "criteria need tow_sim.verdict, which this build lacks") from None
-    return raw
+        return ()
+    from tow_sim.verdict import parse_criteria
+
+    if not isinstance(raw, list):
+        raise ConfigError(file, "expect", "must be a list of criteria", raw)
+    crit = parse_criteria(raw, origin=file, duration_s=base_cfg.sim.duration_s)
+    own = {c.id for c in base_cfg.expect}
+    for j, c in enumerate(crit):
+        if c.id in own:
+            raise ConfigError(file, f"expect[{j}].id", "duplicate id, also in the base scenario's expect", c.id)
+    return crit
+
+
+def expect_override(base_cfg, crit) -> list[str]:
+    """The ``--set expect=[...]`` that gives a run the scenario's criteria and the campaign's (as
+    ``tow-sil test`` passes a case's): empty when the campaign adds none."""
+    if not crit:
+        return []
+    from tow_sim.suite import _criterion_dict
+
+    return ["expect=" + json.dumps([_criterion_dict(c) for c in tuple(base_cfg.expect) + tuple(crit)])]
