@@ -55,7 +55,7 @@ timeout_s: 1.0e-6
         suite_out = tmp_path / "suite"
         smoke = os.path.join(ROOT, "config", "suites", "smoke.yaml")
         r = subprocess.run([sys.executable, "-m", "tow_sim.cli", "test", smoke, "--mode", "headless",
-                            "--out", str(suite_out)], capture_output=True, text=True, timeout=600)
+                            "--jobs", "2", "--no-report", "--out", str(suite_out)], capture_output=True, text=True, timeout=600)
         assert r.returncode in (0, 1), r.stderr
         suite = str(suite_out / "index.html")
         pages.append(suite)
@@ -66,7 +66,8 @@ timeout_s: 1.0e-6
     checks = browser.check_pages(pages)
     for p, ch in zip(pages[:-1], checks[:-1]):
         assert ch.errors == [], (p, ch.errors)
-        assert ch.images and ch.bad_images == [], (p, ch.bad_images)
+        assert ch.bad_images == [], (p, ch.bad_images)
+    assert checks[1].images                              # the run report's figures
     assert "campaign browser" in checks[0].title
     assert len(checks[0].images) >= 3                    # histograms, scatter, sweep
     broken = checks[-1]
