@@ -213,7 +213,7 @@ def test_same_rows_on_a_hand_started_cluster(small, tmp_path):
     dask = os.path.join(os.path.dirname(sys.executable), "dask")
     sf = str(tmp_path / "scheduler.json")
     procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                               "--scheduler-file", sf], env=env, stdout=subprocess.DEVNULL,
+                               "--dashboard-address", "127.0.0.1:0", "--scheduler-file", sf], env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL, start_new_session=True)]
     try:
         t0 = time.monotonic()
@@ -223,7 +223,8 @@ def test_same_rows_on_a_hand_started_cluster(small, tmp_path):
         addr = json.load(open(sf))["address"]
         assert addr.startswith("tcp://127.0.0.1:"), addr
         procs.append(subprocess.Popen([dask, "worker", addr, "--host", "127.0.0.1", "--nworkers", "2",
-                                       "--nthreads", "1", "--no-dashboard"], env=env,
+                                       "--nthreads", "1", "--no-dashboard",
+                                       "--dashboard-address", "127.0.0.1:0", "--nanny-port", "0"], env=env,
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
         out = str(tmp_path / "hand")
         r = subprocess.run(TOW_SIL + ["campaign", small[0], "--out", out, "--scheduler", addr, "--no-report"],
@@ -233,6 +234,15 @@ def test_same_rows_on_a_hand_started_cluster(small, tmp_path):
         rows = _table(out)
         _same_rows(small[2], rows)
         assert all(w.startswith("tcp://127.0.0.1:") for w in (x["worker"] for x in rows))
+        # every socket the scheduler and the workers listen on is on loopback
+        import psutil
+
+        pids = set()
+        for p in procs:
+            pp = psutil.Process(p.pid)
+            pids |= {pp.pid} | {c.pid for c in pp.children(recursive=True)}
+        listen = [c.laddr for c in psutil.net_connections("inet") if c.pid in pids and c.status == psutil.CONN_LISTEN]
+        assert listen and all(a.ip == "127.0.0.1" for a in listen), listen
     finally:
         for p in reversed(procs):
             with __import__("contextlib").suppress(ProcessLookupError):
@@ -390,3 +400,33 @@ keep_bags: none
     page = __import__("tow_sim.campaign.report", fromlist=["write_report"]).write_report(out)
     html = open(page).read()
     assert "tension_cap" in html and "[0, 0.658]" in html        # 0 of 2 passed: Wilson [0, 0.658]
+
+
+def test_local_cluster_listens_on_loopback_only():
+    import psutil
+
+    with E.cluster(1, warm=False) as client:
+        assert client.scheduler.address.startswith("tcp://127.0.0.1:")
+        me = psutil.Process()
+        pids = {me.pid} | {c.pid for c in me.children(recursive=True)}
+        listen = [c.laddr for c in psutil.net_connections("inet") if c.pid in pids and c.status == psutil.CONN_LISTEN]
+    assert listen and all(a.ip == "127.0.0.1" for a in listen), listen
+
+
+def test_a_run_stuck_where_the_tick_check_cannot_see_it_is_a_timeout_row(tmp_path):
+    """The watchdog: a run stuck (in compiled code, here a sleep) past 2 x timeout_s + grace has
+    its worker restarted and becomes a 'timeout' row; the other run is unaffected."""
+    import cloudpickle
+
+    import campaign_helpers as H
+
+    cloudpickle.register_pickle_by_value(H)
+    text = CAMPAIGN.replace("runs: 2", "runs: 1").replace("timeout_s: 60", "timeout_s: 3")
+    c = load_campaign(_write(tmp_path, text))
+    out = str(tmp_path / "o")
+    t0 = time.monotonic()
+    s = E.run_campaign(c, out, workers=1, progress=False, run_fn=H.hang_one, watchdog_grace_s=2.0)
+    rows = _table(out)
+    assert [r["status"] for r in rows] == ["pass", "timeout"], rows
+    assert "its worker was restarted" in rows[1]["error"]
+    assert s["counts"]["timeout"] == 1 and time.monotonic() - t0 < 120
