@@ -90,6 +90,7 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--memory-runs", type=int, default=500)
     ap.add_argument("--quick", action="store_true", help="10 runs of 5 s, 60 memory runs")
+    ap.add_argument("--only", default="1234", help="sections to run, e.g. 3 or 124 (default all)")
     a = ap.parse_args()
     if a.quick:
         a.runs, a.duration, a.memory_runs = 10, 5.0, 60
@@ -99,6 +100,18 @@ def main() -> int:
           f"cores {os.cpu_count()}, load {os.getloadavg()[0]:.1f}")
 
     # 1. overhead in a warm worker (serial, this process) and the Dask round trip (1 worker)
+    if "1" in a.only:
+        overhead(tmp)
+    if "2" in a.only:
+        throughput(tmp, a)
+    if "3" in a.only:
+        memory(tmp, a)
+    if "4" in a.only:
+        startup(tmp)
+    return 0
+
+
+def overhead(tmp):
     c = campaign(tmp, "overhead", 20, 2.0)
     rows, _ = serial_rows(c, os.path.join(tmp, "o_serial"))
     eng = [r["wall_time_s"] - r["run_wall_s"] - r["eval_s"] for r in rows[2:]]
@@ -113,7 +126,9 @@ def main() -> int:
     per = dt / len(rows_d) - st.mean(r["wall_time_s"] for r in rows_d)
     print(f"   Dask round trip per task (1 worker, submit -> result in the client) {ms(per)}")
 
-    # 2. throughput
+
+
+def throughput(tmp, a):
     c = campaign(tmp, "throughput", a.runs, a.duration)
     rs, ts = serial_rows(c, os.path.join(tmp, "t_serial"))
     one = st.median(r["wall_time_s"] for r in rs)
@@ -129,7 +144,9 @@ def main() -> int:
     print(f"   speed-up {ts / td:.2f} x (issue: >= 1.6 x); vs 2 / one warm run: "
           f"{(a.runs / td) / (2.0 / one):.2f}; rows identical to serial: {same}")
 
-    # 3. memory of one worker
+
+
+def memory(tmp, a):
     c = campaign(tmp, "memory", a.memory_runs, 0.5)
     rm, tm = dask_rows(c, os.path.join(tmp, "m_dask"), 1)
     rm.sort(key=lambda r: r["index"])
@@ -144,7 +161,9 @@ def main() -> int:
         slope = np.polyfit(np.arange(k0, len(rss)), np.array(rss[k0:]), 1)[0]
         print(f"   slope after run {k0}: {100 * slope:+.2f} MB per 100 runs")
 
-    # 4. start-up of tow-sil run
+
+
+def startup(tmp):
     print("\n4. start-up of `tow-sil run` (a 0.1 s Case 1 run, warm caches)")
     for k in range(3):
         out = os.path.join(tmp, f"startup{k}")
@@ -158,7 +177,6 @@ def main() -> int:
     r = subprocess.run([sys.executable, "-c", "import sys, tow_sim.headless, tow_autopilot.core.autopilot; "
                         "print('scipy.signal' in sys.modules)"], capture_output=True, text=True)
     print(f"   scipy.signal imported by a run: {r.stdout.strip()}")
-    return 0
 
 
 if __name__ == "__main__":
