@@ -306,6 +306,8 @@ def test_resume_after_a_kill_completes_without_repeating_rows(small, tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert f"({4 - n_before} run now" in r.stdout, r.stdout
+    # not a terminal: plain progress lines (done, failed, rate, ETA)
+    assert re.search(r"small: \d+/\d+ done, \d+ failed, [\d.]+ runs/s, ETA \d+ s", r.stderr), r.stderr
     lines = [json.loads(l) for l in open(jl) if l.strip()]
     assert sorted(l["index"] for l in lines) == [0, 1, 2, 3]      # each row once
     ref = str(tmp_path / "ref")
@@ -430,3 +432,25 @@ def test_a_run_stuck_where_the_tick_check_cannot_see_it_is_a_timeout_row(tmp_pat
     assert [r["status"] for r in rows] == ["pass", "timeout"], rows
     assert "its worker was restarted" in rows[1]["error"]
     assert s["counts"]["timeout"] == 1 and time.monotonic() - t0 < 120
+
+
+def test_fault_times_and_magnitudes_can_be_dispersed(tmp_path):
+    text = f"""name: faults
+base: {CASE1}
+runs: 3
+seed: 2
+set:
+  faults: [{{id: gyro_bias, target: sensors.imu.gyro, kind: bias, axis: p, start_s: 5.0, value: 0.01}}]
+dispersions:
+  faults[0].start_s: {{dist: uniform, low: 3.0, high: 8.0}}
+  faults[0].value: {{dist: normal, sd: 0.005}}
+"""
+    c = load_campaign(_write(tmp_path, text))
+    from tow_sim.core.config import load_scenario
+
+    for i in range(3):
+        p = c.params(i)
+        cfg = load_scenario(c.base_path, list(p.overrides))
+        f = cfg.faults[0]
+        assert 3.0 <= f.start_s <= 8.0 and f.start_s == p.values["faults[0].start_s"]
+        assert f.value == p.values["faults[0].value"]
