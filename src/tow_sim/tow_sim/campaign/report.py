@@ -315,7 +315,8 @@ def _html(meta, rows, rates, metrics, sens, grid_rows, sweep, worst, reports, fi
     if meta.get("dispersions") or meta.get("sweep"):
         out.append("<h2>Parameters</h2><table><tr><th class='l'>key</th><th class='l'>varied as</th></tr>")
         for k in meta.get("sweep", []):
-            vals = sorted({json.dumps(r.get(k)) for r in rows})
+            uniq = {json.dumps(r.get(k)): r.get(k) for r in rows}
+            vals = sorted(uniq, key=lambda j: (not _is_num(uniq[j]), uniq[j] if _is_num(uniq[j]) else j))
             out.append(f"<tr><td class='l'><code>{e(k)}</code></td><td class='l'>sweep {e(', '.join(vals))}</td></tr>")
         for k, d in (meta.get("dispersions") or {}).items():
             out.append(f"<tr><td class='l'><code>{e(k)}</code></td><td class='l'>{e(d)}</td></tr>")
