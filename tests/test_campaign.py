@@ -454,3 +454,12 @@ dispersions:
         f = cfg.faults[0]
         assert 3.0 <= f.start_s <= 8.0 and f.start_s == p.values["faults[0].start_s"]
         assert f.value == p.values["faults[0].value"]
+
+
+def test_an_unreachable_scheduler_exits_2_with_one_line(small, tmp_path, monkeypatch, capsys):
+    from tow_sim.cli import main
+
+    monkeypatch.setenv("TOW_SIL_SCHEDULER_TIMEOUT", "3s")
+    assert main(["campaign", small[0], "--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in err[0], err

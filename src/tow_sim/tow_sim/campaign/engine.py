@@ -55,7 +55,10 @@ def cluster(workers: int | None = None, scheduler: str | None = None, warm: bool
     os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(sys.prefix, "numba_cache"))
     os.environ.setdefault("MPLBACKEND", "Agg")
     if scheduler:
-        client = Client(scheduler, timeout="20s")
+        try:
+            client = Client(scheduler, timeout=os.environ.get("TOW_SIL_SCHEDULER_TIMEOUT", "20s"))
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise CampaignError(f"cannot reach the Dask scheduler at {scheduler}: {type(exc).__name__}: {exc}") from None
         lc = None
     else:
         n = int(workers) if workers else (os.cpu_count() or 1)

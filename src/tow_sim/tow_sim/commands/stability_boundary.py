@@ -135,9 +135,15 @@ def run(args) -> int:
             sys.stderr.write(f"\n{total} cases in {time.monotonic() - t0:.1f} s on {where}\n")
         sys.stderr.flush()
 
-    rows = stability_boundary(args.config, args.lengths, args.speeds[0], args.speeds[1], overrides=args.set,
-                              jobs=jobs, n_grid=args.grid, rtol=args.rtol, sim=sim, progress=progress,
-                              scheduler=args.scheduler)
+    from tow_sim.campaign.engine import CampaignError
+
+    try:
+        rows = stability_boundary(args.config, args.lengths, args.speeds[0], args.speeds[1], overrides=args.set,
+                                  jobs=jobs, n_grid=args.grid, rtol=args.rtol, sim=sim, progress=progress,
+                                  scheduler=args.scheduler)
+    except CampaignError as exc:
+        print(f"tow-sil: {exc}", file=sys.stderr)
+        return 2
     os.makedirs(args.out, exist_ok=True)
     model_length = cfg.vehicle.length_m
     write_csv(os.path.join(args.out, CSV_NAME), rows, model_length)
