@@ -111,8 +111,12 @@ def write_report(out_dir: str, run_reports: int = 5) -> str:
         params = [k for k in (rows[0] if rows else {}) if "." in k and not k.startswith("expect.")]
     crit_pass = sorted({k for r in rows for k in r if k.startswith("expect.") and k.endswith(".pass")})
     crit_val = {k[:-5] for k in crit_pass}
-    metrics = [k for k in (rows[0] if rows else {}) if k not in NON_DATA and k not in params
-               and not k.startswith("expect.") and any(_is_num(r.get(k)) for r in rows)]
+    keys = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    # the metrics and each criterion's margin (signed distance to its bound, > 0 inside)
+    metrics = [k for k in keys if k not in NON_DATA and k not in params
+               and (not k.startswith("expect.") or k.endswith(".margin")) and any(_is_num(r.get(k)) for r in rows)]
     num_params = [p for p in params if any(_is_num(r.get(p)) for r in rows)]
     fail = np.array([r.get("status") != "pass" for r in rows])
     figs = []
@@ -311,7 +315,8 @@ def _html(meta, rows, rates, metrics, sens, grid_rows, sweep, worst, reports, fi
     if meta.get("dispersions") or meta.get("sweep"):
         out.append("<h2>Parameters</h2><table><tr><th class='l'>key</th><th class='l'>varied as</th></tr>")
         for k in meta.get("sweep", []):
-            vals = sorted({json.dumps(r.get(k)) for r in rows})
+            uniq = {json.dumps(r.get(k)): r.get(k) for r in rows}
+            vals = sorted(uniq, key=lambda j: (not _is_num(uniq[j]), uniq[j] if _is_num(uniq[j]) else j))
             out.append(f"<tr><td class='l'><code>{e(k)}</code></td><td class='l'>sweep {e(', '.join(vals))}</td></tr>")
         for k, d in (meta.get("dispersions") or {}).items():
             out.append(f"<tr><td class='l'><code>{e(k)}</code></td><td class='l'>{e(d)}</td></tr>")
