@@ -227,3 +227,90 @@ def test_axis_scas_washout():
     s.reset()
     s.set_washout(True, 1.0, 0.0)                        # reset at the value: no 1.0 default
     assert s.wo_rate.step(1.0) == pytest.approx(0.0, abs=1e-15)
+
+
+# --------------------------------------------------------------------------- MA blend, phase-in
+from tow_autopilot.core.maneuver import CosineBlend, phase_in      # noqa: E402
+
+
+def test_cosine_blend_eq21_by_hand():
+    b = CosineBlend([0.0, 0.1, -0.2], [0.2, 0.1, 0.2], t_1=2.0, t_M=4.0)
+    assert b.t_end == 6.0
+    assert b.value(1.0).tolist() == [0.0, 0.1, -0.2] and b.value(7.0).tolist() == pytest.approx([0.2, 0.1, 0.2])
+    # half-way: 1/2 (d2 - d1)(1 - cos(pi/2)) + d1
+    assert b.value(4.0).tolist() == pytest.approx([0.1, 0.1, 0.0], abs=1e-15)
+    assert b.value(3.0)[0] == pytest.approx(0.1 * (1 - math.cos(math.pi / 4)))
+    assert not b.done(5.999) and b.done(6.0)
+    two = CosineBlend([1.0, 2.0], [3.0, 6.0], 0.0, 1.0)       # any length (the generic path)
+    assert two.value3(0.5) == pytest.approx((2.0, 4.0)) and two.value3(0.0) == (1.0, 2.0)
+
+
+def test_phase_in_cosine_ramp_by_hand():
+    assert phase_in(0.5, 1.0, 2.0) == 0.0 and phase_in(-10.0, 1.0, 2.0) == 0.0
+    assert phase_in(1.0, 1.0, 2.0) == 0.0
+    assert phase_in(2.0, 1.0, 2.0) == pytest.approx(0.5)
+    assert phase_in(1.5, 1.0, 2.0) == pytest.approx(0.5 * (1 - math.cos(math.pi / 4)))
+    assert phase_in(3.0, 1.0, 2.0) == 1.0 and phase_in(30.0, 1.0, 2.0) == 1.0
+
+
+# --------------------------------------------------------------------------- SKA
+from tow_autopilot.core.config import StationkeepingConfig     # noqa: E402
+from tow_autopilot.core.stationkeeping import Stationkeeper, wrap_pi   # noqa: E402
+
+
+def test_wrap_pi():
+    assert wrap_pi(0.5) == 0.5 and wrap_pi(-0.5) == -0.5
+    assert wrap_pi(4.0) == pytest.approx(4.0 - 2 * math.pi) and wrap_pi(-4.0) == pytest.approx(2 * math.pi - 4.0)
+    assert wrap_pi(1.5 * math.pi) == pytest.approx(-0.5 * math.pi)
+    assert wrap_pi(7.0) == pytest.approx(7.0 - 2 * math.pi)
+
+
+def test_ska_paper_law_by_hand_and_initial_state():
+    c = StationkeepingConfig(K_PhiT_rad_per_rad=0.05, K_T_rad_per_N=2e-4)
+    s = Stationkeeper(c)
+    assert s.correction.tolist() == [0.0, 0.0, 0.0] and (s.e_phi, s.e_T, s.e_T_used) == (0.0, 0.0, 0.0)
+    ph, e_phi, e_T = 0.3, 0.1, 50.0
+    got = s.corrections(ph, 200.0, ph + e_phi, 250.0)
+    assert got[0] == 0.0
+    assert got[1] == pytest.approx(0.05 * math.sin(ph) * e_phi - 2e-4 * math.cos(ph) * e_T, rel=1e-12)
+    assert got[2] == pytest.approx(-0.05 * math.cos(ph) * e_phi - 2e-4 * math.sin(ph) * e_T, rel=1e-12)
+    assert (s.e_phi, s.e_T, s.e_T_used) == pytest.approx((e_phi, e_T, e_T))
+    assert s.corrections2(ph, 200.0, ph, None) == (0.0, 0.0)       # no tension target: no e_T
+    # azimuth_source = target resolves with Phi_T,target
+    t = Stationkeeper(StationkeepingConfig(azimuth_source="target"))
+    d_e, d_r = t.corrections2(ph, 250.0, ph + e_phi, 250.0)
+    assert d_e == pytest.approx(0.05 * math.sin(ph + e_phi) * e_phi, rel=1e-12)
+
+
+def test_ska_tension_error_limits_of_half_a_newton():
+    c = StationkeepingConfig(tension_error_limit_below_N=0.5, tension_error_limit_above_N=0.25)
+    s = Stationkeeper(c)
+    s.corrections2(0.0, 100.0, 0.0, 101.0)
+    assert s.e_T == 1.0 and s.e_T_used == 0.5
+    s.corrections2(0.0, 101.0, 0.0, 100.0)
+    assert s.e_T == -1.0 and s.e_T_used == -0.25
+
+
+def test_ska_pid_terms_by_hand():
+    dt = 0.01
+    c = StationkeepingConfig(K_PhiT_rad_per_rad=0.0, K_T_rad_per_N=0.0, K_PhiT_i_rad_per_rad_s=2.0,
+                             integral_limit_rad=0.1, K_PhiT_d_rad_per_radps=0.3, derivative_filter_s=0.2,
+                             derivative_limit_rad=0.02)
+    s = Stationkeeper(c, dt)
+    # Phi_T = 0 (measured): d_elev = sin 0 u = 0, d_rud = -u_phi
+    d_e, d_r = s.corrections2(0.0, 0.0, -0.2, None)               # e = -0.2: integral only
+    assert s.i_phi == pytest.approx(2.0 * -0.2 * dt) and d_r == pytest.approx(-s.i_phi)
+    d_e, d_r = s.corrections2(0.0, 0.0, -0.1, None)               # de/dt = +10 rad/s
+    a = dt / (0.2 + dt)
+    assert s.d_phi == pytest.approx(a * 10.0)
+    u_d = min(0.02, 0.3 * a * 10.0)                                # 0.143 -> limited to 0.02
+    assert d_r == pytest.approx(-(s.i_phi + u_d))
+    d_e, d_r = s.corrections2(0.0, 0.0, -0.4, None)               # de/dt = -30 rad/s
+    assert s.d_phi < 0 and d_r == pytest.approx(-(s.i_phi - 0.02))
+    for _ in range(200):                                           # the integral clamps at -0.1
+        s.corrections2(0.0, 0.0, -0.4, None)
+    assert s.i_phi == -0.1
+    s.reset()
+    assert (s.i_phi, s.i_T, s.d_phi) == (0.0, 0.0, 0.0)
+    # the default step is the autopilot's 100 Hz
+    assert Stationkeeper(c).dt == 0.01

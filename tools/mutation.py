@@ -96,7 +96,7 @@ def build_tree(module: str, work: Path) -> None:
         "[mutmut]\n"
         "source_paths = src\n"
         f"only_mutate = src/{module}\n"
-        "also_copy = config\n"
+        "also_copy =\n    config\n    docs\n"
         f"pytest_add_cli_args_test_selection ={tests}\n"
         "pytest_add_cli_args =\n    -p\n    no:cacheprovider\n    -m\n    not network\n"
         "use_git_change_detection = false\n")
