@@ -152,7 +152,9 @@ def test_case2_scas_off_pitch_grows_and_yaw_beats(runs):
     out, s = runs("case2_retrieval_scas_off")
     t, w = series(out, "/tow/target/odom", rates)
     q, r = w[:, 1], w[:, 2]
-    assert _env(t, q, 12.5, 15.5) > _env(t, q, 8.5, 11.5)    # retrieval ends at 8.5 s here
+    # retrieval ends at 8.5 s here; README: the q envelope grows x1.1-1.6 (measured x1.21)
+    growth = _env(t, q, 12.5, 15.5) / _env(t, q, 8.5, 11.5)
+    assert 1.1 <= growth <= 1.6, growth
     # yaw rate: an envelope with at least one interior minimum (beat) after retrieval
     tp, pk = envelope_peaks(t, r)
     sel = tp > 8.5
@@ -165,7 +167,9 @@ def test_case2_scas_on_decays(runs):
     out, s = runs("case2_retrieval")
     t, w = series(out, "/tow/target/odom", rates)
     q, r = w[:, 1], w[:, 2]
-    assert _env(t, q, 12.5, 15.5) < _env(t, q, 8.5, 11.5)
+    # README: the q envelope decays x0.1 over the same windows (measured x0.094); within +-50 %
+    decay = _env(t, q, 12.5, 15.5) / _env(t, q, 8.5, 11.5)
+    assert 0.05 <= decay <= 0.15, decay
     # the 0.1 rad/s yaw-rate perturbation decays (issue 3, done-when 6)
     assert _env(t, r, 12.5, 15.5) < 0.1 * 0.5
 
@@ -281,6 +285,21 @@ def test_tug_turn_stationkept(runs):
     assert np.max(np.abs(tug[:, 2])) > 0.02       # the tug really turns (yaw rate in body axes)
     assert np.max(np.abs(phi)) > 1.0              # the turn pushes the vehicle outwards
     assert np.all(np.abs(phi[t >= 15.0]) < 5.0)
+    # outwards = to the left of the tug's track in this right turn (centrifugal, 0.36 g at
+    # 100 m/s and 2 deg/s); measured from the positions (the vehicle's c.g. minus the tow point
+    # P = tug c.g. + R(q) (-5, 0, 1) m) in the tug's horizontal heading frame, so that no cable
+    # angle convention enters: peak -1.16 m during the transition (4-9 s), never > +0.2 m
+    tv, veh = series(out, "/tow/target/odom", lambda m: C.parse_odometry(m)["pos_ned"])
+    odo = [C.parse_odometry(m) for _tp, _tn, m in read_messages(os.path.join(out, "run.mcap"), topics=["/tug/odom"])]
+    from tow_msgs_py import frames as F
+    P = np.array([o["pos_ned"] + F.quat_to_rotmat(o["quat_ned_frd"]) @ np.array([-5.0, 0.0, 1.0]) for o in odo])
+    v = np.array([o["vel_ned"] for o in odo])
+    assert tug[:, 2].max() > 0.0                  # a right turn (yaw rate > 0, FRD)
+    n = min(len(P), len(veh))
+    right = np.stack([-v[:n, 1], v[:n, 0], np.zeros(n)], 1) / np.linalg.norm(v[:n, :2], axis=1)[:, None]
+    lat = np.sum((veh[:n] - P[:n]) * right, 1)
+    sel = (tv[:n] >= 4.0) & (tv[:n] <= 9.0)
+    assert lat[sel].min() < -0.5 and lat[tv[:n] >= 4.0].max() < 0.2, (lat[sel].min(), lat[tv[:n] >= 4.0].max())
 
 
 # --------------------------------------------------------------------------- nonuniform flow
