@@ -308,11 +308,27 @@ def test_vortex_trim_equilibrium_in_the_wake():
     from tow_sim.closedloop import build_plant
     cfg = load_scenario(os.path.join(SCEN, "vortex_trim.yaml"))
     plant, res = build_plant(cfg)
-    assert res.residual < 1e-6                                        # a true equilibrium of the dynamics
+    assert res.residual < 1e-6                                        # the solver's own measure
+    # an equilibrium of the equations of motion, evaluated here (not the solver's residual):
+    # straight and level tug, so every mass and the vehicle are unaccelerated, no angular
+    # acceleration (y = [X 3n, V 3n, q 4, omega 3, actuator ...])
+    n = plant.n
+    d = plant.derivative(0.0, plant.y.copy(), res.commands)
+    assert np.abs(d[3 * n:6 * n]).max() < 1e-6 and np.abs(d[6 * n + 4:6 * n + 7]).max() < 1e-6
+    # the cable angles, from the positions: vehicle c.g. relative to the tow point
     assert abs(math.degrees(res.phi_t) - 90.0) < 1e-6 and abs(math.degrees(res.theta_t) - 35.0) < 1e-6
     air = np.zeros(3)
-    dyn.air_velocity(plant.flowp, plant.tug.raw(0.0), *res.positions[0], air)
-    assert np.linalg.norm(air) > 2.0                                  # the wake matters here
+    tug = plant.tug.raw(0.0)
+    dyn.air_velocity(plant.flowp, tug, *res.positions[0], air)
+    # the wake at the vehicle against the numerical Biot-Savart reference, and its direction:
+    # the vehicle sits 1.1 m inboard of and 2.1 m below the left tip vortex (phi_t = 90 deg is
+    # to the left, -y), where the air moves outward (-y) and down (+z)
+    from test_wake_biot_savart import _biot_savart
+    fp = plant.flowp
+    ref = _biot_savart(fp[dyn.F_GAMMA], fp[dyn.F_RC], fp[dyn.F_HALF], tug[0:3], tug[3:6], res.positions[0])
+    assert np.allclose(air, ref, rtol=1e-6, atol=1e-9), (air, ref)
+    assert res.positions[0][1] < -fp[dyn.F_HALF] * 0.5 and res.positions[0][2] > tug[2]
+    assert air[1] < -2.0 and air[2] > 2.0, air                       # the wake matters here
     uni, res_u = build_plant(load_scenario(os.path.join(SCEN, "vortex_trim.yaml"), ["flow.model=uniform"]))
     assert np.linalg.norm(res.positions[0] - res_u.positions[0]) > 0.1   # and moves the equilibrium
 
