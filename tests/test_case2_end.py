@@ -46,10 +46,21 @@ def test_short_cable_equilibrium_of_the_held_deflections():
     """Same alpha (same deflections, cable at the c.g.) as the 50 m trim: on 0.6 m the cable at the
     vehicle sits at 61.2 deg, not 45. The 45 deg of the 50 m trim include the drag of half the
     first 5 m segment, lumped at the vehicle: one 5 m segment gives 45 deg again."""
-    r06 = build_plant(load_scenario(CASE2, SHORT + ["cable.length_m=0.6"]))[1]
+    plant06, r06 = build_plant(load_scenario(CASE2, SHORT + ["cable.length_m=0.6"]))
+    # REGRESSION VALUES (this model's snapshot, docs/physics.md; regenerate with a physics
+    # change such as the cable drag lumping): 1.1579 deg, 61.18 deg, 189.6 N
     assert math.degrees(r06.deflections[1]) == pytest.approx(1.1579, abs=1e-3)
     assert math.degrees(r06.theta_t) == pytest.approx(61.18, abs=0.05)
     assert r06.tension_vehicle_N == pytest.approx(189.6, abs=0.5)
+    # physical checks behind them: the same alpha as the 50 m trim means the same deflections
+    # (the trim solver held them), and the state is an equilibrium of the equations of motion
+    # (the vehicle and the single cable mass unaccelerated, no angular acceleration)
+    n = plant06.n
+    d = plant06.derivative(0.0, plant06.y.copy(), r06.commands)
+    assert np.abs(d[3 * n:6 * n]).max() < 1e-6 and np.abs(d[6 * n + 4:6 * n + 7]).max() < 1e-6
+    r50 = build_plant(load_scenario(CASE2))[1]
+    assert math.degrees(r50.alpha) == pytest.approx(ALPHA_50M_DEG, abs=1e-9)
+    assert r06.deflections[1] == pytest.approx(r50.deflections[1], rel=1e-6)
     r5 = build_plant(load_scenario(CASE2, SHORT + ["cable.length_m=5.0"]))[1]
     assert math.degrees(r5.theta_t) == pytest.approx(45.0, abs=0.05)
 
@@ -63,10 +74,17 @@ def test_short_cable_equilibrium_linear_modes_surfaces_held():
     osc = (np.abs(lin.eigvals.imag) > 1.0) & (np.abs(lin.eigvals.imag) < 10.0)
     lon = lin.eigvals[osc & (lin.lateral_fraction < 0.5)]
     lat = lin.eigvals[osc & (lin.lateral_fraction > 0.5)]
+    # REGRESSION VALUES (this model's snapshot): 3.282 / 3.156 rad/s, growth 0.041 1/s
     assert abs(lon[0].imag) == pytest.approx(3.282, abs=0.01)
     assert -0.03 < lon[0].real < 0.0
     assert abs(lat[0].imag) == pytest.approx(3.156, abs=0.01)
     assert lat[0].real == pytest.approx(0.041, abs=0.005)
+    # physical check: both are the string pendulum of the vehicle on the taut 0.6 m cable,
+    # omega^2 = T_v/(m L) = 189.6/(30.91 * 0.6) -> 3.20 rad/s (the aerodynamic stiffness of a
+    # weathercocking vehicle is small next to it), within 5 %
+    w_pend = math.sqrt(res.tension_vehicle_N / (plant.cfg.vehicle.mass_kg * 0.6))
+    assert abs(lon[0].imag) == pytest.approx(w_pend, rel=0.05)
+    assert abs(lat[0].imag) == pytest.approx(w_pend, rel=0.05)
 
 
 def test_scas_holds_the_short_cable_equilibrium():
