@@ -93,6 +93,22 @@ def test_without_gravity_eigenvalues_scale_with_speed():
     assert lateral_eigen(case(1.2, 12.0)).growth < 0 < lateral_eigen(case(1.2, 36.0)).growth
 
 
+def test_boundary_follows_froude_similarity():
+    """Dimensional analysis, independent of either method's numerics: with constant force
+    coefficients (the tether's), every force scales with rho V^2 or m g, so the system at
+    (k V, k^2 g) is the system at (V, g) with time compressed by k.  Eigenvalues scale by k
+    exactly and the critical speed by sqrt(g): the 20.7 m/s boundary at 2.4 m becomes 41.5 m/s
+    under 4 g.  A force term with a wrong power of V or a misplaced g breaks the ratio."""
+    for V in (15.0, 25.0):
+        a = lateral_eigen(case(2.4, V))
+        b = lateral_eigen(case(2.4, 2.0 * V), g=4.0 * G0)
+        assert b.growth == pytest.approx(2.0 * a.growth, rel=1e-6)
+        assert b.omega == pytest.approx(2.0 * a.omega, rel=1e-6)
+    # the boundary itself: damped below, growing above, at both gravities
+    assert lateral_eigen(case(2.4, 20.0)).growth < 0 < lateral_eigen(case(2.4, 21.5)).growth
+    assert lateral_eigen(case(2.4, 40.0), g=4.0 * G0).growth < 0 < lateral_eigen(case(2.4, 43.0), g=4.0 * G0).growth
+
+
 def test_bridle_ahead_of_cg_drives_the_instability():
     """docs/stability.md: the tension acting ahead of the c.g. is the destabilising agent, the
     weight hanging below the bridle a stabilising one."""
@@ -110,7 +126,9 @@ def test_simulation_growth_matches_the_eigenvalue(L, V):
     s = sim_growth(cfg, SimSettings(settle_s=15.0, window_s=25.0))
     assert s.growth == pytest.approx(e.growth, rel=0.02, abs=2e-3)
     assert s.frequency_hz == pytest.approx(e.frequency_hz, rel=5e-3)
-    assert (s.growth > 0) == (V > 21.0)             # the boundary at 2.4 m lies near 20.7 m/s
+    # REGRESSION VALUE: the boundary at 2.4 m lies near 20.7 m/s (docs/stability.md table);
+    # the physical check behind it is test_boundary_follows_froude_similarity
+    assert (s.growth > 0) == (V > 21.0)
     assert s.extra["max_excursion_m"] < 0.1         # small perturbation: linear regime
 
 
