@@ -16,12 +16,12 @@ included mapping with the other keys of that mapping merged over it (recursively
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
+import re
 import types
 import typing
-from dataclasses import MISSING, dataclass, field, fields, is_dataclass
+from dataclasses import MISSING, field, fields, is_dataclass
 from typing import Any, Literal, get_args, get_origin
 
 import yaml
@@ -31,7 +31,9 @@ __all__ = [
     "spec",
     "load_yaml_tree",
     "apply_overrides",
+    "split_key",
     "build",
+    "build_section",
     "load_config",
     "to_dict",
     "assumptions",
@@ -159,8 +161,27 @@ def load_yaml_tree(path: str) -> _Tree:
     return _Tree(data, origins, path)
 
 
+_PART = re.compile(r"^([^\[\]]+)((?:\[\d+\])*)$")
+
+
+def split_key(key: str) -> list:
+    """``'a.b[1].c'`` -> ``['a', 'b', 1, 'c']``; ConfigError ('--set') for a malformed key."""
+    out: list = []
+    for p in key.split("."):
+        m = _PART.match(p.strip()) if p.strip() else None
+        if not m:
+            raise ConfigError("--set", key, "malformed key (dotted names, list elements as name[i])")
+        out.append(m.group(1))
+        out.extend(int(i) for i in re.findall(r"\[(\d+)\]", m.group(2)))
+    return out
+
+
 def apply_overrides(tree: _Tree, overrides: list[str] | None) -> _Tree:
-    """Apply ``dotted.key=value`` strings (value parsed as YAML) to the tree."""
+    """Apply ``dotted.key=value`` strings (value parsed as YAML) to the tree.
+
+    A list element is addressed as ``name[i]`` (``flow.wind_ned_mps[1]=3.0``,
+    ``autopilot.mission[1].t_s=2.5``); the list must exist (in the file or an earlier override)
+    and hold element i."""
     for item in overrides or []:
         if "=" not in item:
             raise ConfigError("--set", item, "expected dotted.key=value")
@@ -168,21 +189,42 @@ def apply_overrides(tree: _Tree, overrides: list[str] | None) -> _Tree:
         key = key.strip()
         if not key or any(not p for p in key.split(".")):
             raise ConfigError("--set", key or item, "empty key")
+        parts = split_key(key)
         try:
             value = yaml.safe_load(raw) if raw.strip() != "" else ""
         except yaml.YAMLError:
             raise ConfigError("--set", key, "value is not valid YAML", raw) from None
         node = tree.data
-        parts = key.split(".")
-        for p in parts[:-1]:
-            nxt = node.get(p) if isinstance(node, dict) else None
-            if nxt is None:
-                nxt = {}
-                node[p] = nxt
-            if not isinstance(nxt, dict):
+        for j, p in enumerate(parts[:-1]):
+            if isinstance(p, int):
+                if not isinstance(node, list) or p >= len(node):
+                    raise ConfigError("--set", key, f"no list element [{p}] there")
+                nxt = node[p]
+            else:
+                if not isinstance(node, dict):
+                    raise ConfigError("--set", key, f"'{parts[j - 1]}' is not a section")
+                nxt = node.get(p)
+                if nxt is None:
+                    if isinstance(parts[j + 1], int):
+                        raise ConfigError("--set", key, f"'{p}' is not a list")
+                    nxt = {}
+                    node[p] = nxt
+            if isinstance(parts[j + 1], int) and not isinstance(nxt, list):
+                raise ConfigError("--set", key, f"'{p}' is not a list")
+            if not isinstance(nxt, (dict, list)):
                 raise ConfigError("--set", key, f"'{p}' is not a section")
             node = nxt
-        node[parts[-1]] = value
+        last = parts[-1]
+        if isinstance(last, int):
+            if not isinstance(node, list):
+                raise ConfigError("--set", key, "not a list")
+            if last >= len(node):
+                raise ConfigError("--set", key, f"list has {len(node)} elements, no [{last}]")
+            node[last] = value
+        else:
+            if not isinstance(node, dict):
+                raise ConfigError("--set", key, "not a section")
+            node[last] = value
         tree.origins[key] = "--set"
     return tree
 
@@ -265,13 +307,15 @@ def _convert(tp: Any, value: Any, md: dict, tree: _Tree, key: str) -> Any:
         out = [_convert(elem, v, elem_md, tree, f"{key}[{i}]") for i, v in enumerate(value)]
         return tuple(out)
     if is_dataclass(tp):
-        return _build(tp, value, tree, key)
+        return build_section(tp, value, tree, key)
     if tp is Any:
         return value
     raise ConfigError(file, key, f"unsupported type {_type_name(tp)}")
 
 
-def _build(cls: type, data: Any, tree: _Tree, prefix: str) -> Any:
+def build_section(cls: type, data: Any, tree: _Tree, prefix: str) -> Any:
+    """The dataclass ``cls`` from the mapping ``data`` found at dotted key ``prefix`` of
+    ``tree`` (checked and converted like :func:`build`; errors name the file and the key)."""
     file = tree.origin(prefix) if prefix else tree.root_file
     if not isinstance(data, dict):
         raise ConfigError(file, prefix or "<root>", f"must be a mapping ({cls.__name__})", data)
@@ -308,7 +352,7 @@ def _build(cls: type, data: Any, tree: _Tree, prefix: str) -> Any:
 
 
 def build(cls: type, tree: _Tree) -> Any:
-    return _build(cls, tree.data, tree, "")
+    return build_section(cls, tree.data, tree, "")
 
 
 def load_config(cls: type, path: str, overrides: list[str] | None = None) -> Any:

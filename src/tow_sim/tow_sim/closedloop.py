@@ -12,6 +12,7 @@ headless run is the reference for a lockstep SIL run.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,6 +68,8 @@ class TickRecord:
 
 #: /tow/autopilot/status rate of the contract (headless.py records it at this rate)
 STATUS_RATE_HZ = 10.0
+#: /tow/faults: at this rate, and at every tick where a fault starts or ends
+FAULTS_RATE_HZ = 1.0
 
 
 class ClosedLoop:
@@ -86,9 +89,10 @@ class ClosedLoop:
         self.n_ticks = int(round(cfg.sim.duration_s * self.rate))
         self.sensors = None
         self.autopilot = None
+        self.warnings: list[str] = []     # e.g. a trim table made for another cable (summary.json)
         if cfg.sensors is not None:
             from .core.sensors import Sensors
-            self.sensors = Sensors(cfg.sensors, self.rate, self.seed)
+            self.sensors = Sensors(cfg.sensors, self.rate, self.seed, faults=cfg.faults)
         mode = cfg.controls.mode
         if mode == "autopilot":
             if cfg.autopilot is None:
@@ -98,6 +102,7 @@ class ClosedLoop:
             from tow_autopilot.core.autopilot import Autopilot
             self.autopilot = Autopilot(cfg.autopilot, trim_table=load_trim_table(cfg),
                                        initial_trim_rad=self.trim.commands.copy())
+            self.warnings += trim_table_mismatch(cfg)
             self.fixed_cmd = None
         elif mode == "trim":
             self.fixed_cmd = self.trim.commands.copy()
@@ -105,6 +110,17 @@ class ClosedLoop:
             self.fixed_cmd = np.asarray(cfg.controls.fixed_rad, float)
         self._perturbed = False
         self.status_every = max(1, int(round(self.rate / STATUS_RATE_HZ)))
+        # fault schedule (tow_sim.core.faults): the actuator and reel faults act here on the
+        # plant core, the sensor faults in the Sensors core; ``faults`` is the schedule of the
+        # whole list (/tow/faults, summary.json)
+        self.faults = None
+        self.plant_faults = None
+        if cfg.faults:
+            from .core.faults import FaultSchedule, PlantFaults
+            self.faults = FaultSchedule(cfg.faults, self.rate)
+            pf = PlantFaults(cfg.faults, self.rate, self.plant)
+            self.plant_faults = pf if pf else None
+        self.faults_every = max(1, int(round(self.rate / FAULTS_RATE_HZ)))
 
     @property
     def t(self) -> float:
@@ -122,6 +138,15 @@ class ClosedLoop:
             self._perturbed = True
         d = cfg.disturbance
         self.plant.extm[0] = d.roll_moment_Nm if t >= d.start_s - 1e-12 else 0.0
+        if self.plant_faults is not None:
+            self.plant_faults.apply(self.k, self.plant)
+
+    def fault_statuses(self):
+        """The /tow/faults statuses due at this tick (``FaultSchedule.statuses``), or None."""
+        f = self.faults
+        if f is None or not f.status_due(self.k, self.faults_every):
+            return None
+        return f.statuses(self.k)
 
     def observe(self):
         self.apply_schedule()
@@ -144,6 +169,10 @@ class ClosedLoop:
         return cmd, (ap.status().as_flat_dict() if with_status else None)
 
     def advance(self, cmd) -> None:
+        if self.faults is not None:
+            self.faults.note(self.k)
+            if self.plant_faults is not None:
+                cmd = self.plant_faults.command(self.k, cmd)
         self.plant.step(self.nsub, cmd)
         self.k += 1
         if abs(self.plant.t - self.t) > 1e-9:
@@ -156,6 +185,31 @@ class ClosedLoop:
         rec = TickRecord(self.k, self.t, out, meas, cmd, status)
         self.advance(cmd)
         return rec
+
+
+def trim_table_mismatch(cfg) -> list[str]:
+    """Warnings when the autopilot's trim table was made for another cable than the run's: its
+    T* and deflections hold only for the segment length and drag lumping it was computed with
+    (docs/autopilot.md, 'Station-keeping and the segment count').  Tables without the lumping in
+    their meta predate cable.drag_lumping and were made with midpoint."""
+    import json
+    ap = cfg.autopilot
+    path = getattr(ap, "trim_table", None) if ap is not None else None
+    if not path:
+        return []
+    with open(path) as fh:
+        meta = json.load(fh).get("meta", {})
+    out = []
+    if meta.get("cable_length_m") and meta.get("n_segments"):
+        seg = meta["cable_length_m"] / meta["n_segments"]
+        if abs(seg - cfg.cable.segment_length_m) > 1e-6 * seg:
+            out.append(f"trim table {os.path.basename(path)} was made for {seg:g} m segments, the run's cable has "
+                       f"{cfg.cable.segment_length_m:g} m: make one with tow-sil trim-table ... --set cable.n_segments=...")
+    lump = meta.get("drag_lumping", "midpoint")
+    if lump != cfg.cable.drag_lumping:
+        out.append(f"trim table {os.path.basename(path)} was made with cable.drag_lumping={lump}, the run uses "
+                   f"{cfg.cable.drag_lumping}")
+    return out
 
 
 def load_trim_table(cfg):

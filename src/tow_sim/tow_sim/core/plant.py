@@ -65,6 +65,7 @@ def cable_params(c) -> np.ndarray:
     p[dyn.C_AERO] = 1.0 if c.aerodynamics else 0.0
     p[dyn.C_ATTACHED] = 1.0 if c.attached else 0.0
     p[dyn.C_TENSION] = 1.0 if c.tension_model == "unilateral" else 0.0
+    p[dyn.C_LUMP] = {"midpoint": dyn.LUMP_MIDPOINT, "paper": dyn.LUMP_PAPER, "node": dyn.LUMP_NODE}[c.drag_lumping]
     return p
 
 
@@ -82,7 +83,7 @@ def flow_params(f, tug_cfg, rho: float, g: float) -> np.ndarray:
 
 def actuator_params(a) -> np.ndarray:
     return np.array([2.0 * math.pi * a.natural_frequency_hz, a.damping_ratio, a.gain, a.scale_error,
-                     a.max_deflection_rad, a.max_rate_rad_s])
+                     a.max_deflection_rad, a.max_rate_rad_s, a.limits_rad[0]])
 
 
 def quat_to_euler(q) -> np.ndarray:
