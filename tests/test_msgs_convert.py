@@ -369,3 +369,30 @@ def test_offered_qos_yaml_matches_discovered_endpoint():
         node.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)
+
+
+def test_qos_table_of_the_interface_document_is_the_code():
+    """docs/interfaces.md §6.3 pinned: each row's reliability, history, depth and durability are
+    the profile's, and its "used by" column names exactly the topics that use the profile."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+    text = DOC.read_text()
+    sec = text[text.index("### 6.3 QoS"):]
+    sec = sec[:sec.index("\n### ", 5)]
+    rows = [[c.strip() for c in ln.strip().strip("|").split("|")] for ln in sec.splitlines()
+            if ln.startswith("| `")]
+    assert {r[0].strip("`") for r in rows} == set(Q.PROFILES)
+    rel = {"RELIABLE": ReliabilityPolicy.RELIABLE, "BEST_EFFORT": ReliabilityPolicy.BEST_EFFORT}
+    his = {"KEEP_LAST": HistoryPolicy.KEEP_LAST, "KEEP_ALL": HistoryPolicy.KEEP_ALL}
+    dur = {"VOLATILE": DurabilityPolicy.VOLATILE, "TRANSIENT_LOCAL": DurabilityPolicy.TRANSIENT_LOCAL}
+    for name, r, h, depth, d, used in rows:
+        p = Q.PROFILES[name.strip("`")]
+        assert (p.reliability, p.history, p.depth, p.durability) == (rel[r], his[h], int(depth), dur[d]), name
+        users = {t.name for t in T.TOPICS if t.qos == name.strip("`")}
+        listed = set(re.findall(r"`(/[^`]+)`", used))
+        if "every per-tick topic" in used:
+            assert users and listed <= users, (name, users, listed)
+        else:
+            assert listed == users, (name, users, listed)
+    # the latched profile is the operator command's alone; the fc_minimal copy (written from the
+    # document) asks for the same
+    assert {t.name for t in T.TOPICS if t.qos == "latched"} == {"/tow/autopilot/command"}
