@@ -43,11 +43,15 @@ TESTS = {
     "tow_autopilot/core/*": AUTOPILOT_TESTS,
     "tow_msgs_py/frames.py": ["test_msgs_frames.py", "test_msgs_convert.py"],
     "tow_msgs_py/convert.py": ["test_msgs_convert.py", "test_msgs_frames.py", "test_bad_commands.py"],
-    "tow_sim/core/atmosphere.py": ["test_plant_components.py", "test_core_units.py"],
-    "tow_sim/core/reel.py": ["test_plant_components.py", "test_core_units.py"],
-    "tow_sim/core/tug.py": ["test_plant_components.py", "test_core_units.py"],
+    "tow_sim/core/atmosphere.py": ["test_core_units.py", "test_plant_components.py"],
+    # njit modules run as Python (NUMBA_DISABLE_JIT=1): only tests that do not integrate the plant
+    "tow_sim/core/reel.py": ["test_core_units.py"],
+    "tow_sim/core/tug.py": ["test_plant_components.py::test_tug_kinematics_analytic_and_consistent",
+                            "test_plant_components.py::test_coordinated_turn_and_climb_values", "test_core_units.py"],
     "tow_sim/core/sensors.py": ["test_sensors.py", "test_core_units.py"],
-    "tow_sim/core/dynamics.py": ["test_plant_components.py", "test_wake_biot_savart.py", "test_core_units.py"],
+    "tow_sim/core/dynamics.py": ["test_wake_biot_savart.py", "test_plant_components.py::test_cable_coefficients_sec_iv",
+                                 "test_plant_components.py::test_actuator_second_order_scale_error_and_limits",
+                                 "test_core_units.py"],
 }
 MODULES = ["tow_autopilot/core/discrete.py", "tow_autopilot/core/scas.py", "tow_autopilot/core/maneuver.py",
            "tow_autopilot/core/stationkeeping.py", "tow_autopilot/core/autopilot.py",
@@ -61,7 +65,7 @@ NJIT = re.compile(r"^\s*@njit(\(.*\))?\s*$")
 def tests_for(module: str) -> list:
     for pat, tests in TESTS.items():
         if fnmatch.fnmatch(module, pat):
-            return [t for t in tests if (REPO / "tests" / t).exists()]
+            return [t for t in tests if (REPO / "tests" / t.split("::")[0]).exists()]
     raise SystemExit(f"mutation: no test list for {module} (add it to TESTS in {__file__})")
 
 
