@@ -90,6 +90,7 @@ def build_tree(module: str, work: Path) -> None:
                         ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     shutil.copytree(REPO / "tests", work / "tests", ignore=shutil.ignore_patterns("__pycache__", ".pytest_cache"))
     shutil.copytree(REPO / "config", work / "config")
+    shutil.copytree(REPO / "docs", work / "docs", ignore=shutil.ignore_patterns("img"))
     target = work / "src" / module
     text = target.read_text()
     jit = "@njit" in text
