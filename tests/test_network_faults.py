@@ -20,6 +20,15 @@ from tow_msgs_py import topics as TP
 from tow_msgs_py.bag import read_messages, recover
 
 
+def _recorded_ticks(bag) -> int:
+    """/clock samples already in the (growing) bag file; 0 while it has none."""
+    from tow_msgs_py.bag import read_raw
+    try:
+        return sum(1 for topic, *_r in read_raw(str(bag)) if topic == TP.CLOCK)
+    except Exception:  # noqa: BLE001 - not written yet, or cut mid-chunk: not enough yet
+        return 0
+
+
 def _run_with_fault(out_dir, fault, results):
     # long enough that the run is still going when the fault comes (~1.5 s of wall time after
     # the start; a lockstep run is ~5-10x real time)
@@ -30,9 +39,12 @@ def _run_with_fault(out_dir, fault, results):
         info = node_pids(out_dir, timeout=120)
         started = wait_for_file_text(out_dir / "logs" / "plant.log", '"event": "started"', 120, proc)
         assert started, "plant did not start"
-        # let some ticks pass (> the recorder's 0.25 s chunk interval)
+        # let some ticks pass and reach the disk: wait until the bag holds >= 50 recorded ticks
+        # (at least one flushed chunk; the recorder writes one every 0.25 s), not a fixed time
         wait_for_file_text(out_dir / "logs" / "plant.log", '"event": "progress"', 30, proc)
-        time.sleep(1.0)
+        end = time.monotonic() + 60.0
+        while time.monotonic() < end and proc.poll() is None and _recorded_ticks(out_dir / "run.mcap") < 50:
+            time.sleep(0.05)
         if fault == "kill_tug":
             os.kill(info["nodes"]["tug"], signal.SIGKILL)
         elif fault == "sigint":
@@ -40,7 +52,8 @@ def _run_with_fault(out_dir, fault, results):
         elif fault == "kill_recorder":
             os.kill(info["nodes"]["recorder"], signal.SIGKILL)
         elif fault == "stall_recorder":
-            # the recorder is not scheduled for 2 s (a loaded machine, a slow disk)
+            # the recorder is not scheduled for 2 s (a loaded machine, a slow disk); the sleep is
+            # the fault's duration (the stimulus), not a synchronisation
             os.kill(info["nodes"]["recorder"], signal.SIGSTOP)
             time.sleep(2.0)
             os.kill(info["nodes"]["recorder"], signal.SIGCONT)
