@@ -45,6 +45,13 @@ SCENARIO = os.path.join(ROOT, "config", "scenarios", "deployment_slack.yaml")
 SCAS_ONLY = "autopilot.mission=[{t_s: 0.0, mode: scas, nz_cmd_mps2: -9.80665}]"
 PROBLEM = TowProblem(motion=TowPointMotion(kind="steady"))
 SAMPLE = 0.02
+# The study (docs/physics.md, 'Flutter of a crumpled cable') is of the midpoint drag lumping, the
+# default when it was made: its start state is made with the settings of then.  With the paper's
+# lumping (the default since issue 16) the slack pay-out does not leave the chain crumpled (at 10 s
+# the vehicle is 49.997 m from P on the 50 m cable): bench/bench_lumping.py.
+STUDY = ["cable.drag_lumping=midpoint",
+         "autopilot.trim_table=" + os.path.join(ROOT, "config", "trim_tables", "paper_vehicle_50m_midpoint.json"),
+         "actuator.aileron_max_deflection_rad=0.349", "autopilot.limits.aileron_max_rad=0.35"]
 WINDOWS = ((0.0, 1.0), (1.0, 5.0), (5.0, 10.0), (10.0, 20.0), (20.0, 30.0), (30.0, 40.0))
 
 
@@ -53,7 +60,7 @@ def closed_loop_to(t_snap: float, overrides: list[str] | None = None):
     """ClosedLoop of deployment_slack (SCAS alone) advanced to t_snap (s)."""
     from tow_sim.closedloop import ClosedLoop
     from tow_sim.core.config import load_scenario
-    cfg = load_scenario(SCENARIO, [SCAS_ONLY, "sim.duration_s=200.0"] + list(overrides or []))
+    cfg = load_scenario(SCENARIO, STUDY + [SCAS_ONLY, "sim.duration_s=200.0"] + list(overrides or []))
     cl = ClosedLoop(cfg)
     while cl.t < t_snap - 1e-9:
         cl.tick()

@@ -8,6 +8,9 @@ roll: {compensator: lag_lead}
 pitch: {K1: 3.5, K2_radps: 0.2857, K3: 35.0, K_acc: -0.1}
 yaw: {K1: 3.5, K2_radps: 0.2857, K3: 35.0, K_acc: 0.1}
 washout_tau_s: 1.0        # ASSUMPTION
+# command limits = the paper actuator's position limits (config/actuator_paper.yaml): the aileron's
+# 2.554 deg gives D = 27.3 N m (Sec. III); elevator and rudder keep the 0.35 rad default (ASSUMPTION)
+limits: {aileron_max_rad: 0.04458}
 phase_in_s: 2.0           # ASSUMPTION
 stationkeeping:
   K_PhiT_rad_per_rad: 0.15        # ASSUMPTION (paper gives no value): tuned on Case 1

@@ -15,10 +15,11 @@ from tow_sim.core.trim import trim_by_angles
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BASE = os.path.join(ROOT, "config", "scenarios", "towed_trim.yaml")
+CASE1 = os.path.join(ROOT, "config", "scenarios", "case1_lateral_maneuver.yaml")
 
 
 def test_maximum_aileron_gives_the_papers_D():
-    cfg = load_scenario(BASE, ["atmosphere.altitude_m=0.0"])
+    cfg = load_scenario(CASE1, ["atmosphere.altitude_m=0.0"])
     plant = Plant(cfg)
     lim = cfg.actuator.limits_rad[0]
     out = np.zeros(9)

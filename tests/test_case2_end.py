@@ -2,6 +2,10 @@
 
 docs/physics.md "End of retrieval (Case 2)".  The runs go through ``ClosedLoop`` in-process (the
 composition the headless runner and the nodes use) and record the truth per control tick.
+
+This analysis was made with the midpoint drag lumping and the 20 deg aileron, the defaults before
+issue 16; it is kept as that study (every run below uses those settings, ``STUDY``).  With the
+paper's lumping Case 2 (SCAS on) swings without looping over P: tests/test_paper_cases.py.
 """
 from __future__ import annotations
 
@@ -12,13 +16,22 @@ import numpy as np
 import pytest
 
 from tow_sim.closedloop import ClosedLoop, build_plant
-from tow_sim.core.config import load_scenario
+from tow_sim.core.config import load_scenario as _load_scenario
 from tow_sim.stability import reduced_jacobian
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCEN = os.path.join(ROOT, "config", "scenarios")
 CASE2 = os.path.join(SCEN, "case2_retrieval.yaml")
 ALPHA_50M_DEG = 0.6139459703958724          # the 50 m trim of case2_retrieval.yaml (Theta_T = 45 deg)
+STUDY = ["cable.drag_lumping=midpoint",
+         "autopilot.trim_table=" + os.path.join(ROOT, "config", "trim_tables", "paper_vehicle_50m_midpoint.json"),
+         "actuator.aileron_max_deflection_rad=0.349", "autopilot.limits.aileron_max_rad=0.35"]
+
+
+def load_scenario(path, overrides=()):
+    return _load_scenario(path, STUDY + list(overrides))
+
+
 SHORT = ["reel.profile=hold", "cable.n_segments=1", "trim.by=angles", f"trim.alpha_deg={ALPHA_50M_DEG}"]
 
 

@@ -57,7 +57,17 @@ RUNS = {
     "case2": ("case2_retrieval.yaml", [], 3.0),
     "case1n": ("case1_lateral_maneuver.yaml", NOISY, 3.0),
 }
-DIGEST_RUNS = {"case1_8s": ("case1_lateral_maneuver.yaml", [], 8.0)}
+# The settings before issue 16 (midpoint drag lumping, its trim table, the 20 deg aileron): with
+# them the runs reproduce the references recorded before the paper's lumping became the default,
+# bit for bit (the ``*_midpoint`` digests below were checked equal to those references when they
+# were regenerated): the issue-16 change is provably only the lumping and the aileron limit.
+MIDPOINT = ["cable.drag_lumping=midpoint",
+            "autopilot.trim_table=" + str(ROOT / "config" / "trim_tables" / "paper_vehicle_50m_midpoint.json"),
+            "actuator.aileron_max_deflection_rad=0.349", "autopilot.limits.aileron_max_rad=0.35"]
+DIGEST_RUNS = {"case1_8s": ("case1_lateral_maneuver.yaml", [], 8.0),
+               "case1_8s_midpoint": ("case1_lateral_maneuver.yaml", MIDPOINT, 8.0),
+               "case2_midpoint": ("case2_retrieval.yaml", MIDPOINT, 3.0),
+               "case1n_midpoint": ("case1_lateral_maneuver.yaml", MIDPOINT + NOISY, 3.0)}
 
 MEAS_FIELDS = ("t", "p", "q", "r", "fx", "fy", "fz", "phi", "theta", "tension_N", "phi_t", "theta_t")
 

@@ -148,17 +148,17 @@ def _env(t, x, a, b):
     return float(np.max(np.abs(x[(t >= a) & (t < b)])))
 
 
-def test_case2_scas_off_pitch_grows_and_yaw_beats(runs):
+def test_case2_scas_off_pitch_grows_and_loops(runs):
     out, s = runs("case2_retrieval_scas_off")
     t, w = series(out, "/tow/target/odom", rates)
     q, r = w[:, 1], w[:, 2]
     assert _env(t, q, 12.5, 15.5) > _env(t, q, 8.5, 11.5)    # retrieval ends at 8.5 s here
-    # yaw rate: an envelope with at least one interior minimum (beat) after retrieval
-    tp, pk = envelope_peaks(t, r)
-    sel = tp > 8.5
-    e = pk[sel]
-    interior_min = any(e[i] < e[:i].max() * 0.7 and e[i] < e[i + 1:].max() * 0.7 for i in range(1, len(e) - 1))
-    assert interior_min, e
+    # yaw rate: the paper's beat (an interior minimum of the envelope after retrieval) is NOT
+    # reproduced with the paper's lumping: the vehicle loops over P and the yaw envelope grows
+    # from 8.5 s on (0.1 -> 5.7 rad/s; README).  The midpoint lumping had a dip at 9-10 s.
+    assert _env(t, r, 12.5, 15.5) > _env(t, r, 8.5, 11.5)
+    _tc, ang = series(out, "/tow/sensors/cable_angle", lambda m: C.parse_cable_angle(m)["phi_t"])
+    assert np.max(np.abs(np.degrees(ang))) > 150.0           # over P (SCAS off): the loop
 
 
 def test_case2_scas_on_decays(runs):
@@ -168,6 +168,13 @@ def test_case2_scas_on_decays(runs):
     assert _env(t, q, 12.5, 15.5) < _env(t, q, 8.5, 11.5)
     # the 0.1 rad/s yaw-rate perturbation decays (issue 3, done-when 6)
     assert _env(t, r, 12.5, 15.5) < 0.1 * 0.5
+    if "min_segment_tension_N" in s:
+        # with the paper's lumping the vehicle swings under P and does not loop over it (measured
+        # Theta_T <= 142.9 deg, |Phi_T| < 150 deg throughout, peak tug force 1.55 kN), and the cable
+        # stays taut (min 47 N); the midpoint lumping looped (18.2 kN, -353 N): docs/physics.md
+        _tc, ang = series(out, "/tow/sensors/cable_angle", lambda m: C.parse_cable_angle(m)["phi_t"])
+        assert np.max(np.abs(np.degrees(ang))) < 150.0
+        assert s["min_segment_tension_N"] > 0.0 and s["peak_tension_tug_N"] < 3000.0
 
 
 # --------------------------------------------------------------------------- deployment, tug turn
@@ -191,12 +198,23 @@ def test_deployment_completes_stationkept(runs):
             assert np.all(np.abs(phi[t >= 14.0]) < 5.0), name
 
 
+def _table_T_star(name, phi_deg=0.0, theta_deg=45.0):
+    """T* of the scenario's trim table at (phi, theta) (a grid point)."""
+    import json
+    cfg = load_scenario(os.path.join(SCEN, name + ".yaml"))
+    with open(cfg.autopilot.trim_table) as fh:
+        tab = json.load(fh)
+    i = int(np.argmin(np.abs(np.degrees(tab["phi_t_rad"]) - phi_deg)))
+    k = int(np.argmin(np.abs(np.degrees(tab["theta_t_rad"]) - theta_deg)))
+    return tab["fields"]["tension_tug_N"][0][i][k]
+
+
 def test_deployment_holds_theta_t_at_the_target(runs):
     """Bilateral (the paper's cable model): after deployment the SKA brings Theta_T within 2 deg
-    of 45 deg by t = 24 s and holds it, with the tension at the trim table's T* (246.2 N, the
-    plant's own trim at Theta_T = 45 deg on 50 m).  The paper's proportional tension law alone
-    (K_T_i = 0) leaves a steady tension excess there and the vehicle settles at 55.7 deg
-    (K_T = 4e-4; 59.3 with 2e-4): checked too, so that the first assertion is known to discriminate."""
+    of 45 deg by t = 24 s and holds it, with the tension at the trim table's T* (288.9 N with the
+    paper's drag lumping: the plant's own trim at Theta_T = 45 deg on 50 m).  The paper's
+    proportional tension law alone (K_T_i = 0) leaves a steady tension excess there and the vehicle
+    settles far above 45 deg: checked too, so that the first assertion is known to discriminate."""
     out, s = runs("deployment")
     assert s["tension_model"] == "bilateral" and s["compression_ticks"] > 0                         # this model's cable pushes
     t, th = series(out, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["theta_t"]))
@@ -206,7 +224,8 @@ def test_deployment_holds_theta_t_at_the_target(runs):
     late = t >= 24.0
     assert np.all(np.abs(th[late] - 45.0) < 2.0), (th[late].min(), th[late].max())
     assert np.max(np.abs(phi[t >= 10.0])) < 1.0               # stationkeeping from t = 10 s
-    assert abs(np.mean(T[tT >= 24.0]) - 246.2) < 0.05 * 246.2   # T -> T*
+    Tstar = _table_T_star("deployment")
+    assert abs(np.mean(T[tT >= 24.0]) - Tstar) < 0.05 * Tstar, (np.mean(T[tT >= 24.0]), Tstar)   # T -> T*
     assert np.max(th[t >= 10.0]) > 50.0                       # there was a transient to settle
     # the paper's proportional tension law alone: a steady tension excess, Theta_T far too high
     out_p, s_p = runs("deployment", "autopilot.stationkeeping.K_T_i_rad_per_N_s=0.0")
@@ -253,24 +272,23 @@ def _slack_deployment_variant(t_sk, *overrides):
     return min(th), max(th), max(ph), peak
 
 
-def test_slack_deployment_flutter_limits_over_engagement_times():
-    """The flutter after the slack pay-out is chaotic (a 0.1 s shift of the stationkeeping start
-    changes the outcome), so one run proves little: eight engagement times 9.7 ... 10.4 s.
-    Measured with the limits: peak tug force 1.8-2.7 kN in all eight, Theta_T after 35 s within
-    37-57 deg, |Phi_T| < 14 deg, 4 of 8 inside 45 +- 2 deg and |Phi_T| < 1 deg.  Without them:
-    none settled, 4 of 8 diverge (peak 9.2-20.3 kN, Theta_T up to 85 deg, Phi_T up to 180 deg)."""
+def test_slack_deployment_settles_with_the_papers_lumping_over_engagement_times():
+    """The slack pay-out of deployment_slack.yaml, with the SKA's flutter limits off, over eight
+    stationkeeping engagement times 9.7 ... 10.4 s.  With the paper's drag lumping (the default)
+    all eight settle: measured Theta_T 45.0-45.3 deg after 35 s, |Phi_T| < 0.01 deg, peak tug
+    force 0.42 kN.  With the midpoint lumping (the default before issue 16, whose segments do not
+    damp their own rotation: docs/physics.md, 'Flutter of a crumpled cable') the chain flutters
+    after the pay-out and the same SKA diverged in 4 of 8 (peak 9.2-20.3 kN): that artefact was
+    what the flutter limits worked around."""
+    from test_case2_end import STUDY
     off = ("autopilot.stationkeeping.tension_error_limit_below_N=0",
            "autopilot.stationkeeping.tension_error_limit_above_N=0",
            "autopilot.stationkeeping.derivative_limit_rad=0")
     times = (9.7, 9.8, 9.9, 10.0, 10.1, 10.2, 10.3, 10.4)
-    on = [_slack_deployment_variant(ts) for ts in times]
-    assert all(pk < 5000.0 for *_x, pk in on), on
-    # bounds with margin over the eight measured (37-57 deg, 14 deg): another CPU's last bits
-    # give other realisations of the chaotic flutter, not other statistics
-    assert all(lo > 25.0 and hi < 65.0 and ph < 30.0 for lo, hi, ph, _pk in on), on
-    settled = sum(abs(lo - 45.0) < 2.0 and abs(hi - 45.0) < 2.0 and ph < 1.0 for lo, hi, ph, _pk in on)
-    assert settled >= 2, on
-    wild = [_slack_deployment_variant(ts, *off) for ts in times]
+    paper = [_slack_deployment_variant(ts, *off) for ts in times]
+    assert all(abs(lo - 45.0) < 2.0 and abs(hi - 45.0) < 2.0 and ph < 1.0 and pk < 1500.0
+               for lo, hi, ph, pk in paper), paper
+    wild = [_slack_deployment_variant(ts, *STUDY, *off) for ts in times]
     assert sum(pk > 5000.0 for *_x, pk in wild) >= 2, wild
 
 

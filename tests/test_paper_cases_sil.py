@@ -46,7 +46,7 @@ def test_case2_retrieval_profile_in_the_sil_network(sil_runs):
 
 
 def test_case2_scas_off_in_the_sil_network(sil_runs):
-    hl.test_case2_scas_off_pitch_grows_and_yaw_beats(sil_runs)
+    hl.test_case2_scas_off_pitch_grows_and_loops(sil_runs)
 
 
 def test_case2_scas_on_in_the_sil_network(sil_runs):

@@ -7,4 +7,4 @@ crossflow_cd: 1.17                   # ASSUMPTION the paper's C_c at M_n -> 0 (S
 tangential_picf: 0.038               # ASSUMPTION the paper's pi C_f at M_p -> 0 (Sec. IV)
 length_m: 1.2                        # ASSUMPTION default; stability-boundary sets it per case
 n_segments: 5                        # Sec. V: n = 5 (vehicle + 4 tether masses)
-drag_lumping: midpoint               # TEMPORARY (issue 16)
+drag_lumping: paper                  # the paper's simulation (Sec. V reuses it, n = 5): Eqs. (4), (10)

@@ -171,7 +171,8 @@ def reference_solve(sysm: dict, active) -> tuple[np.ndarray, np.ndarray, np.ndar
     dy[6 * n: 6 * n + 4] = 0.5 * Omega @ q
     dy[6 * n + 4: 6 * n + 7] = z[3 * n:]
     actp = sysm["actp"]
-    wa, za, K_, lim, rl = actp[dyn.A_W], actp[dyn.A_Z], actp[dyn.A_K], actp[dyn.A_MAX], actp[dyn.A_RATE]
+    wa, za, K_, rl = actp[dyn.A_W], actp[dyn.A_Z], actp[dyn.A_K], actp[dyn.A_RATE]
+    lim = np.array([actp[dyn.A_MAXA], actp[dyn.A_MAX], actp[dyn.A_MAX]])   # aileron, elevator, rudder
     c = np.clip(cmd, -lim, lim)
     dy[6 * n + 7: 6 * n + 10] = np.clip(act[3:6], -rl, rl)
     dy[6 * n + 10: 6 * n + 13] = wa * wa * (K_ * c - act[0:3]) - 2 * za * wa * act[3:6]
