@@ -55,7 +55,9 @@ NOISY = [
 RUNS = {
     "case1": ("case1_lateral_maneuver.yaml", [], 3.0),
     "case2": ("case2_retrieval.yaml", [], 3.0),
-    "case1n": ("case1_lateral_maneuver.yaml", NOISY, 3.0),
+    # the elevator limit tighter than NOISY's 0.02 rad: with the paper's drag lumping (issue 16) the
+    # elevator command peaks at 9.6 mrad in these 3 s, so 8 mrad makes the pitch limit act
+    "case1n": ("case1_lateral_maneuver.yaml", NOISY + ["autopilot.limits.elevator_max_rad=0.008"], 3.0),
 }
 # The settings before issue 16 (midpoint drag lumping, its trim table, the 20 deg aileron): with
 # them the runs reproduce the references recorded before the paper's lumping became the default,
@@ -260,7 +262,7 @@ def test_noisy_run_covers_saturation_and_noise():
     sat = got["status"][:, [names.index(f"saturated_{ax}") for ax in ("roll", "pitch", "yaw")]]
     assert np.any(sat[:, 1] != 0.0) and np.any(sat[:, 2] != 0.0)   # pitch and yaw reach their limits
     # the tight limits hold: |command| <= limit on every tick
-    assert np.all(np.abs(got["cmd"]) <= np.array([0.01, 0.02, 0.015]) + 1e-15)
+    assert np.all(np.abs(got["cmd"]) <= np.array([0.01, 0.008, 0.015]) + 1e-15)
     assert not np.array_equal(got["meas"], fresh("case1")["meas"])
 
 

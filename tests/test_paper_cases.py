@@ -344,14 +344,14 @@ def test_vortex_trim_equilibrium_in_the_wake():
     tug = plant.tug.raw(0.0)
     dyn.air_velocity(plant.flowp, tug, *res.positions[0], air)
     # the wake at the vehicle against the numerical Biot-Savart reference, and its direction:
-    # the vehicle sits 1.1 m inboard of and 2.1 m below the left tip vortex (phi_t = 90 deg is
-    # to the left, -y), where the air moves outward (-y) and down (+z)
+    # the vehicle sits 0.37 m inboard of and 2.0 m below the left tip vortex (phi_t = 90 deg is
+    # to the left, -y; paper drag lumping), where the air moves outward (-y) and down (+z)
     from test_wake_biot_savart import _biot_savart
     fp = plant.flowp
     ref = _biot_savart(fp[dyn.F_GAMMA], fp[dyn.F_RC], fp[dyn.F_HALF], tug[0:3], tug[3:6], res.positions[0])
     assert np.allclose(air, ref, rtol=1e-6, atol=1e-9), (air, ref)
     assert res.positions[0][1] < -fp[dyn.F_HALF] * 0.5 and res.positions[0][2] > tug[2]
-    assert air[1] < -2.0 and air[2] > 2.0, air                       # the wake matters here
+    assert air[1] < -2.0 and air[2] > 1.0, air                       # the wake matters here (-4.3, +1.5 m/s)
     uni, res_u = build_plant(load_scenario(os.path.join(SCEN, "vortex_trim.yaml"), ["flow.model=uniform"]))
     assert np.linalg.norm(res.positions[0] - res_u.positions[0]) > 0.1   # and moves the equilibrium
 
