@@ -131,7 +131,7 @@ def _surfaces(rec):
     return np.asarray(rec[4].surfaces, float)
 
 
-ACT_CASES = [("stuck", {}), ("stuck", {"position_rad": 0.05}), ("hardover", {"direction": -1}),
+ACT_CASES = [("stuck", {}), ("stuck", {"position_rad": 0.03}), ("hardover", {"direction": -1}),
              ("bias", {"value": 0.02}), ("effectiveness", {"factor": 0.0})]
 
 
@@ -155,7 +155,7 @@ def test_actuator_fault_changes_exactly_its_surface(base, surface, kind, params)
     s1, sb = _surfaces(recs[K_ON + 1]), _surfaces(base[K_ON + 1])
     assert s1[surface] != sb[surface]
     assert all(s1[i] == sb[i] for i in others)
-    lim = 0.349              # config/actuator_paper.yaml max_deflection_rad
+    lim = (0.04458, 0.349, 0.349)[surface]    # config/actuator_paper.yaml: the aileron's own limit
     pos = np.array([_surfaces(recs[k])[surface] for k in range(K_ON, 80)])
     if kind == "stuck" and "position_rad" not in params:        # held exactly where it was
         assert np.allclose(pos, _surfaces(base[K_ON])[surface], rtol=0, atol=1e-15)
@@ -168,7 +168,8 @@ def test_actuator_fault_changes_exactly_its_surface(base, surface, kind, params)
         assert pos[-1] == pytest.approx(-lim, abs=1e-3) and np.all(pos >= -lim)
         rates = np.diff(pos) * 100.0
         assert np.all(np.abs(rates) <= 5.236 + 1e-9)                # actuator max_rate_rad_s
-        assert np.min(rates) < -0.99 * 5.236                         # runs at the rate limit
+        if lim > 0.1:   # runs at the rate limit (the aileron's 0.045 rad takes less than a tick)
+            assert np.min(rates) < -0.99 * 5.236
     if kind == "bias":       # commands unchanged on the wire, the surface settles 0.02 off
         assert _same(recs[K_ON][3], base[K_ON][3])
 

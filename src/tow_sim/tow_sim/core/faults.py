@@ -202,10 +202,11 @@ def check_schedule(faults, cfg) -> list[tuple[int, str, str]]:
             errs.append((i, "target", f"{who}: the scenario has no sensors section ({f.target})"))
         if grp == "cable" and not cfg.cable.attached:
             errs.append((i, "target", f"{who}: the run has no cable (cable.attached = false) ({f.target})"))
-        if grp == "actuators" and f.kind == "stuck" and f.position_rad is not None \
-                and abs(f.position_rad) > cfg.actuator.max_deflection_rad:
-            errs.append((i, "position_rad", f"{who}: beyond actuator.max_deflection_rad = "
-                                            f"{cfg.actuator.max_deflection_rad} ({f.position_rad})"))
+        if grp == "actuators" and f.kind == "stuck" and f.position_rad is not None:
+            lim = cfg.actuator.limits_rad[ACTUATOR_TARGETS[f.target]]
+            if abs(f.position_rad) > lim:
+                errs.append((i, "position_rad", f"{who}: beyond the surface's position limit "
+                                                f"(actuator.limits_rad) {lim} ({f.position_rad})"))
         if grp not in IMPLEMENTED_GROUPS:
             errs.append((i, "kind", f"{who}: {f.target} {f.kind} is not implemented in this build"))
     # a tick with every sensor topic dropped leaves the flight computer nothing to answer (in a
@@ -498,6 +499,8 @@ class PlantFaults:
         self.reel0 = plant.reel.params.copy()
         self.reel_jam_s = 0.0
         self.lim = float(plant.actp[dyn.A_MAX])
+        # the position limit of each surface (the aileron has its own: actuator.limits_rad)
+        self.lims = (float(plant.actp[dyn.A_MAXA]), self.lim, self.lim)
         self.has_cmd = any(f.kind in ("stuck", "hardover", "bias") for _i, f, _s, _h in self.act)
         self._cmd_act = None          # the active command faults, rebuilt where the set changes
 
@@ -521,7 +524,8 @@ class PlantFaults:
                 if f.position_rad is None:
                     # held where it is: the filter state at rest at the current position
                     d = plant.y[ia + s] + ap[dyn.A_EPS] * plant.cmd[s]
-                    pos = max(-self.lim, min(self.lim, float(d)))
+                    lim = self.lims[s]
+                    pos = max(-lim, min(lim, float(d)))
                     c = pos / (ap[dyn.A_K] + ap[dyn.A_EPS])
                     plant.y[ia + s] = ap[dyn.A_K] * c        # at rest: K c - x = 0 exactly
                     plant.y[ia + 3 + s] = 0.0
@@ -566,13 +570,13 @@ class PlantFaults:
         if not self._cmd_act:
             return cmd
         out = np.array(cmd, dtype=float)
-        lim = self.lim
+        lims = self.lims
         for _i, f, s, hold in self._cmd_act:
             kind = f.kind
             if kind == "bias":
-                out[s] = max(-lim, min(lim, float(out[s]) + f.value))
+                out[s] = max(-lims[s], min(lims[s], float(out[s]) + f.value))
             elif kind == "hardover":
-                out[s] = f.direction * lim
+                out[s] = f.direction * lims[s]
             else:
                 out[s] = hold
         return out
