@@ -1,5 +1,5 @@
 # Stationkeeping at Case 1's start point (Phi_T = 0, Theta_T = 45 deg); the elevator runs hard
-# over to +20 deg (nose up) at t = 5 s for 0.1 s, then the actuator recovers. (0.2 s and longer:
+# over to +20 deg (nose up) at t = 5 s for 0.1 s, then the actuator recovers. (0.3 s and longer:
 # the vehicle loops over the tow point and the SKA does not regain the station; docs/faults.md.)
 include: case1_lateral_maneuver.yaml
 name: faults_elevator_hardover
