@@ -66,10 +66,11 @@ class RunStats:
         elif tmin == 0.0 and self.unilateral:
             self.slack_ticks += 1
             n = self.plant.n
+            ns = n - 1 if self.plant.broken else n      # a broken cable's free end has no segment
             if ob is not None:
-                nz = int(np.count_nonzero(ob[O_FIXED + 6 * n:O_FIXED + 7 * n] == 0.0))
+                nz = int(np.count_nonzero(ob[O_FIXED + 6 * n:O_FIXED + 6 * n + ns] == 0.0))
             else:
-                nz = int(np.count_nonzero(out.tensions == 0.0))
+                nz = int(np.count_nonzero(out.tensions[:ns] == 0.0))
             if nz > self.max_slack:
                 self.max_slack = nz
 

@@ -61,8 +61,12 @@ V_RHOX, V_RHOY, V_RHOZ = 23, 24, 25
 V_THRUST = 26
 NVEH = 27
 # cable
-C_D, C_MU, C_MODEL, C_CC, C_PICF, C_AERO, C_ATTACHED, C_TENSION, C_LUMP = 0, 1, 2, 3, 4, 5, 6, 7, 8
-NCAB = 9
+C_D, C_MU, C_MODEL, C_CC, C_PICF, C_AERO, C_ATTACHED, C_TENSION, C_LUMP, C_BROKEN = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
+NCAB = 10
+# C_BROKEN: 1.0 after a cable break at P (fault ``cable: break``; Plant.break_cable): the chain is
+# free at its top: mass n-1 is the free end (the cable's end at P when it parted), there are n-1
+# constrained segments 0..n-2 (fixed lengths seglen[0..n-2]), no segment n-1, no force on the
+# tug, the reel plays no part.  T[n-1] = 0; the top segment length is 0.
 # C_LUMP: where Eq. (10)'s drag of a segment acts (cable.drag_lumping, docs/physics.md 'Lumping')
 LUMP_MIDPOINT = 0.0       # mean end velocity, air at the midpoint, half to each end (P's half on the tug)
 LUMP_PAPER = 1.0          # Eqs. (4), (10): velocity and air of the lower mass m_j, all of it on m_j
@@ -351,6 +355,11 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
     tug = np.empty(31)
     tug_kinematics(tugpieces, tugscal, t, glx, glw, tug)
     rtop, Ld, Ldd = top_segment(reelp, seglen, n, t)
+    broken = cablep[C_BROKEN] != 0.0
+    ns = n                       # constrained segments: n, or n-1 for a broken cable (free top mass)
+    if broken:
+        rtop, Ld, Ldd = 0.0, 0.0, 0.0
+        ns = n - 1
     turb = flowp.shape[0] > NFLOW and flowp[F_TURB] != 0.0
     mu = cablep[C_MU]
     g = envp[E_G]
@@ -407,7 +416,7 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
     centx = R00 * cx_ + R01 * cy_ + R02 * cz_
     centy = R10 * cx_ + R11 * cy_ + R12 * cz_
     centz = R20 * cx_ + R21 * cy_ + R22 * cz_
-    for s in range(n):
+    for s in range(ns):
         if s == 0:
             bx, by, bz = attx, atty, attz
             bvx, bvy, bvz = vattx, vatty, vattz
@@ -482,6 +491,11 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
         else:
             for i in range(18, 24):
                 wk[s, i] = 0.0
+    if broken:
+        # no segment above the free end: no direction, constraint, or aero share
+        for i in range(24):
+            if i != 4 and not (15 <= i <= 17):
+                wk[n - 1, i] = 0.0
     # the top segment's upper share acts on the tug at P
     ptx = wk[n - 1, 21]
     pty = wk[n - 1, 22]
@@ -547,7 +561,8 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
     invm0 = 1.0 / m0 + cfx * cfx / Ix + cfy * cfy / Iy + cfz * cfz / Iz
     # ---- tridiagonal system  Dg_s T_s + Lo_s T_{s-1} + Up_s T_{s+1} = b_s
     # (stored in wk columns 21..23 temporarily: 21 diag, 22 lower, 23 upper; b in T)
-    for s in range(n):
+    # (broken cable: rows 0..n-2; row n-2's upper end is the free mass n-1, e_{n-1} = 0 so Up = 0)
+    for s in range(ns):
         ex = wk[s, 0]
         ey = wk[s, 1]
         ez = wk[s, 2]
@@ -574,17 +589,19 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
         wk[s, 22] = lo
         wk[s, 23] = up
         T[s] = -wk[s, 8] + aux_u - aux_b
+    if broken:
+        T[n - 1] = 0.0
     if cablep[C_TENSION] != 0.0:
         # unilateral: T >= 0, a slack or separating segment carries none (complementarity)
         _unilateral_tensions(y, n, tug, vattx, vatty, vattz, cablep, envp, T, wk)
     else:
         # Thomas algorithm (forward sweep in place)
-        for s in range(1, n):
+        for s in range(1, ns):
             w = wk[s, 22] / wk[s - 1, 21]
             wk[s, 21] -= w * wk[s - 1, 23]
             T[s] -= w * T[s - 1]
-        T[n - 1] /= wk[n - 1, 21]
-        for s in range(n - 2, -1, -1):
+        T[ns - 1] /= wk[ns - 1, 21]
+        for s in range(ns - 2, -1, -1):
             T[s] = (T[s] - wk[s, 23] * T[s + 1]) / wk[s, 21]
     if cablep[C_ATTACHED] == 0.0:
         # free flight (no cable): no constraint forces
@@ -748,8 +765,9 @@ def _unilateral_tensions(y, n, tug, vattx, vatty, vattz, cablep, envp, T, wk):
     T >= 0, K T - q >= 0 (the segment does not lengthen), T (K T - q) = 0."""
     if wk.shape[1] < WK_COLS_UNILATERAL:
         raise ValueError("unilateral tension model: deriv's workspace needs WK_COLS_UNILATERAL columns")
+    ns = n - 1 if cablep[C_BROKEN] != 0.0 else n      # a broken cable: segments 0..n-2
     if cablep[C_TENSION] == 1.0:
-        for s in range(n):
+        for s in range(ns):
             rs = wk[s, 15]
             taut = wk[s, 3] >= rs * (1.0 - SLACK_TOL)
             if taut:
@@ -780,7 +798,7 @@ def _unilateral_tensions(y, n, tug, vattx, vatty, vattz, cablep, envp, T, wk):
     cd = ws[10]
     cb = ws[11]
     tscale = 0.0
-    for s in range(n):
+    for s in range(ns):
         dg[s] = wk[s, 21]
         lo[s] = wk[s, 22]
         up[s] = wk[s, 23]
@@ -792,12 +810,14 @@ def _unilateral_tensions(y, n, tug, vattx, vatty, vattz, cablep, envp, T, wk):
             if a > tscale:
                 tscale = a
     tscale += 1e-12                    # N: round-off floor of a chain in free fall (all q ~ 0)
-    for s in range(n):
+    for s in range(ns):
         ztol[s] = LCP_TOL * tscale
         wtol[s] = LCP_TOL * (abs(q[s]) + dg[s] * tscale)
-    res = _lcp_tridiag(dg, lo, up, q, cand, act, ztol, wtol, z, w, cd, cb, n, 4 * n + 20)
-    for s in range(n):
+    res = _lcp_tridiag(dg, lo, up, q, cand, act, ztol, wtol, z, w, cd, cb, ns, 4 * n + 20)
+    for s in range(ns):
         T[s] = z[s] if z[s] > ztol[s] else 0.0
+    if ns < n:
+        T[n - 1] = 0.0
     wk[0, WK_LCP] = res
 
 
@@ -835,6 +855,10 @@ def project(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, vehp, cablep, 
     tug = np.empty(31)
     tug_kinematics(tugpieces, tugscal, t, glx, glw, tug)
     rtop, Ld, Ldd = top_segment(reelp, seglen, n, t)
+    ns = n
+    if cablep[C_BROKEN] != 0.0:      # broken cable: segments 0..n-2, mass n-1 free
+        rtop, Ld = 0.0, 0.0
+        ns = n - 1
     mu = cablep[C_MU]
     i6 = 6 * n
     q0, q1, q2, q3 = y[i6], y[i6 + 1], y[i6 + 2], y[i6 + 3]
@@ -878,11 +902,16 @@ def project(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, vehp, cablep, 
         else:
             m += vehp[V_M]
         wgt[j] = 1.0 / m
+    if ns < n:                       # no segment above the free end: no correction term
+        dX[n - 1] = 0.0
+        dY[n - 1] = 0.0
+        dZ[n - 1] = 0.0
+        b[n - 1] = 0.0
     err = 0.0
     prev = math.inf
     for it in range(iters + 1):
         err = 0.0
-        for s in range(n):
+        for s in range(ns):
             if s == 0:
                 bx, by, bz = y[0] + ox, y[1] + oy, y[2] + oz
             else:
@@ -906,7 +935,7 @@ def project(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, vehp, cablep, 
         if it == iters or err < PROJ_TOL or err > 0.1 * prev:
             break
         prev = err
-        for s in range(n):
+        for s in range(ns):
             wu = wgt[s + 1] if s < n - 1 else 0.0
             dg[s] = 4.0 * dd[s] * (wgt[s] + wu)
             lo[s] = 0.0
@@ -915,7 +944,7 @@ def project(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, vehp, cablep, 
                 lo[s] = -4.0 * (dX[s] * dX[s - 1] + dY[s] * dY[s - 1] + dZ[s] * dZ[s - 1]) * wgt[s]
             if s < n - 1:
                 up[s] = -4.0 * (dX[s] * dX[s + 1] + dY[s] * dY[s + 1] + dZ[s] * dZ[s + 1]) * wgt[s + 1]
-        _tridiag_solve(dg, lo, up, b, n)
+        _tridiag_solve(dg, lo, up, b, ns)
         # dX_j = w_j (J^T lam)_j with dg_s/dX_{s+1} = 2 d_s, dg_s/dX_s = -2 d_s
         for j in range(n):
             cx = -2.0 * b[j] * dX[j]
@@ -929,7 +958,7 @@ def project(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, vehp, cablep, 
             y[3 * j + 1] += wgt[j] * cy
             y[3 * j + 2] += wgt[j] * cz
     # velocities (with the d_s of the last position pass)
-    for s in range(n):
+    for s in range(ns):
         if s == 0:
             bvx, bvy, bvz = y[3 * n] + ovx, y[3 * n + 1] + ovy, y[3 * n + 2] + ovz
         else:
@@ -949,7 +978,7 @@ def project(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, vehp, cablep, 
             lo[s] = -(dX[s] * dX[s - 1] + dY[s] * dY[s - 1] + dZ[s] * dZ[s - 1]) * wgt[s]
         if s < n - 1:
             up[s] = -(dX[s] * dX[s + 1] + dY[s] * dY[s + 1] + dZ[s] * dZ[s + 1]) * wgt[s + 1]
-    _tridiag_solve(dg, lo, up, b, n)
+    _tridiag_solve(dg, lo, up, b, ns)
     for j in range(n):
         cx = -b[j] * dX[j]
         cy = -b[j] * dY[j]
@@ -987,6 +1016,10 @@ def project_unilateral(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, veh
     tug = np.empty(31)
     tug_kinematics(tugpieces, tugscal, t, glx, glw, tug)
     rtop, Ld, Ldd = top_segment(reelp, seglen, n, t)
+    ns = n
+    if cablep[C_BROKEN] != 0.0:      # broken cable: segments 0..n-2, mass n-1 free
+        rtop, Ld = 0.0, 0.0
+        ns = n - 1
     mu = cablep[C_MU]
     i6 = 6 * n
     q0, q1, q2, q3 = y[i6], y[i6 + 1], y[i6 + 2], y[i6 + 3]
@@ -1040,11 +1073,16 @@ def project_unilateral(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, veh
         else:
             m += vehp[V_M]
         wgt[j] = 1.0 / m
+    if ns < n:                       # no segment above the free end: no correction term
+        dX[n - 1] = 0.0
+        dY[n - 1] = 0.0
+        dZ[n - 1] = 0.0
+        b[n - 1] = 0.0
     err = 0.0
     prev = math.inf
     for it in range(iters + 1):
         err = 0.0
-        for s in range(n):
+        for s in range(ns):
             if s == 0:
                 bx, by, bz = y[0] + ox, y[1] + oy, y[2] + oz
             else:
@@ -1075,7 +1113,7 @@ def project_unilateral(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, veh
         if it == iters or err < PROJ_TOL or err > 0.1 * prev:
             break
         prev = err
-        for s in range(n):
+        for s in range(ns):
             wu = wgt[s + 1] if s < n - 1 else 0.0
             dg[s] = 4.0 * dd[s] * (wgt[s] + wu)
             lo[s] = 0.0
@@ -1086,7 +1124,7 @@ def project_unilateral(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, veh
                 up[s] = -4.0 * (dX[s] * dX[s + 1] + dY[s] * dY[s + 1] + dZ[s] * dZ[s + 1]) * wgt[s + 1]
             ztol[s] = math.inf if held[s] != 0.0 else 2.0 * PROJ_TOL * rs[s] * rs[s] / dg[s]
             wtol[s] = 2.0 * PROJ_TOL * rs[s] * rs[s]
-        res = _lcp_tridiag(dg, lo, up, qv, cand, act, ztol, wtol, b, wv, cd, cb, n, maxit)
+        res = _lcp_tridiag(dg, lo, up, qv, cand, act, ztol, wtol, b, wv, cd, cb, ns, maxit)
         if res < 0:
             stats[2] += 1.0
         for j in range(n):
@@ -1104,7 +1142,7 @@ def project_unilateral(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, veh
             y[3 * j + 1] += wgt[j] * cy
             y[3 * j + 2] += wgt[j] * cz
     # velocities (with the d_s of the last position pass), taut segments only
-    for s in range(n):
+    for s in range(ns):
         if s == 0:
             bvx, bvy, bvz = y[3 * n] + ovx, y[3 * n + 1] + ovy, y[3 * n + 2] + ovz
         else:
@@ -1132,7 +1170,7 @@ def project_unilateral(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, veh
         act[s] = 1.0 if (taut and (held[s] != 0.0 or c0 >= -cband)) else 0.0
         ztol[s] = math.inf if held[s] != 0.0 else 2.0 * (cband + 1e-15 * rs[s]) / dg[s]
         wtol[s] = LCP_TOL * rs[s] * vs + 1e-15 * rs[s]
-    res = _lcp_tridiag(dg, lo, up, qv, cand, act, ztol, wtol, b, wv, cd, cb, n, maxit)
+    res = _lcp_tridiag(dg, lo, up, qv, cand, act, ztol, wtol, b, wv, cd, cb, ns, maxit)
     if res < 0:
         stats[2] += 1.0
     snap = 0.0
@@ -1328,6 +1366,10 @@ def outputs(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, c
     ob[O_PHIT] = math.atan2(-dhy, d2)
     ob[O_THT] = math.atan2(math.sqrt(dhy * dhy + d2 * d2), -dhx)
     L, Ld, Ldd = reel_eval(reelp, t)
+    if cablep[C_BROKEN] != 0.0:
+        # broken cable: the length of the cable trailing from the vehicle (fixed), not the reel's
+        L = inner_length(seglen, n)
+        Ld = 0.0
     ob[O_L] = L
     ob[O_LD] = Ld
     ob[O_EUL] = math.atan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
@@ -1338,7 +1380,8 @@ def outputs(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, c
     f2 = aux[X_FTUG + 2]
     ob[O_FTUGN] = math.sqrt((f0 * f0 + f1 * f1) + f2 * f2)
     tmin = T[0]
-    for j in range(1, n):
+    # the smallest tension of the segments that exist (a broken cable: 0..n-2; T[n-1] = 0 is none)
+    for j in range(1, n - 1 if cablep[C_BROKEN] != 0.0 else n):
         if T[j] < tmin:
             tmin = T[j]
     ob[O_TMIN] = tmin

@@ -71,7 +71,7 @@ PARAMS = ("value", "rate", "factor", "sigma", "ticks", "axis", "position_rad", "
 #: groups applied by the SIL nodes only (a headless run does not have them)
 SIL_ONLY_GROUPS = ("link", "node")
 #: groups implemented in this build (a valid entry of another group is refused with exit 2)
-IMPLEMENTED_GROUPS = ("sensors", "actuators", "reel")
+IMPLEMENTED_GROUPS = ("sensors", "actuators", "reel", "cable")
 
 
 def group_of(target: str) -> str:
@@ -138,6 +138,8 @@ class FaultConfig:
             axes = SENSOR_TARGETS[self.target][1]
             if self.axis not in axes:
                 raise ValueError(f"axis: {who}: {self.target} has the axes {list(axes)} ({self.axis!r})")
+        if grp == "cable" and self.end_s is not None:
+            raise ValueError(f"end_s: {who}: a cable break is permanent (the cable does not mend): no end_s ({self.end_s})")
         if self.direction is not None and self.direction not in (-1, 1):
             raise ValueError(f"direction: {who}: must be +1 or -1 ({self.direction})")
         if self.rate_m_s is not None and self.rate_m_s == 0.0:
@@ -490,11 +492,14 @@ class PlantFaults:
         self.rate = float(rate_hz)
         self.act = []     # [index, fault, surface, hold command]
         self.reel = []    # [index, fault]
+        self.cable = []   # [index, fault]: cable break (Plant.break_cable at its first tick)
         for i, f in enumerate(self.sched.faults):
             if f.target in ACTUATOR_TARGETS:
                 self.act.append([i, f, ACTUATOR_TARGETS[f.target], None])
             elif f.target == "reel":
                 self.reel.append([i, f])
+            elif f.target == "cable":
+                self.cable.append([i, f])
         self.vehp0 = plant.vehp.copy()
         self.reel0 = plant.reel.params.copy()
         self.reel_jam_s = 0.0
@@ -505,7 +510,7 @@ class PlantFaults:
         self._cmd_act = None          # the active command faults, rebuilt where the set changes
 
     def __bool__(self):
-        return bool(self.act or self.reel)
+        return bool(self.act or self.reel or self.cable)
 
     def apply(self, k: int, plant) -> None:
         """State and parameter changes at tick k (before the plant's outputs of t_k)."""
@@ -559,6 +564,9 @@ class PlantFaults:
                 else:
                     L = float(plant.reel(plant.t)[0])
                     plant.reel.params[:] = [0.0, L, 0.0, 0.0, 0.0, 0.0, 0.0]
+        for i, f in self.cable:
+            if k == sched.k_on[i]:
+                plant.break_cable()          # permanent (no end_s)
 
     def command(self, k: int, cmd: np.ndarray) -> np.ndarray:
         """The command into the actuator model at tick k (the FC's command, faulted)."""

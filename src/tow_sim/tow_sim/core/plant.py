@@ -174,7 +174,7 @@ class FlatPlantOutputs(PlantOutputs):
 @dataclass
 class PlantEvent:
     t: float
-    kind: str            # "split" | "merge"
+    kind: str            # "split" | "merge" | "break"
     n_after: int
     momentum_change_Ns: float
 
@@ -224,6 +224,8 @@ class Plant:
         self._wk_cols = dyn.WK_COLS_UNILATERAL if self.unilateral else dyn.WK_COLS
         self._aux = np.zeros(dyn.AUX_FIXED)
         self._gvec = np.array([0.0, 0.0, self.g])
+        #: the cable parted at P (break_cable): mass n-1 is the free end, n-1 constrained segments
+        self.broken = False
 
     # ------------------------------------------------------------------ state access
     @property
@@ -266,6 +268,8 @@ class Plant:
         self._check_finite("set_state")
 
     def r_top(self, t: float | None = None) -> float:
+        if self.broken:
+            return 0.0           # no segment above the free end
         L = self.reel(self.t if t is None else t)[0]
         return L - float(self.seglen[: self.n - 1].sum())
 
@@ -316,7 +320,7 @@ class Plant:
         while remaining > 0:
             r_lo = self.cfg.cable.merge_fraction * self.l_nom if self.n > 1 else -1e300
             r_hi = self.cfg.cable.split_fraction * self.l_nom
-            if not self.attached:
+            if not self.attached or self.broken:
                 r_lo, r_hi = -1e300, 1e300
             # the step index is kept as an integer so that t_k = k h exactly
             t0 = self.step_index * self.h
@@ -351,7 +355,7 @@ class Plant:
         return (self.node_masses()[:, None] * self.V).sum(axis=0)
 
     def _handle_events(self) -> None:
-        if not self.attached:
+        if not self.attached or self.broken:
             return
         for _ in range(10000):
             rt = dyn.top_segment(self.reel.params, self.seglen, self.n, self.t)[0]
@@ -396,6 +400,41 @@ class Plant:
         self._project()
         self.events.append(PlantEvent(self.t, "merge", self.n, float(np.linalg.norm(self._momentum() - p0))))
 
+    def break_cable(self) -> None:
+        """The cable parts at the tow point P (fault ``cable: break``, docs/faults.md).
+
+        The chain becomes free at its top, exactly: the top segment (mass n-1 to P, length
+        r_top) keeps its cable and its length, and its upper end, the half of its mass the tug
+        carried (mu r_top / 2), becomes a new free end mass at P.  Its velocity is the cable's
+        material velocity at P, v_P - (dL/dt) e_top (e_top from mass n-1 to P): with the reel
+        stopped it is v_P; with the reel running it is the velocity at which the new segment
+        keeps its length.  After the break: n+1 masses, n constrained segments of fixed length
+        (seglen[0..n-1]; the reel plays no part), the free end n with no segment above it
+        (``dyn.C_BROKEN``), no force on the tug.  The total cable mass stays mu L(t_break);
+        the momentum change (``events``: kind 'break') is mu r_top |dL/dt| / 2 (0 with the reel
+        stopped) plus the projection's."""
+        if self.broken or not self.attached:
+            return
+        p0 = self._momentum()
+        n = self.n
+        ts = self.tug.raw(self.t)
+        P, vP = ts[18:21].copy(), ts[21:24].copy()
+        r_top = self.r_top()
+        Ld = float(self.reel(self.t)[1])
+        p0 = p0 + 0.5 * self.mu * r_top * vP          # the tug's share of the top segment
+        X, V = self.X.copy(), self.V.copy()
+        xb = X[n - 1] if n > 1 else self.attach_point()
+        d = P - xb
+        e = d / np.linalg.norm(d)
+        v_end = vP - Ld * e
+        seg = np.append(self.seglen[: n - 1], [r_top, 0.0])
+        self.set_state(np.vstack([X, P]), np.vstack([V, v_end]), self.quat.copy(), self.omega.copy(),
+                       self.act.copy(), seg, self.t)
+        self.broken = True
+        self.cablep[dyn.C_BROKEN] = 1.0
+        self._project()
+        self.events.append(PlantEvent(self.t, "break", self.n, float(np.linalg.norm(self._momentum() - p0))))
+
     def attach_point(self) -> np.ndarray:
         R = quat_to_matrix(self.quat)
         return self.X[0] + R @ np.asarray(self.cfg.vehicle.attach_point_body_m)
@@ -415,6 +454,11 @@ class Plant:
 
     def segment_length_errors(self) -> np.ndarray:
         n = self.n
+        if self.broken:             # segments 0..n-2; the free end has none above it
+            pts = np.vstack([self.attach_point()[None, :], self.X[1:]])
+            lens = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+            want = self.seglen[: n - 1]
+            return (lens - want) / want
         ts = self.tug.raw(self.t)
         pts = np.vstack([self.attach_point()[None, :], self.X[1:], ts[18:21][None, :]])
         lens = np.linalg.norm(np.diff(pts, axis=0), axis=1)
