@@ -131,6 +131,39 @@ def scenarios() -> None:
           f"{f['T'][w].max():.0f} N (nominal {n['T'][w].max():.0f}); min segment tension {f['Tmin'].min():.0f} N "
           f"(nominal {n['Tmin'].min():.0f}); Theta_T at 30 s {f['theta_t'][-1]:.2f} deg (nominal {n['theta_t'][-1]:.2f}); "
           f"|Theta_T - 45| max after 25 s {np.abs(f['theta_t'][_w(f, 25.0)] - 45).max():.2f} deg")
+    cable_break()
+
+
+def cable_break() -> None:
+    """faults_cable_break: the vehicle's flight after the break (bilateral and unilateral cable)."""
+    from tow_sim.closedloop import ClosedLoop
+    from tow_sim.core.config import load_scenario
+    from tow_sim.runstats import RunStats
+    for sets in ([], ["cable.tension_model=unilateral"]):
+        loop = ClosedLoop(load_scenario(os.path.join(SC, "faults_cable_break.yaml"), sets))
+        rs = RunStats(loop.plant)
+        rows, worst = [], 0.0
+        while not loop.done():
+            r = loop.tick()
+            o = r.out
+            rs.update(o)
+            if r.t >= 4.0 - 1e-9:
+                rows.append((r.t, -o.veh_pos_ned[2], o.airspeed, *np.degrees(o.veh_euler[:2]),
+                             math.degrees(o.cable_phi_t), math.degrees(o.cable_theta_t),
+                             float(np.linalg.norm(o.force_on_tug_ned)), o.tensions[0], *np.degrees(o.surfaces)))
+                worst = max(worst, float(np.abs(loop.plant.segment_length_errors()).max()))
+        a = np.array(rows)
+        st = rs.summary("")
+        at = {t: a[int(round((t - 4.0) * 100))] for t in (4.5, 6.0, 12.0)}
+        print(f"  faults_cable_break {' '.join(sets) or '(bilateral)'}: tug force after 4 s max {a[:, 7].max():.1f} N; "
+              f"altitude 4/12/20 s {a[0, 1]:.0f}/{at[12.0][1]:.0f}/{a[-1, 1]:.0f} m; airspeed min {a[:, 2].min():.1f} m/s; "
+              f"pitch min {a[:, 4].min():.1f} deg, |roll| max {np.abs(a[:, 3]).max():.1f} deg; Theta_T at 4.5/6/20 s "
+              f"{at[4.5][6]:.0f}/{at[6.0][6]:.0f}/{a[-1, 6]:.0f} deg, Phi_T at 6/20 s {at[6.0][5]:.0f}/{a[-1, 5]:.0f} deg; "
+              f"tension at the vehicle {a[:, 8].min():.0f}..{a[:, 8].max():.0f} N; aileron/elevator/rudder "
+              f"{a[:, 9].min():.2f}..{a[:, 9].max():.2f} / {a[:, 10].min():.1f}..{a[:, 10].max():.1f} / "
+              f"{a[:, 11].min():.1f}..{a[:, 11].max():.1f} deg; min segment tension {st['min_segment_tension_N']:.1f} N, "
+              f"compression ticks {st['compression_ticks']}, slack ticks {st['slack_ticks']}, snaps {st['snap_steps']}; "
+              f"segment length error max {worst:.1e}")
 
 
 def turbulence() -> None:
