@@ -20,12 +20,14 @@ from tow_msgs_py import topics as TP
 DURATION = 3.0
 # faults (docs/faults.md) of every place they act: sensor outputs (a seeded noise, a bias, a
 # dropout: the topic is not published for 10 ticks), the actuator command and the vehicle's
-# control derivatives; headless and lockstep must agree with them too
+# control derivatives, and a cable break at P for the last 0.5 s (the plant core changes its
+# chain); headless and lockstep must agree with them too
 FAULTS = ["id=gn,target=sensors.imu.gyro,kind=noise,sigma=0.002,start_s=0.5",
           "id=vg,target=sensors.vertical_gyro,kind=bias,axis=phi,value=0.005,start_s=1.0,end_s=2.5",
           "id=cd,target=sensors.cable_angle,kind=dropout,start_s=1.5,end_s=1.6",
           "id=eb,target=actuators.elevator,kind=bias,value=0.002,start_s=1.2,end_s=2.0",
-          "id=re,target=actuators.rudder,kind=effectiveness,factor=0.5,start_s=0.8,end_s=3.0"]
+          "id=re,target=actuators.rudder,kind=effectiveness,factor=0.5,start_s=0.8,end_s=3.0",
+          "id=cb,target=cable,kind=break,start_s=2.5"]
 DROPPED = {TP.SENSOR_CABLE_ANGLE: 10}
 SETS = ["--set", f"sim.duration_s={DURATION}"] + [a for f in FAULTS for a in ("--fault", f)]
 
@@ -153,9 +155,16 @@ def test_lockstep_agrees_with_headless(runs):
     # the faults: the same activation times and /tow/faults messages in both runs; the dropout
     # reached the autopilot core as missing samples (held) in both
     assert sl_faults(runs["summaries"][0]) == sl_faults(runs["headless_summary"])
-    assert [f["activated_s"] for f in runs["headless_summary"]["faults"]] == [0.5, 1.0, 1.5, 1.2, 0.8]
+    assert [f["activated_s"] for f in runs["headless_summary"]["faults"]] == [0.5, 1.0, 1.5, 1.2, 0.8, 2.5]
     fa = _series(lk, TP.FAULTS, repr)
-    assert fa == _series(hd, TP.FAULTS, repr) and len(fa) == 9
+    assert fa == _series(hd, TP.FAULTS, repr) and len(fa) == 9          # 2.5 s: vg ends, cb starts
+    # the cable break: no force on the tug from 2.5 s in both runs, before it the cable pulls
+    ten_l = _series(lk, TP.CABLE_TENSION, lambda m: (C.parse_wrench(m)["t_ns"], C.parse_wrench(m)["force"]))
+    ten_h = _series(hd, TP.CABLE_TENSION, lambda m: (C.parse_wrench(m)["t_ns"], C.parse_wrench(m)["force"]))
+    assert set(ten_l) == set(ten_h)
+    brk = [k for k, (t_ns, _f) in ten_h.items() if t_ns >= 2_500_000_000]
+    assert len(brk) >= 50 and all(not ten_l[k][1].any() and not ten_h[k][1].any() for k in brk)
+    assert all(np.linalg.norm(f) > 200.0 for t_ns, f in ten_h.values() if t_ns < 2_500_000_000)
     st_l = _series(lk, TP.AUTOPILOT_STATUS, lambda m: {kv.key: kv.value for kv in m.status[0].values})
     st_h = _series(hd, TP.AUTOPILOT_STATUS, lambda m: {kv.key: kv.value for kv in m.status[0].values})
     last = max(st_h)
@@ -165,12 +174,12 @@ def test_lockstep_agrees_with_headless(runs):
     # final state in the summaries
     sl, sh = runs["summaries"][0], runs["headless_summary"]
     assert sl["final_phi_t_deg"] == pytest.approx(sh["final_phi_t_deg"], rel=1e-6, abs=1e-6)
-    assert sl["n_masses_final"] == sh["n_masses_final"]
+    assert sl["n_masses_final"] == sh["n_masses_final"] == 11       # 10 + the free end
     # the cable statistics (tow_sim.runstats) are the headless runner's, with the same keys
     assert sl["tension_model"] == sh["tension_model"] == "bilateral"
     for k in ("peak_tension_tug_N", "min_segment_tension_N"):
         assert sl[k] == pytest.approx(sh[k], rel=1e-6), k
-    assert sh["min_segment_tension_N"] > 100.0       # Case 1 stays taut (docs/physics.md)
+    assert sh["min_segment_tension_N"] > 0.0         # taut until 2.5 s (> 100 N) and the free chain after
     for k in ("compression_ticks", "slack_ticks", "max_slack_segments", "snap_steps",
               "lcp_not_converged"):
         assert sl[k] == sh[k] == 0, k
