@@ -19,7 +19,8 @@ quaternion steps replicate :mod:`tow_msgs_py.frames` operation by operation in I
 ``np.cos`` / ``np.sin`` of ``quat_from_euler`` are made through numpy exactly as frames.py makes
 them.  Strings: ``str()``-ed like the builders, UTF-8, cut at the first NUL (as rclpy does).
 
-Not a core (imports numpy, struct and tow_msgs_py.frames/topics only; no rclpy).
+Not a core (imports numpy, struct, tow_msgs_py.frames/topics/msgdef and through msgdef the ROS
+message packages, whose definitions give the layouts: ~25 ms of CPU at import; no rclpy).
 """
 from __future__ import annotations
 

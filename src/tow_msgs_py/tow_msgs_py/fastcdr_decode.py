@@ -28,7 +28,8 @@ endian (``00 01`` / ``00 00``), as Fast DDS writes for ROS 2; another encapsulat
 truncated buffer raises :class:`CdrDecodeError` (a ValueError).  Invalid *content* raises what
 the convert parser raises (SurfaceCmdError, CommandError, ValueError), except a trajectory point
 without a transform/velocity/acceleration: ValueError here, IndexError in convert.
-Not a core (numpy, struct and tow_msgs_py.frames/convert/topics; no rclpy).
+Not a core (numpy, struct, tow_msgs_py.frames/convert/topics/msgdef and through them the ROS
+message packages; no rclpy).
 """
 from __future__ import annotations
 
@@ -37,6 +38,7 @@ import struct
 
 import numpy as np
 
+from . import convert as C
 from . import frames as F
 from .fastcdr import qmul as _qmul   # frames.quat_mul written out (one copy for both codecs)
 from .msgdef import reader, viewer
@@ -277,8 +279,7 @@ def parse_cable_points(data) -> dict:
 
 def parse_joint_state(data) -> dict:
     """= convert.parse_joint_state (sensor_msgs/JointState)."""
-    from .convert import parse_joint_state as p
-    return p(decode_joint_state(data))
+    return C.parse_joint_state(decode_joint_state(data))
 
 
 @_guard
@@ -293,8 +294,7 @@ def parse_reel_state(data) -> dict:
     if names == _REEL_NAMES and len(pos) == 1 and len(vel) == 1:
         t = sec * _NS + nsec
         return {"t_ns": t, "t": t / 1e9, "length_m": pos[0], "rate_mps": vel[0]}
-    from .convert import parse_reel_state as p
-    return p(_V_JS(v))
+    return C.parse_reel_state(_V_JS(v))
 
 
 def parse_surfaces(data) -> dict:
@@ -305,8 +305,7 @@ def parse_surfaces(data) -> dict:
         t = sec * _NS + nsec
         return {"t_ns": t, "t": t / 1e9, "defl": np.array(pos),
                 "rate": np.array(vel) if len(vel) == 3 else None}
-    from .convert import parse_surfaces as p
-    return p(_V_JS(v))
+    return C.parse_surfaces(_V_JS(v))
 
 
 def parse_surface_cmd(data, expected_t_ns: int | None = None) -> dict:
@@ -319,8 +318,7 @@ def parse_surface_cmd(data, expected_t_ns: int | None = None) -> dict:
             and _isfinite(pos[0]) and _isfinite(pos[1]) and _isfinite(pos[2]):
         t = sec * _NS + nsec
         return {"t_ns": t, "t": t / 1e9, "defl_cmd": np.array(pos)}
-    from .convert import parse_surface_cmd as p       # every other case, its checks
-    return p(_V_JS(v), expected_t_ns)
+    return C.parse_surface_cmd(_V_JS(v), expected_t_ns)
 
 
 _REEL_NAMES = [REEL_JOINT]
@@ -400,11 +398,9 @@ def parse_tow_point_trajectory(data) -> dict:
 
 def parse_diagnostic_array(data) -> dict:
     """= convert.parse_diagnostic_array."""
-    from .convert import parse_diagnostic_array as p
-    return p(decode_diagnostic_array(data))
+    return C.parse_diagnostic_array(decode_diagnostic_array(data))
 
 
 def parse_autopilot_command(data) -> dict:
     """= convert.parse_autopilot_command of a std_msgs/String's bytes (CommandError as there)."""
-    from .convert import parse_autopilot_command as p
-    return p(decode_string(data))
+    return C.parse_autopilot_command(decode_string(data))
