@@ -109,6 +109,7 @@ def test_bag_holds_every_topic_at_its_rate(runs):
     published = {t for ent in topology(True, True, faults=True).values() for t in ent["pub"]}
     assert published == set(TP.CONTRACT_TOPICS) - {TP.AUTOPILOT_COMMAND}
     assert set(bag) == published
+    assert {t.name for t in TP.TOPICS if t.when == "faults"} == {TP.FAULTS}
     for topic, rate in s["published_rates_hz"].items():
         stamps = [t for t, _m in bag[topic]]
         per_tick = topic in (TP.TUG_TRAJECTORY, TP.SURFACE_CMD, TP.AUTOPILOT_STATUS) \

@@ -33,6 +33,8 @@ def add_arguments(p):
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run the cases on an existing Dask cluster (tcp://HOST:PORT), as tow-sil campaign does")
     p.add_argument("--out", default="runs/stability_boundary", help="output directory")
+    from ._out import add_overwrite
+    add_overwrite(p)
     p.add_argument("--grid", type=int, default=8, help="bracketing grid points per length (geometric in speed)")
     p.add_argument("--rtol", type=float, default=1e-3, help="bisection stops when the bracket is below rtol x speed")
     p.add_argument("--settle", type=float, default=None, help="simulation: seconds before the envelope fit starts")
@@ -108,6 +110,9 @@ def run(args) -> int:
         print("tow-sil: --lengths must be positive", file=sys.stderr)
         return 2
     cfg = load_scenario(args.config, args.set)
+    from ._out import out_dir
+    out_dir(args.out, bool(getattr(args, "overwrite", False)), (CSV_NAME, PNG_NAME),
+            "stability boundary")
     try:
         check_scenario(cfg)
     except StabilityError as exc:
@@ -135,9 +140,15 @@ def run(args) -> int:
             sys.stderr.write(f"\n{total} cases in {time.monotonic() - t0:.1f} s on {where}\n")
         sys.stderr.flush()
 
-    rows = stability_boundary(args.config, args.lengths, args.speeds[0], args.speeds[1], overrides=args.set,
-                              jobs=jobs, n_grid=args.grid, rtol=args.rtol, sim=sim, progress=progress,
-                              scheduler=args.scheduler)
+    from tow_sim.campaign.engine import CampaignError
+
+    try:
+        rows = stability_boundary(args.config, args.lengths, args.speeds[0], args.speeds[1], overrides=args.set,
+                                  jobs=jobs, n_grid=args.grid, rtol=args.rtol, sim=sim, progress=progress,
+                                  scheduler=args.scheduler)
+    except CampaignError as exc:
+        print(f"tow-sil: {exc}", file=sys.stderr)
+        return 2
     os.makedirs(args.out, exist_ok=True)
     model_length = cfg.vehicle.length_m
     write_csv(os.path.join(args.out, CSV_NAME), rows, model_length)
