@@ -99,6 +99,7 @@ class SubscriptionWaitSet:
         if installed_version("ros-jazzy-rclpy") != PINNED["ros-jazzy-rclpy"]:
             _warn_once("ros-jazzy-rclpy")
         try:
+            # here, not at the top: bag.py imports this module for the mcap part only
             from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
             subs = list(node.subscriptions)
             self._ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, node.context.handle)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from tow_msgs_py import convert as C
 from tow_msgs_py import fastcdr as X
 from tow_msgs_py import topics as TP
 
@@ -31,16 +32,15 @@ class Group:
     """The messages of one write.  ``rows``: (topic, codec, args) with ``args(obj, t_ns)`` the
     positional arguments of ``convert.<codec>_msg`` and ``fastcdr.<codec>_cdr``."""
 
-    __slots__ = ("name", "topics", "_rows", "_cdr", "_msg")
+    __slots__ = ("name", "topics", "_cdr", "_msg")
 
     def __init__(self, name: str, topics: tuple, rows: tuple):
         self.name = name
         self.topics = tuple(r[0] for r in rows)
         if self.topics != tuple(topics):
             raise RuntimeError(f"wire group {name}: rows {self.topics} != topics group {topics}")
-        self._rows = rows
         self._cdr = tuple((t, getattr(X, f"{codec}_cdr"), args) for t, codec, args in rows)
-        self._msg = None
+        self._msg = tuple((t, getattr(C, f"{codec}_msg"), args) for t, codec, args in rows)
 
     def cdr(self, obj, t_ns: int) -> list:
         """[(topic, CDR bytes)] of ``obj`` at ``t_ns``."""
@@ -54,11 +54,6 @@ class Group:
 
     def messages(self, obj, t_ns: int) -> list:
         """[(topic, rclpy message)] of ``obj`` at ``t_ns`` (the convert builders)."""
-        if self._msg is None:
-            # imported on first use: the headless recorder and the nodes only need the CDR path,
-            # and convert pulls in the ROS message packages
-            from tow_msgs_py import convert as C
-            self._msg = tuple((t, getattr(C, f"{codec}_msg"), args) for t, codec, args in self._rows)
         return [(t, build(*args(obj, t_ns))) for t, build, args in self._msg]
 
 
@@ -120,7 +115,6 @@ def status_message(status_items: dict, t_ns: int, name: str = "tow_autopilot", l
                    message: str = ""):
     """/tow/autopilot/status: one status, values ``{str(k): str(v)}`` (fastcdr.status_cdr has
     the same arguments)."""
-    from tow_msgs_py import convert as C
     return (TP.AUTOPILOT_STATUS, C.diagnostic_array_msg(
         t_ns, [{"name": name, "level": level, "message": message,
                 "values": {str(k): str(v) for k, v in status_items.items()}}]))
