@@ -149,3 +149,26 @@ def test_encapsulation_names():
     assert E.encapsulation_name(XCDR2_LE + b"\0\0") == "XCDR2 little endian"
     assert E.encapsulation_name(CDR_BE + b"\0\0") == "plain CDR big endian"
     assert all(TP.topic(t) for t in (TP.SURFACE_CMD, TP.AUTOPILOT_COMMAND))
+
+
+def test_bag_stores_outside_encodings_as_plain_cdr(tmp_path):
+    """BagWriter.write (the recorder's path for topics outsiders publish) re-encodes XCDR2 /
+    big-endian bytes as plain little-endian CDR, so every reader (rosbags too) reads them."""
+    from rosbags.highlevel import AnyReader
+
+    from tow_msgs_py.bag import BagWriter, read_raw
+    path = tmp_path / "x.mcap"
+    with BagWriter(str(path)) as w:
+        for i, (enc, big, al) in enumerate([(XCDR2_LE, False, 4), (XCDR2_BE, True, 4),
+                                           (CDR_BE, True, 8)]):
+            w.write(TP.SURFACE_CMD, joint_state(enc, big, al, T_NS + i, NAMES, POS), T_NS + i)
+        w.write(TP.SURFACE_CMD, b"\x00\x07\x00\x00junk", T_NS + 9)      # undecodable: kept
+    raw = [d for _t, _ty, _lt, _pt, d in read_raw(str(path))]
+    assert [bytes(d[:4]) for d in raw] == [b"\x00\x01\x00\x00"] * 3 + [b"\x00\x07\x00\x00"]
+    with AnyReader([path]) as r:
+        conns = [c for c in r.connections if c.topic == TP.SURFACE_CMD]
+        got = []
+        for conn, _t, data in r.messages(connections=conns):
+            if data[1] == 1:
+                got.append(list(r.deserialize(data, conn.msgtype).position))
+    assert got == [POS] * 3

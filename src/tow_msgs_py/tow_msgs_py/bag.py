@@ -322,6 +322,13 @@ class BagWriter:
                     raise KeyError(f"{topic}: not a contract topic; call add_topic() first")
                 self.add_topic(topic, _TABLE[topic].type)
             tstr = self._topics[topic]["type"]
+            if len(data) >= 4 and (data[0] != 0 or data[1] != 1):
+                # another encapsulation (an outside publisher's XCDR2, big-endian CDR): stored
+                # as plain little-endian CDR like every other message (rclpy re-encodes it)
+                try:
+                    data = serialize_message(deserialize_message(data, msg_class(tstr)))
+                except Exception:  # noqa: BLE001 - undecodable bytes are stored as received
+                    pass
             if self.canonical and _may_end_padded(tstr):
                 try:
                     data = canonical_cdr(data, msg_class(tstr))
