@@ -1,7 +1,8 @@
 """tow-sil replay (issue 13): open-loop lockstep replay of a bag's sensor topics.
 
 Reuses the 3 s Case 1 lockstep and headless runs of tests/test_network_lockstep.py (one shared
-fixture).  Our autopilot node replayed against its own lockstep bag and against the headless bag
+fixture; five faults, among them a cable-angle dropout: the replay takes the run's --fault
+entries from summary.json).  Our autopilot node replayed against its own lockstep bag and against the headless bag
 reproduces the recorded commands bit for bit; a changed gain (--scenario --set) and an external
 flight computer (tests/fc_minimal.py) differ, exit 1, with the first tick beyond the tolerance.
 ~4 replays of 300 ticks, ~10 s wall each."""
@@ -64,13 +65,19 @@ def test_a_changed_gain_and_another_flight_computer_differ(tmp_path_factory, tmp
     el = res["surfaces"]["elevator"]
     # the tension loop acts from the first tick that has a tension error
     assert el["first_tick_beyond_tol"] <= 2 and 1e-6 < el["max_abs_diff_rad"] < 1e-2, el
-    assert res["surfaces"]["aileron"]["bit_identical"] and res["surfaces"]["rudder"]["bit_identical"]
+    # the roll channel does not see K_T; the yaw channel only through the SKA's coupling (this run's
+    # gyro noise from 0.5 s): 7.5e-8 rad measured, against 3e-4 rad of elevator
+    assert res["surfaces"]["aileron"]["bit_identical"]
+    assert res["surfaces"]["rudder"]["max_abs_diff_rad"] < 1e-2 * el["max_abs_diff_rad"]
     r, res = _replay(d, tmp_path / "fc", "--autopilot", "external", "--fc-cmd", f"python {FC} --idle-exit 3",
                      "--tol", "1e-3")
-    assert r.returncode == 1 and res["missing_answers"] == 0 and res["answered"] == 300, r.stdout + r.stderr
+    assert r.returncode == 1, r.stdout + r.stderr
     assert res["surfaces"]["elevator"]["first_tick_beyond_tol"] == 0      # fc_minimal holds no trim elevator
     assert res["surfaces"]["aileron"]["n_beyond_tol"] == 0                # but damps roll as little as we do
-    assert "FC DONE" in open(tmp_path / "fc" / "logs" / "fc.log").read()
+    # fc_minimal waits for all four sensor topics of a tick: at the recorded cable-angle dropout
+    # (1.5 s) it answers no more and leaves (idle exit); the replay ends there, the rest unanswered
+    assert res["answered"] == 150 and res["first_missing_s"] == 1.5 and res["missing_answers"] == 150, res
+    assert "FC DONE 150" in open(tmp_path / "fc" / "logs" / "fc.log").read()
 
 
 def test_bad_input(tmp_path):

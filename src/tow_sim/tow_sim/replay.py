@@ -5,15 +5,16 @@ recorded ones.
 Open loop by design: the plant is not re-simulated.  Each tick k the replayer publishes the four
 recorded sensor messages stamped t_k (their recorded CDR bytes, unchanged; a topic the bag lacks
 at that tick, e.g. a dropout fault, is not published) and waits, as the lockstep plant does, for
-the surface command stamped t_k (up to ``lockstep_timeout_s``; a tick without an answer is
-counted missing and the replay goes on).  Operator commands recorded on /tow/autopilot/command
+the surface command stamped t_k (up to ``lockstep_timeout_s``, default 10 s or the scenario's
+network.lockstep_timeout_s if longer; a tick without an answer is counted missing and the replay
+goes on).  Operator commands recorded on /tow/autopilot/command
 are republished (latched) before the first tick whose stamp is >= their log time.  A command that
 differs from the recorded one does not change the later inputs: the differences measure the
 flight computer, not a closed loop.
 
 ``--autopilot internal`` starts ``tow_autopilot_node`` with the parameters the launcher gives it
-for the scenario of the bag (summary.json ``scenario_file`` and ``overrides``, its seed and
-faults; or ``--scenario``), on a leased ROS domain; ``external`` starts ``--fc-cmd`` with that
+for the scenario of the bag (summary.json ``scenario_file``, ``overrides``, ``seed`` and
+``fault_options``; or ``--scenario``), on a leased ROS domain; ``external`` starts ``--fc-cmd`` with that
 domain's environment (``tow_msgs_py.dds.ros_env``).  Our autopilot replayed against its own
 lockstep (or headless) bag reproduces its commands bit for bit (tests/test_network_replay.py).
 
@@ -38,6 +39,7 @@ import numpy as np
 from tow_msgs_py import topics as TP
 
 RECORDED_TOPIC = "/tow/replay/recorded_surface_cmd"
+DEFAULT_TIMEOUT_S = 10.0        # wait per tick for the command (s), unless the scenario's is longer
 SURFACES = TP.SURFACE_NAMES
 
 
@@ -71,6 +73,23 @@ def read_bag(bag: str) -> dict:
     operator.sort(key=lambda x: x[0])
     return {"sensors": sensors, "recorded": recorded, "operator": operator, "complete": info.get("complete"),
             "read_error": info.get("error"), "malformed_recorded": bad_cmd}
+
+
+def run_fault_options(summary: dict, scenario: str, overrides: list) -> list:
+    """The ``--fault`` entries of the run of ``summary``: its ``fault_options``; for a summary
+    without them (older runs), its ``faults`` rows that are not in the scenario file."""
+    if "fault_options" in summary:
+        return list(summary["fault_options"] or [])
+    from tow_sim.core.config import load_scenario
+    own = {f.id for f in load_scenario(scenario, overrides).faults}
+    out = []
+    for row in summary.get("faults") or []:
+        if not isinstance(row, dict) or row.get("id") in own:
+            continue
+        keys = {"id": row["id"], "target": row["target"], "kind": row["kind"], "start_s": row["start_s"],
+                **({"end_s": row["end_s"]} if row.get("end_s") is not None else {}), **(row.get("parameters") or {})}
+        out.append(",".join(f"{k}={json.dumps(v)}" for k, v in keys.items()))
+    return out
 
 
 def _autopilot_params(cfg, scenario: str, overrides: list, faults: list, seed: int, out_dir: str,
@@ -112,7 +131,6 @@ def replay(bag: str, out_dir: str, autopilot: str = "internal", fc_cmd: str | No
         with open(sp, encoding="utf-8") as fh:
             summary = json.load(fh)
     cfg = None
-    faults: list = []          # --fault entries of the original run are not in summary.json (see docs)
     if autopilot == "internal":
         from tow_sim.core.config import load_scenario
         scen = scenario or summary.get("scenario_file")
@@ -123,13 +141,18 @@ def replay(bag: str, out_dir: str, autopilot: str = "internal", fc_cmd: str | No
             raise ReplayInputError(f"{bag}: --autopilot internal needs the run's scenario: no summary.json naming "
                                    f"a scenario file that exists next to the bag; give --scenario FILE")
         overrides = list(summary.get("overrides") or []) if overrides is None and not scenario else list(overrides or [])
-        cfg = load_scenario(scen, overrides)
+        # the run's --fault entries describe the recorded data (e.g. a sensor dropout): kept with --scenario too
+        faults = run_fault_options(summary, scen, overrides)
+        cfg = load_scenario(scen, overrides, faults)
         seed = int(summary.get("seed", cfg.seed))
         if cfg.controls.mode == "autopilot" and cfg.sensors is None:
             raise ReplayInputError(f"{scen}: controls.mode=autopilot without a sensors section: nothing to replay")
     rate = cfg.sim.control_rate_hz if cfg is not None else float(summary.get("control_rate_hz") or 100.0)
     if lockstep_timeout_s is None:
-        lockstep_timeout_s = (cfg.network.lockstep_timeout_s if cfg is not None and cfg.network is not None else 2.0)
+        # not the plant's 2 s: a replay measures the answers, not deadlines (tow-sil run --mode
+        # realtime does), and on a loaded machine a DDS sample lost and resent can take longer
+        lockstep_timeout_s = max(DEFAULT_TIMEOUT_S, cfg.network.lockstep_timeout_s
+                                 if cfg is not None and cfg.network is not None else 0.0)
     os.makedirs(os.path.join(out_dir, "logs"), exist_ok=True)
 
     lease = dds.allocate_domain_id()

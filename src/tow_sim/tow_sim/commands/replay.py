@@ -21,7 +21,7 @@ def add_arguments(p):
                    help="internal: the scenario (default: summary.json's scenario_file with its overrides)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="with --scenario: overrides")
     p.add_argument("--timeout", type=float, default=None, metavar="S",
-                   help="wait per tick for the command (default: the scenario's network.lockstep_timeout_s, else 2 s)")
+                   help="wait per tick for the command (default 10 s, or the scenario's network.lockstep_timeout_s if longer)")
     p.add_argument("--out", required=True, help="output directory (replay.mcap, replay.json, replay.png, logs/)")
     p.add_argument("--quiet", action="store_true")
 

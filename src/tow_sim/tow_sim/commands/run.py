@@ -62,6 +62,9 @@ def run(args) -> int:
             print(f"tow-sil: the SIL network is not available in this build ({exc})", file=sys.stderr)
             return 2
         s = run_network(cfg, args)
+    # the --fault entries of this run (the scenario file's faults are in the file): what
+    # tow-sil replay needs to rebuild the run's autopilot parameters (sensor dropout windows)
+    s["fault_options"] = list(args.fault or [])
     v = store_verdict(cfg, s, args.out, args.set)
     if not args.quiet:
         print(json.dumps({k: s[k] for k in ("scenario", "mode", "ok", "sim_time_s", "wall_time_s",
