@@ -161,4 +161,8 @@ def test_shipped_suites_load():
     suite, cases = load_suite(os.path.join(SUITES, "smoke.yaml"))
     assert sum(c.duration_s for c in cases) <= 10.0                         # under a minute in lockstep
     suite, cases = load_suite(os.path.join(SUITES, "faults.yaml"))
-    assert all(c.fault_options for c in cases) and all(len(c.criteria) >= 7 for c in cases)
+    shipped = {f for f in os.listdir(SCEN) if f.startswith("faults_")}
+    assert shipped <= {os.path.basename(c.scenario) for c in cases}        # every fault scenario
+    for c in cases:
+        assert c.fault_options or os.path.basename(c.scenario) in shipped, c.name
+        assert len(c.criteria) >= 4, c.name

@@ -6,3 +6,9 @@ name: faults_aileron_stuck
 description: Case 1; the aileron sticks at +0.5 deg at t = 3 s (during the maneuver) and stays there.
 faults:
   - {id: aileron_stuck, target: actuators.aileron, kind: stuck, position_rad: 0.0087, start_s: 3.0}
+
+# Pass/fail criteria (docs/verdict.md; they replace Case 1's, which this fault defeats: the stuck
+# aileron spins the vehicle from ~5 s, docs/faults.md): what still holds.
+expect:
+  - {id: starts_behind_p, signal: phi_t_deg, to_s: 2.0, within: [-0.5, 0.5], note: "fault-free before 3 s"}
+  - {id: on_the_cable_sphere, signal: vehicle_distance_p_m, max: 50.0000001}

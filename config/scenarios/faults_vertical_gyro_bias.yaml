@@ -8,3 +8,8 @@ description: Free vehicle, roll SCAS (lag-lead); vertical gyro roll bias of 0.1 
 sim: {duration_s: 20.0}
 faults:
   - {id: vg_roll_offset, target: sensors.vertical_gyro, kind: bias, axis: phi, value: 0.00174533, start_s: 2.0}
+
+# Pass/fail criteria (docs/verdict.md): Eq. (17), -n / K'_VG = -0.1000 deg, +-5 % (docs/faults.md).
+expect:
+  - {id: eq17_steady_state, signal: roll_deg, from_s: 15.0, to_s: 20.0, within: [-0.105, -0.095], note: "Fig. 5b as a fault"}
+  - {id: fault_free_before_2s, signal: roll_deg, to_s: 2.0, within: [-1.0e-9, 1.0e-9]}
