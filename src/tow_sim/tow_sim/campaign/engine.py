@@ -62,8 +62,11 @@ def cluster(workers: int | None = None, scheduler: str | None = None, warm: bool
         lc = None
     else:
         n = int(workers) if workers else (os.cpu_count() or 1)
+        # the worker's statistical profiler keeps a call-tree history that grew the RSS by 32 MB
+        # per 100 Case 1 runs (1.2 MB without it, bench_campaign): off
         with dask.config.set({"distributed.scheduler.allowed-failures": 0,
                               "distributed.scheduler.worker-saturation": 1.0,
+                              "distributed.worker.profile.enabled": False,
                               "distributed.worker.daemon": False}):
             lc = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                               dashboard_address=None, silence_logs=logging.ERROR)
