@@ -421,6 +421,10 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s) -> list
             seen.pop(f.key, None)
             if f.status == "finished":
                 row = f.result()
+            elif f.status == "cancelled":
+                # lost with the scheduler or cancelled by it: not the run's doing, no row (--resume reruns it)
+                f.release()
+                continue
             else:
                 exc = f.exception()
                 name = type(exc).__name__
