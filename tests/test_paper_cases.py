@@ -161,25 +161,33 @@ def _env(t, x, a, b):
     return float(np.max(np.abs(x[(t >= a) & (t < b)])))
 
 
-def test_case2_scas_off_pitch_grows_and_yaw_beats(runs):
+def test_case2_scas_off_pitch_grows_and_loops(runs):
     out, s = runs("case2_retrieval_scas_off")
     t, w = series(out, "/tow/target/odom", rates)
     q, r = w[:, 1], w[:, 2]
     assert _env(t, q, 12.5, 15.5) > _env(t, q, 8.5, 11.5)    # retrieval ends at 8.5 s here
-    # yaw rate: an envelope with at least one interior minimum (beat) after retrieval
-    tp, pk = envelope_peaks(t, r)
-    sel = tp > 8.5
-    e = pk[sel]
-    interior_min = any(e[i] < e[:i].max() * 0.7 and e[i] < e[i + 1:].max() * 0.7 for i in range(1, len(e) - 1))
-    assert interior_min, e
+    # yaw rate: the paper's beat (an interior minimum of the envelope after retrieval) is NOT
+    # reproduced with the paper's lumping: the vehicle loops over P and the yaw envelope grows
+    # from 8.5 s on (0.1 -> 5.7 rad/s; README).  The midpoint lumping had a dip at 9-10 s.
+    assert _env(t, r, 12.5, 15.5) > _env(t, r, 8.5, 11.5)
+    _tc, ang = series(out, "/tow/sensors/cable_angle", lambda m: C.parse_cable_angle(m)["phi_t"])
+    assert np.max(np.abs(np.degrees(ang))) > 150.0           # over P (SCAS off): the loop
 
 
 def test_case2_scas_on_decays(runs):
     out, s = runs("case2_retrieval")
     t, w = series(out, "/tow/target/odom", rates)
-    q = w[:, 1]
+    q, r = w[:, 1], w[:, 2]
     assert _env(t, q, 12.5, 15.5) < _env(t, q, 8.5, 11.5)
-    # the 0.1 rad/s yaw-rate perturbation decays (issue 3, done-when 6): the scenario's criteria
+    # the 0.1 rad/s yaw-rate perturbation decays (issue 3, done-when 6)
+    assert _env(t, r, 12.5, 15.5) < 0.1 * 0.5
+    if "min_segment_tension_N" in s:
+        # with the paper's lumping the vehicle swings under P and does not loop over it (measured
+        # Theta_T <= 142.9 deg, |Phi_T| < 150 deg throughout, peak tug force 1.55 kN), and the cable
+        # stays taut (min 47 N); the midpoint lumping looped (18.2 kN, -353 N): docs/physics.md
+        _tc, ang = series(out, "/tow/sensors/cable_angle", lambda m: C.parse_cable_angle(m)["phi_t"])
+        assert np.max(np.abs(np.degrees(ang))) < 150.0
+        assert s["min_segment_tension_N"] > 0.0 and s["peak_tension_tug_N"] < 3000.0
     assert_passes(judge(out, "case2_retrieval"))
 
 
@@ -201,15 +209,30 @@ def test_deployment_completes_stationkept(runs):
         assert_passes(judge(out, name))
 
 
+def _table_T_star(name, phi_deg=0.0, theta_deg=45.0):
+    """T* of the scenario's trim table at (phi, theta) (a grid point)."""
+    import json
+    cfg = load_scenario(os.path.join(SCEN, name + ".yaml"))
+    with open(cfg.autopilot.trim_table) as fh:
+        tab = json.load(fh)
+    i = int(np.argmin(np.abs(np.degrees(tab["phi_t_rad"]) - phi_deg)))
+    k = int(np.argmin(np.abs(np.degrees(tab["theta_t_rad"]) - theta_deg)))
+    return tab["fields"]["tension_tug_N"][0][i][k]
+
+
 def test_deployment_holds_theta_t_at_the_target(runs):
     """Bilateral (the paper's cable model): after deployment the SKA brings Theta_T within 2 deg
-    of 45 deg by t = 24 s and holds it, with the tension at the trim table's T* (246.2 N, the
-    plant's own trim at Theta_T = 45 deg on 50 m): the scenario's criteria.  The paper's
-    proportional tension law alone (K_T_i = 0) leaves a steady tension excess there and the
-    vehicle settles at 55.7 deg (K_T = 4e-4; 59.3 with 2e-4): it fails the same criteria, so that
-    they are known to discriminate."""
+    of 45 deg by t = 24 s and holds it, with the tension at the trim table's T* (288.9 N with the
+    paper's drag lumping: the plant's own trim at Theta_T = 45 deg on 50 m).  The paper's
+    proportional tension law alone (K_T_i = 0) leaves a steady tension excess there and the vehicle
+    settles far above 45 deg: checked too, so that the first assertion is known to discriminate."""
     out, s = runs("deployment")
     assert s["tension_model"] == "bilateral" and s["compression_ticks"] > 0                         # this model's cable pushes
+    # the scenario's tension window is T* of its own trim table +-5 % (not a free-standing number)
+    cfg = load_scenario(os.path.join(SCEN, "deployment.yaml"))
+    lo, hi = next(c for c in cfg.expect if c.id == "tension_at_t_star").within
+    Tstar = _table_T_star("deployment")
+    assert abs(lo - 0.95 * Tstar) < 0.5 and abs(hi - 1.05 * Tstar) < 0.5, (lo, hi, Tstar)
     assert_passes(judge(out, "deployment"))
     t, th = series(out, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["theta_t"]))
     assert np.max(th[t >= 10.0]) > 50.0                       # there was a transient to settle
@@ -258,24 +281,23 @@ def _slack_deployment_variant(t_sk, *overrides):
     return min(th), max(th), max(ph), peak
 
 
-def test_slack_deployment_flutter_limits_over_engagement_times():
-    """The flutter after the slack pay-out is chaotic (a 0.1 s shift of the stationkeeping start
-    changes the outcome), so one run proves little: eight engagement times 9.7 ... 10.4 s.
-    Measured with the limits: peak tug force 1.8-2.7 kN in all eight, Theta_T after 35 s within
-    37-57 deg, |Phi_T| < 14 deg, 4 of 8 inside 45 +- 2 deg and |Phi_T| < 1 deg.  Without them:
-    none settled, 4 of 8 diverge (peak 9.2-20.3 kN, Theta_T up to 85 deg, Phi_T up to 180 deg)."""
+def test_slack_deployment_settles_with_the_papers_lumping_over_engagement_times():
+    """The slack pay-out of deployment_slack.yaml, with the SKA's flutter limits off, over eight
+    stationkeeping engagement times 9.7 ... 10.4 s.  With the paper's drag lumping (the default)
+    all eight settle: measured Theta_T 45.0-45.3 deg after 35 s, |Phi_T| < 0.01 deg, peak tug
+    force 0.42 kN.  With the midpoint lumping (the default before issue 16, whose segments do not
+    damp their own rotation: docs/physics.md, 'Flutter of a crumpled cable') the chain flutters
+    after the pay-out and the same SKA diverged in 4 of 8 (peak 9.2-20.3 kN): that artefact was
+    what the flutter limits worked around."""
+    from test_case2_end import STUDY
     off = ("autopilot.stationkeeping.tension_error_limit_below_N=0",
            "autopilot.stationkeeping.tension_error_limit_above_N=0",
            "autopilot.stationkeeping.derivative_limit_rad=0")
     times = (9.7, 9.8, 9.9, 10.0, 10.1, 10.2, 10.3, 10.4)
-    on = [_slack_deployment_variant(ts) for ts in times]
-    assert all(pk < 5000.0 for *_x, pk in on), on
-    # bounds with margin over the eight measured (37-57 deg, 14 deg): another CPU's last bits
-    # give other realisations of the chaotic flutter, not other statistics
-    assert all(lo > 25.0 and hi < 65.0 and ph < 30.0 for lo, hi, ph, _pk in on), on
-    settled = sum(abs(lo - 45.0) < 2.0 and abs(hi - 45.0) < 2.0 and ph < 1.0 for lo, hi, ph, _pk in on)
-    assert settled >= 2, on
-    wild = [_slack_deployment_variant(ts, *off) for ts in times]
+    paper = [_slack_deployment_variant(ts, *off) for ts in times]
+    assert all(abs(lo - 45.0) < 2.0 and abs(hi - 45.0) < 2.0 and ph < 1.0 and pk < 1500.0
+               for lo, hi, ph, pk in paper), paper
+    wild = [_slack_deployment_variant(ts, *STUDY, *off) for ts in times]
     assert sum(pk > 5000.0 for *_x, pk in wild) >= 2, wild
 
 
@@ -286,6 +308,21 @@ def test_tug_turn_stationkept(runs):
     assert np.max(np.abs(tug[:, 2])) > 0.02       # the tug really turns (yaw rate in body axes)
     assert np.max(np.abs(phi)) > 1.0              # the turn pushes the vehicle outwards
     assert_passes(judge(out, "tug_turn"))         # and the SKA holds Phi_T after 15 s
+    # outwards = to the left of the tug's track in this right turn (centrifugal, 0.36 g at
+    # 100 m/s and 2 deg/s); measured from the positions (the vehicle's c.g. minus the tow point
+    # P = tug c.g. + R(q) (-5, 0, 1) m) in the tug's horizontal heading frame, so that no cable
+    # angle convention enters: peak -1.16 m during the transition (4-9 s), never > +0.2 m
+    tv, veh = series(out, "/tow/target/odom", lambda m: C.parse_odometry(m)["pos_ned"])
+    odo = [C.parse_odometry(m) for _tp, _tn, m in read_messages(os.path.join(out, "run.mcap"), topics=["/tug/odom"])]
+    from tow_msgs_py import frames as F
+    P = np.array([o["pos_ned"] + F.quat_to_rotmat(o["quat_ned_frd"]) @ np.array([-5.0, 0.0, 1.0]) for o in odo])
+    v = np.array([o["vel_ned"] for o in odo])
+    assert tug[:, 2].max() > 0.0                  # a right turn (yaw rate > 0, FRD)
+    n = min(len(P), len(veh))
+    right = np.stack([-v[:n, 1], v[:n, 0], np.zeros(n)], 1) / np.linalg.norm(v[:n, :2], axis=1)[:, None]
+    lat = np.sum((veh[:n] - P[:n]) * right, 1)
+    sel = (tv[:n] >= 4.0) & (tv[:n] <= 9.0)
+    assert lat[sel].min() < -0.5 and lat[tv[:n] >= 4.0].max() < 0.2, (lat[sel].min(), lat[tv[:n] >= 4.0].max())
 
 
 # --------------------------------------------------------------------------- nonuniform flow
@@ -294,11 +331,27 @@ def test_vortex_trim_equilibrium_in_the_wake():
     from tow_sim.closedloop import build_plant
     cfg = load_scenario(os.path.join(SCEN, "vortex_trim.yaml"))
     plant, res = build_plant(cfg)
-    assert res.residual < 1e-6                                        # a true equilibrium of the dynamics
+    assert res.residual < 1e-6                                        # the solver's own measure
+    # an equilibrium of the equations of motion, evaluated here (not the solver's residual):
+    # straight and level tug, so every mass and the vehicle are unaccelerated, no angular
+    # acceleration (y = [X 3n, V 3n, q 4, omega 3, actuator ...])
+    n = plant.n
+    d = plant.derivative(0.0, plant.y.copy(), res.commands)
+    assert np.abs(d[3 * n:6 * n]).max() < 1e-6 and np.abs(d[6 * n + 4:6 * n + 7]).max() < 1e-6
+    # the cable angles, from the positions: vehicle c.g. relative to the tow point
     assert abs(math.degrees(res.phi_t) - 90.0) < 1e-6 and abs(math.degrees(res.theta_t) - 35.0) < 1e-6
     air = np.zeros(3)
-    dyn.air_velocity(plant.flowp, plant.tug.raw(0.0), *res.positions[0], air)
-    assert np.linalg.norm(air) > 2.0                                  # the wake matters here
+    tug = plant.tug.raw(0.0)
+    dyn.air_velocity(plant.flowp, tug, *res.positions[0], air)
+    # the wake at the vehicle against the numerical Biot-Savart reference, and its direction:
+    # the vehicle sits 0.37 m inboard of and 2.0 m below the left tip vortex (phi_t = 90 deg is
+    # to the left, -y; paper drag lumping), where the air moves outward (-y) and down (+z)
+    from test_wake_biot_savart import _biot_savart
+    fp = plant.flowp
+    ref = _biot_savart(fp[dyn.F_GAMMA], fp[dyn.F_RC], fp[dyn.F_HALF], tug[0:3], tug[3:6], res.positions[0])
+    assert np.allclose(air, ref, rtol=1e-6, atol=1e-9), (air, ref)
+    assert res.positions[0][1] < -fp[dyn.F_HALF] * 0.5 and res.positions[0][2] > tug[2]
+    assert air[1] < -2.0 and air[2] > 1.0, air                       # the wake matters here (-4.3, +1.5 m/s)
     uni, res_u = build_plant(load_scenario(os.path.join(SCEN, "vortex_trim.yaml"), ["flow.model=uniform"]))
     assert np.linalg.norm(res.positions[0] - res_u.positions[0]) > 0.1   # and moves the equilibrium
 
