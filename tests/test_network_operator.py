@@ -104,10 +104,11 @@ def test_valid_command_switches_the_pitch_scas_off(run):
     keys = [k for k in st[-1][1] if re.search(r"scas.*pitch|pitch.*(on|enabled)", k)]
     assert keys, sorted(st[-1][1])
     k = keys[0]
-    assert st[0][1][k].lower() in ("true", "1", "1.0") and st[-1][1][k].lower() in ("false", "0", "0.0"), (k, st[0][1][k], st[-1][1][k])
+    on, off = ("on", "true", "1", "1.0"), ("off", "false", "0", "0.0")
+    assert st[0][1][k].lower() in on and st[-1][1][k].lower() in off, (k, st[0][1][k], st[-1][1][k])
     # after the switch the elevator command no longer moves (the pitch SCAS is its only source in
     # scas mode); before it, the 1 g pull-up keeps the SCAS working
-    t_off = next(t for t, kv in st if kv[k].lower() in ("false", "0", "0.0"))
+    t_off = next(t for t, kv in st if kv[k].lower() in off)
     cmd = [(t, m.position[1]) for t, m in run["bag"][TP.SURFACE_CMD]]
     after = np.array([e for t, e in cmd if t > t_off + 50_000_000])
     assert after.size > 10 and np.ptp(after) < 1e-12, np.ptp(after) if after.size else None

@@ -68,3 +68,50 @@ def test_realtime_run_applies_the_autopilots_commands(rt_run):
     assert np.max(np.abs(rt - ref)) < 0.15 * swing + 0.01 * swing * s["missed_deadlines"], \
         (np.max(np.abs(rt - ref)), swing, s["missed_deadlines"])
     assert abs(rt[-1] - rt[0]) > 0.5 * swing     # it moved: neither held at trim nor ignored
+
+
+# ----------------------------------------------------------------------------- hold on a miss
+def _make_stale(d):
+    """Real time with an outside flight computer (tests/fc_minimal.py) that answers ticks 0..49
+    with an elevator offset of 0.08 rad and then goes silent."""
+    import subprocess
+    import sys
+    from test_network_support import FC, start_tow_sil
+    from tow_msgs_py import dds
+    lease = dds.allocate_domain_id()
+    try:
+        launcher = start_tow_sil("run", PULL_UP, "--mode", "realtime", "--autopilot", "external",
+                                 "--domain-id", lease.domain_id, "--out", d / "stale", "--quiet", *SETS)
+        fc = subprocess.Popen([sys.executable, FC, "--idle-exit", "3", "--stale-after", "50",
+                               "--offset", "0.0", "0.08", "0.0"], env=dds.ros_env(lease.domain_id),
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        _lo, le = launcher.communicate(timeout=240)
+        fo, fe = fc.communicate(timeout=60)
+    finally:
+        lease.release()
+    return {"returncode": launcher.returncode, "stderr": le, "fc": fo + fe}, summary(d / "stale")
+
+
+@pytest.fixture(scope="module")
+def stale_run(tmp_path_factory):
+    return shared(tmp_path_factory, "realtime_stale", _make_stale)
+
+
+def test_realtime_holds_the_last_command_when_the_flight_computer_goes_silent(stale_run):
+    """§6.1: on a miss the plant holds the newest valid command and never waits: the run ends on
+    the wall clock with every tick integrated, the 100 silent ticks are missed deadlines, and
+    the surfaces settle on the flight computer's last command, not on the trim."""
+    r, s = stale_run
+    assert r["returncode"] == 0, r["stderr"]
+    assert s["ok"] and s["sim_time_s"] == pytest.approx(1.5)
+    bag = rosbags_read(s["bag"])
+    assert len(bag[TP.CLOCK]) == 151                     # never waited: every tick integrated
+    cmds = bag[TP.SURFACE_CMD]
+    assert 40 <= len(cmds) <= 50                         # ticks 0..49 (a late one may be lost)
+    assert s["missed_deadlines"] >= 100 and s["failsafe_ticks"] == s["missed_deadlines"]
+    last = cmds[-1][1].position[1]
+    trim = s["trim"]["commands_rad"]["elevator"]
+    assert abs(last - trim) > 0.02                       # the held command is not the trim
+    surf = [m.position[1] for _t, m in bag[TP.TARGET_SURFACES]]
+    # the 10 Hz actuator has 1 s after tick 50 to reach the held command
+    assert surf[-1] == pytest.approx(last, abs=2e-3), (surf[-1], last, trim)
