@@ -314,3 +314,28 @@ def test_ska_pid_terms_by_hand():
     assert (s.i_phi, s.i_T, s.d_phi) == (0.0, 0.0, 0.0)
     # the default step is the autopilot's 100 Hz
     assert Stationkeeper(c).dt == 0.01
+
+
+def test_output_without_advancing_for_every_order_and_defaults():
+    # order 2 (numpy path) and order 0: output(u) is the next step's y, state untouched
+    g2 = DiscreteTF(np.polymul([1 / 0.6, 1], [1 / 5.35, 1]), np.polymul([10.0, 1], [0.01, 1]), DT)
+    for _ in range(3):
+        g2.step(0.5)
+    x = g2.x.copy()
+    y = g2.output(-2.0)
+    assert g2.x.tolist() == x.tolist()
+    assert y == pytest.approx(float(g2.C[0] @ x + g2.D[0, 0] * -2.0), rel=1e-15)
+    assert g2.step(-2.0) == y
+    g1 = DiscreteTF([1.0, 3.0], [1.0, 2.0], DT)          # order 1 with feed-through D = 1
+    g1.step(1.0)
+    assert g1.output(2.0) == pytest.approx(g1._c * g1._xs + g1._d * 2.0) and g1._d == pytest.approx(1.0, rel=1e-2)
+    assert g1.output(2.0) == g1.step(2.0)
+    g0 = DiscreteTF([2.0], [1.0], DT)
+    assert g0.output(-3.0) == -6.0 and g0.output(0.5) == 1.0
+    # defaults: reset() is the zero steady state, Integrator gain 1 and reset to 0
+    g1.reset()
+    assert g1.x.tolist() == [0.0] and g1.y == 0.0
+    it = Integrator(DT, trapezoidal=False)
+    assert it.step(1.0) == pytest.approx(DT)
+    it.reset()
+    assert it.x == 0.0
