@@ -339,3 +339,8 @@ def test_output_without_advancing_for_every_order_and_defaults():
     assert it.step(1.0) == pytest.approx(DT)
     it.reset()
     assert it.x == 0.0
+
+
+def test_axis_scas_discretisation_reaches_the_washout_filters():
+    s = AxisScas(AxisScasConfig(), DT, 1.0, "zoh")
+    assert s.F.method == s.wo_rate.method == s.wo_acc.method == "zoh"
