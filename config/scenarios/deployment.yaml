@@ -38,4 +38,4 @@ expect:
   - {id: ends_at_50m, signal: reel_length_m, final: [49.999999, 50.000001]}
   - {id: phi_t_stationkept, signal: phi_t_sensed_deg, from_s: 10.0, within: [-1.0, 1.0]}
   - {id: theta_t_45_from_24s, signal: theta_t_sensed_deg, from_s: 24.0, within: [43.0, 47.0], note: "SKA: Theta_T within 2 deg of 45 from 24 s"}
-  - {id: tension_at_t_star, signal: tension_sensed_N, from_s: 24.0, within: [233.9, 258.5]}
+  - {id: tension_at_t_star, signal: tension_sensed_N, from_s: 24.0, within: [274.4, 303.3], note: "T* = 288.9 N of trim_tables/paper_vehicle_50m.json (paper lumping) +-5 %"}

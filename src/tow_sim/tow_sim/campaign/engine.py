@@ -55,7 +55,10 @@ def cluster(workers: int | None = None, scheduler: str | None = None, warm: bool
     os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(sys.prefix, "numba_cache"))
     os.environ.setdefault("MPLBACKEND", "Agg")
     if scheduler:
-        client = Client(scheduler, timeout="20s")
+        try:
+            client = Client(scheduler, timeout=os.environ.get("TOW_SIL_SCHEDULER_TIMEOUT", "20s"))
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise CampaignError(f"cannot reach the Dask scheduler at {scheduler}: {type(exc).__name__}: {exc}") from None
         lc = None
     else:
         n = int(workers) if workers else (os.cpu_count() or 1)
@@ -192,7 +195,7 @@ def make_task(camp: Campaign, i: int, out_dir: str) -> dict:
             "overrides": list(p.overrides), "base": os.path.abspath(camp.base_path),
             "out_dir": os.path.abspath(out_dir), "keep_bags": camp.cfg.keep_bags,
             "timeout_s": camp.cfg.timeout_s, "metrics": list(camp.cfg.metrics) or None,
-            "expect": camp.expect, "name": camp.name}
+            "name": camp.name}
 
 
 def _finish_row(camp: Campaign, row: dict, out_dir: str) -> dict:
@@ -295,7 +298,7 @@ def _prepare(camp: Campaign, out_dir: str, resume: bool) -> dict:
             "seed": camp.cfg.seed, "parameters": camp.parameter_keys, "sweep": list(camp.sweep),
             "dispersions": {k: _dist_text(d) for k, d in camp.dispersions.items()},
             "metrics": list(camp.cfg.metrics), "keep_bags": camp.cfg.keep_bags, "timeout_s": camp.cfg.timeout_s,
-            "expect": camp.expect, "set": camp.set_overrides,
+            "expect": [c.id for c in tuple(camp.base_cfg.expect) + tuple(camp.expect)], "set": camp.set_overrides,
             "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
     with open(meta_p + ".part", "w", encoding="utf-8") as fh:
         json.dump(meta, fh, indent=2, default=str)

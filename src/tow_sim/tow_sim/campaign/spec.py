@@ -38,6 +38,7 @@ import itertools
 import json
 import math
 import os
+import re
 import zlib
 from dataclasses import dataclass
 from typing import Any, Literal, Optional
@@ -311,6 +312,27 @@ def load_campaign(path: str) -> Campaign:
         if k in ("seed",):
             raise ConfigError(file, k, "the run seed is drawn per run from the campaign seed; it cannot be swept or dispersed")
 
+    # a list element of a key the scenario leaves at its default (e.g. a sensor bias vector):
+    # the whole default list is set first, so that name[i] has a list to go into
+    from tow_msgs_py.config import apply_overrides
+
+    tree_b = apply_overrides(load_yaml_tree(base), list(set_ov))
+    for k in list(sweep) + list(disp):
+        parts = split_key(k)
+        if not isinstance(parts[-1], int):
+            continue
+        parent = re.sub(r"(\[\d+\])+$", "", k)
+        if _tree_get(tree_b.data, split_key(parent)) is None:
+            try:
+                dv = _get(base_cfg, split_key(parent))
+            except KeyError:
+                raise ConfigError(file, f"{'sweep' if k in sweep else 'dispersions'}.{k}",
+                                  "not a key of the base scenario") from None
+            if isinstance(dv, (list, tuple)):
+                ov = f"{parent}={format_value(list(dv))}"
+                set_ov.append(ov)
+                apply_overrides(tree_b, [ov])
+
     base_values = {}
     for k, d in disp.items():
         try:
@@ -341,8 +363,22 @@ def load_campaign(path: str) -> Campaign:
         for j, m in enumerate(metrics):
             if m not in METRIC_KEYS:
                 raise ConfigError(file, f"metrics[{j}]", f"unknown metric (known: {', '.join(METRIC_KEYS)})", m)
-    expect = _expect(cfg.expect, file)
+    expect = _expect(cfg.expect, file, base_cfg)
+    set_ov = set_ov + expect_override(base_cfg, expect)
     return Campaign(cfg, path, base, set_ov, disp, sweep, expect, base_cfg, base_values)
+
+
+def _tree_get(node, parts):
+    for p in parts:
+        if isinstance(p, int):
+            if not isinstance(node, list) or p >= len(node):
+                return None
+            node = node[p]
+        else:
+            if not isinstance(node, dict) or p not in node:
+                return None
+            node = node[p]
+    return node
 
 
 def _check_key(file, section, k):
@@ -364,12 +400,28 @@ def _try(base, set_ov, key, value, file, where):
         raise ConfigError(file, where, prob, value) from None
 
 
-def _expect(raw, file):
-    """The campaign's criteria, parsed by the verdict core (one source of truth for criteria)."""
+def _expect(raw, file, base_cfg):
+    """The campaign's criteria, parsed and checked by the verdict core (one source of truth):
+    ids unique across the scenario's and the campaign's, windows inside the base run."""
     if raw is None or raw == []:
-        return None
-    try:
-        from tow_sim import verdict  # noqa: F401  (issue 13)
-    except ImportError:
-        raise ConfigError(file, "expect", "criteria need tow_sim.verdict, which this build lacks") from None
-    return raw
+        return ()
+    from tow_sim.verdict import parse_criteria
+
+    if not isinstance(raw, list):
+        raise ConfigError(file, "expect", "must be a list of criteria", raw)
+    crit = parse_criteria(raw, origin=file, duration_s=base_cfg.sim.duration_s)
+    own = {c.id for c in base_cfg.expect}
+    for j, c in enumerate(crit):
+        if c.id in own:
+            raise ConfigError(file, f"expect[{j}].id", "duplicate id, also in the base scenario's expect", c.id)
+    return crit
+
+
+def expect_override(base_cfg, crit) -> list[str]:
+    """The ``--set expect=[...]`` that gives a run the scenario's criteria and the campaign's (as
+    ``tow-sil test`` passes a case's): empty when the campaign adds none."""
+    if not crit:
+        return []
+    from tow_sim.suite import _criterion_dict
+
+    return ["expect=" + json.dumps([_criterion_dict(c) for c in tuple(base_cfg.expect) + tuple(crit)])]
