@@ -344,3 +344,17 @@ def test_output_without_advancing_for_every_order_and_defaults():
 def test_axis_scas_discretisation_reaches_the_washout_filters():
     s = AxisScas(AxisScasConfig(), DT, 1.0, "zoh")
     assert s.F.method == s.wo_rate.method == s.wo_acc.method == "zoh"
+
+
+def test_ska_phase_in_factor_reaches_the_tension_integrator_and_no_derivative_without_gain():
+    c = StationkeepingConfig(K_T_i_rad_per_N_s=1e-4, tension_integral_limit_rad=0.1)
+    s = Stationkeeper(c)
+    s.corrections(0.0, 100.0, 0.0, 150.0, 0.5)           # phasing in: the integrator waits
+    assert s.i_T == 0.0
+    s.corrections(0.0, 100.0, 0.0, 150.0)                 # default g = 1: it integrates
+    assert s.i_T == pytest.approx(1e-4 * 50.0 * 0.01)
+    # K_PhiT_d = 0 (the paper's law): the reported azimuth rate stays 0 (status ska_rate_phi_t_radps)
+    p = Stationkeeper(StationkeepingConfig())
+    p.corrections2(0.0, 0.0, 0.1, None)
+    p.corrections2(0.0, 0.0, 0.3, None)
+    assert p.d_phi == 0.0
