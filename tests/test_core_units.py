@@ -97,3 +97,13 @@ def test_reel_profile_object_and_length_extrema():
     out = ReelProfile.from_config(NS(profile="constant_rate", start_s=0.0, rate_max_mps=2.0, ramp_s=0.0,
                                      ramp_down_start_s=0.0, end_s=10.0), 1.0)
     assert out.length_extrema(4.0) == pytest.approx((1.0, 9.0))
+
+
+def test_reel_ramp_with_a_two_second_ramp_down():
+    """t3 - t2 = 2 s (the Sec. IV profile has 1 s, where d and 1/d coincide)."""
+    rp = _rp("ramp", L0=10.0, start=0.0, R=2.0, t1=1.0, t2=3.0, t3=5.0)
+    # ramp-down rate R/2 (1 + cos(pi (tau - t2)/2)): R/2 half-way
+    assert reel_eval(rp, 4.0)[1] == pytest.approx(1.0)
+    assert reel_eval(rp, 4.0)[2] == pytest.approx(-0.5 * 2.0 * (math.pi / 2.0))
+    # L = L0 + R (t1/2 + (t2 - t1) + (t3 - t2)/2) = 10 + 2 (0.5 + 2 + 1) = 17
+    assert reel_eval(rp, 5.0)[0] == pytest.approx(17.0) and reel_eval(rp, 8.0) == pytest.approx((17.0, 0.0, 0.0))
