@@ -122,9 +122,11 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
         # slack -- counted; unilateral: tensions >= 0, slack segments and snaps counted
         **stats.summary(cfg.cable.tension_model),
         "final_phi_t_deg": math.degrees(o.cable_phi_t), "final_theta_t_deg": math.degrees(o.cable_theta_t),
-        "trim": loop.trim.to_json(), "messages": dict(rec.counts), "warnings": list(loop.warnings),
-        "rejected_commands": 0, "missed_deadlines": 0,
-        "faults": fault_rows, "warnings": warnings,
+        "trim": loop.trim.to_json(), "messages": dict(rec.counts),
+        # no network in a headless run: nothing can time out, be missed or rejected
+        "rejected_commands": 0, "missed_deadlines": 0, "lockstep_timeouts": 0, "failsafe_ticks": 0,
+        "clamped_commands": 0, "late_commands": 0,
+        "faults": fault_rows, "warnings": list(loop.warnings) + list(warnings),
         "bag": bag_path,
     }
     with open(os.path.join(out_dir, "summary.json"), "w") as fh:
