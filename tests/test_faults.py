@@ -139,6 +139,9 @@ ACT_CASES = [("stuck", {}), ("stuck", {"position_rad": 0.05}), ("hardover", {"di
 @pytest.mark.parametrize("kind,params", ACT_CASES, ids=["stuck", "stuck_at", "hardover", "bias", "effectiveness"])
 def test_actuator_fault_changes_exactly_its_surface(base, surface, kind, params):
     name = ("aileron", "elevator", "rudder")[surface]
+    lim = _cfg().actuator.limits_rad[surface]       # the paper actuator: aileron 0.04458 (D = 27.3 N m), 0.349
+    if "position_rad" in params:                    # a stuck position inside this surface's travel
+        params = {**params, "position_rad": min(params["position_rad"], 0.5 * lim)}
     f = {"id": "a", "target": f"actuators.{name}", "kind": kind, "start_s": 0.5, "end_s": 0.8, **params}
     _loop, recs = _run(_cfg(faults=[f]))
     _identical_before(recs, base, K_ON)
@@ -155,7 +158,6 @@ def test_actuator_fault_changes_exactly_its_surface(base, surface, kind, params)
     s1, sb = _surfaces(recs[K_ON + 1]), _surfaces(base[K_ON + 1])
     assert s1[surface] != sb[surface]
     assert all(s1[i] == sb[i] for i in others)
-    lim = 0.349              # config/actuator_paper.yaml max_deflection_rad
     pos = np.array([_surfaces(recs[k])[surface] for k in range(K_ON, 80)])
     if kind == "stuck" and "position_rad" not in params:        # held exactly where it was
         assert np.allclose(pos, _surfaces(base[K_ON])[surface], rtol=0, atol=1e-15)
@@ -168,7 +170,8 @@ def test_actuator_fault_changes_exactly_its_surface(base, surface, kind, params)
         assert pos[-1] == pytest.approx(-lim, abs=1e-3) and np.all(pos >= -lim)
         rates = np.diff(pos) * 100.0
         assert np.all(np.abs(rates) <= 5.236 + 1e-9)                # actuator max_rate_rad_s
-        assert np.min(rates) < -0.99 * 5.236                         # runs at the rate limit
+        if lim > 2 * 5.236 * 0.01:                                   # travel longer than two ticks at the rate limit
+            assert np.min(rates) < -0.99 * 5.236                     # runs at the rate limit
     if kind == "bias":       # commands unchanged on the wire, the surface settles 0.02 off
         assert _same(recs[K_ON][3], base[K_ON][3])
 
