@@ -106,7 +106,9 @@ def test_out_of_range_command_is_clamped_and_applied(good_and_bad):
     assert _diag(r["bag"], "(out_of_range)")
     # the clamped command is the tick's command: the actuator runs to its limit, no timeout then
     surf = [C.parse_surfaces(m)["defl"][0] for _t, m in r["bag"][TP.TARGET_SURFACES]]
-    assert max(surf) > 0.05
+    from tow_sim.core.config import load_scenario
+    lim = load_scenario(CASE1).actuator.limits_rad[0]          # the paper aileron: 0.04458 rad
+    assert max(surf) == pytest.approx(lim, rel=1e-3), (max(surf), lim)
 
 
 def test_bad_commands_leave_the_state_finite_and_the_run_going(good_and_bad):
