@@ -370,7 +370,7 @@ def _signame(sig: int) -> str:
         return f"signal {sig}"
 
 
-def _write_params(path: str, params: dict) -> None:
+def write_params(path: str, params: dict) -> None:
     lines = ["/**:", "  ros__parameters:"]
     for k, v in params.items():
         lines.append(f"    {k}: {json.dumps(v)}")
@@ -393,7 +393,7 @@ def dropout_windows(cfg) -> list:
     return out
 
 
-def _trim_json(cfg) -> str:
+def trim_json_parameter(cfg) -> str:
     from .closedloop import build_plant
     _plant, tr = build_plant(cfg)
     d = tr.to_json()
@@ -448,7 +448,7 @@ def run_network(cfg, args) -> dict:
 
     topo = topology(sensors, not external, faults=bool(cfg.faults))
     expect = expectations(topo, external, sensors, use_sim_time=bool(net.use_sim_time))
-    trim_json = _trim_json(cfg) if (not external and cfg.controls.mode in ("trim", "autopilot")) else ""
+    trim_json = trim_json_parameter(cfg) if (not external and cfg.controls.mode in ("trim", "autopilot")) else ""
     common = {"scenario": scenario, "overrides_json": json.dumps(overrides), "seed": seed,
               "mode": mode, "control": "stdio", "executor": net.executor, "out_dir": out_dir,
               "lockstep_timeout_s": net.lockstep_timeout_s,
@@ -489,7 +489,7 @@ def run_network(cfg, args) -> dict:
     try:
         for role in roles:
             pfile = os.path.join(out_dir, "params", f"{role}.yaml")
-            _write_params(pfile, {**common, "expect_json": json.dumps(expect[role]),
+            write_params(pfile, {**common, "expect_json": json.dumps(expect[role]),
                                   **extra.get(role, {})})
         say(f"{mode} network on ROS_DOMAIN_ID={domain} ({'network' if getattr(args, 'network', False) else 'loopback only'}): "
             + ", ".join(roles) + (" + external flight computer" if external else ""))

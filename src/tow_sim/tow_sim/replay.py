@@ -95,7 +95,7 @@ def run_fault_options(summary: dict, scenario: str, overrides: list) -> list:
 def _autopilot_params(cfg, scenario: str, overrides: list, faults: list, seed: int, out_dir: str,
                       n_ticks: int, expect: dict) -> dict:
     """The parameters the launcher gives tow_autopilot_node for this scenario (launch.py)."""
-    from .launch import _trim_json, dropout_windows
+    from .launch import dropout_windows, trim_json_parameter
     from .network_config import NetworkConfig
     net = cfg.network or NetworkConfig()
     rate = cfg.sim.control_rate_hz
@@ -106,7 +106,7 @@ def _autopilot_params(cfg, scenario: str, overrides: list, faults: list, seed: i
             "faults_json": json.dumps(list(faults)), "expect_json": json.dumps(expect),
             "control_rate_hz": rate, "n_ticks": int(n_ticks), "controls_mode": cfg.controls.mode,
             "fixed_cmd_json": json.dumps([float(x) for x in cfg.controls.fixed_rad]),
-            "trim_json": _trim_json(cfg) if cfg.controls.mode in ("trim", "autopilot") else "",
+            "trim_json": trim_json_parameter(cfg) if cfg.controls.mode in ("trim", "autopilot") else "",
             "sensors": cfg.sensors is not None, "status_rate_hz": net.status_rate_hz,
             "dropouts_json": json.dumps(dropout_windows(cfg))}
 
@@ -204,8 +204,8 @@ def replay(bag: str, out_dir: str, autopilot: str = "internal", fc_cmd: str | No
             expect = {"pub": {TP.SURFACE_CMD: 1},
                       "sub": {**{t: 1 for t in TP.SENSOR_TOPICS}, **({TP.AUTOPILOT_COMMAND: 1} if op_pub else {})}}
             pfile = os.path.join(out_dir, "logs", "autopilot.params.yaml")
-            from .launch import _write_params
-            _write_params(pfile, _autopilot_params(cfg, scen, overrides, faults, seed, os.path.abspath(out_dir),
+            from .launch import write_params
+            write_params(pfile, _autopilot_params(cfg, scen, overrides, faults, seed, os.path.abspath(out_dir),
                                                    len(ticks), expect))
             node_proc = NodeProc("autopilot", pfile, os.path.join(out_dir, "logs", "autopilot.log"), env, events)
         else:

@@ -44,9 +44,9 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
-from tow_msgs_py.config import ConfigError, load_config, spec, to_dict
+from tow_msgs_py.config import ConfigError, load_config, spec
 
-from .verdict.criteria import Criterion, check_criteria
+from .verdict.criteria import Criterion, check_criteria, criterion_dict
 
 __all__ = ["CaseConfig", "SuiteConfig", "Case", "load_suite", "run_suite", "CaseResult",
            "write_junit", "write_index"]
@@ -112,11 +112,6 @@ class Case:
 
 def _yaml_value(v) -> str:
     return json.dumps(v)           # JSON is YAML: numbers, strings, lists, mappings, booleans
-
-
-def _criterion_dict(c: Criterion) -> dict:
-    d = to_dict(c)
-    return {k: v for k, v in d.items() if v is not None and not (k == "note" and v == "")}
 
 
 def load_suite(path: str) -> tuple[SuiteConfig, list[Case]]:
@@ -238,7 +233,7 @@ def run_case(case: Case, out_dir: str, mode: str, autopilot: str = "internal", f
     """Run one case as a ``tow-sil run`` subprocess into ``out_dir`` and judge it."""
     res = CaseResult(name=case.name, run_dir=os.path.abspath(out_dir))
     os.makedirs(out_dir, exist_ok=True)
-    crit = json.dumps([_criterion_dict(c) for c in case.criteria])
+    crit = json.dumps([criterion_dict(c) for c in case.criteria])
     cmd = [sys.executable, "-m", "tow_sim.cli", "run", case.scenario, "--mode", mode, "--out", out_dir,
            "--quiet", *sum((["--set", o] for o in case.overrides), []), "--set", f"expect={crit}",
            *sum((["--fault", f] for f in case.fault_options), []), *extra_args]

@@ -422,6 +422,6 @@ def expect_override(base_cfg, crit) -> list[str]:
     ``tow-sil test`` passes a case's): empty when the campaign adds none."""
     if not crit:
         return []
-    from tow_sim.suite import _criterion_dict
+    from tow_sim.verdict import criterion_dict
 
-    return ["expect=" + json.dumps([_criterion_dict(c) for c in tuple(base_cfg.expect) + tuple(crit)])]
+    return ["expect=" + json.dumps([criterion_dict(c) for c in tuple(base_cfg.expect) + tuple(crit)])]

@@ -6,11 +6,11 @@ Pure (no rclpy): ``signals`` (the catalogue, computed from the decoded topics of
 See :mod:`tow_sim.verdict.criteria` for the API and docs/verdict.md for the user's view.
 """
 from .criteria import (COUNTER_TESTS, TESTS, Criterion, ExpectFile, Result, Settles, Verdict,
-                       check_criteria, evaluate, format_table, load_expect_file, parse_criteria)
+                       check_criteria, criterion_dict, evaluate, format_table, load_expect_file, parse_criteria)
 from .signals import CATALOGUE, Counter, Signal, SignalMissing, Signals, signal_names
 
 __all__ = ["COUNTER_TESTS", "TESTS", "Criterion", "ExpectFile", "Result", "Settles", "Verdict",
-           "check_criteria", "evaluate", "format_table", "load_expect_file", "parse_criteria",
+           "check_criteria", "criterion_dict", "evaluate", "format_table", "load_expect_file", "parse_criteria",
            "CATALOGUE", "Counter", "Signal", "SignalMissing", "Signals", "signal_names",
            "verdict_of_bag", "verdict_of_run", "topics_needed"]
 

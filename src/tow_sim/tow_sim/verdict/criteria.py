@@ -60,7 +60,7 @@ from tow_msgs_py.config import ConfigError, Tree, build, spec
 from . import signals as S
 
 __all__ = ["Settles", "Criterion", "ExpectFile", "TESTS", "COUNTER_TESTS", "Result", "Verdict",
-           "evaluate", "parse_criteria", "check_criteria", "load_expect_file"]
+           "evaluate", "parse_criteria", "check_criteria", "load_expect_file", "criterion_dict"]
 
 TESTS = ("within", "max", "min", "final", "rms_max", "equals", "settles", "overshoot_max_pct",
          "rise_time_max_s")
@@ -179,6 +179,13 @@ class ExpectFile:
 
     def validate(self):
         check_criteria(self.expect)
+
+
+def criterion_dict(c: Criterion) -> dict:
+    """A criterion as the plain mapping of its YAML entry (unset keys left out): what
+    ``--set expect=[...]`` takes back (tow-sil test, campaigns)."""
+    from tow_msgs_py.config import to_dict
+    return {k: v for k, v in to_dict(c).items() if v is not None and not (k == "note" and v == "")}
 
 
 def parse_criteria(items, origin: str = "<criteria>", duration_s: float | None = None) -> tuple:
