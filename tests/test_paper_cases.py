@@ -223,9 +223,11 @@ def _table_T_star(name, phi_deg=0.0, theta_deg=45.0):
 def test_deployment_holds_theta_t_at_the_target(runs):
     """Bilateral (the paper's cable model): after deployment the SKA brings Theta_T within 2 deg
     of 45 deg by t = 24 s and holds it, with the tension at the trim table's T* (288.9 N with the
-    paper's drag lumping: the plant's own trim at Theta_T = 45 deg on 50 m).  The paper's
-    proportional tension law alone (K_T_i = 0) leaves a steady tension excess there and the vehicle
-    settles far above 45 deg: checked too, so that the first assertion is known to discriminate."""
+    paper's drag lumping: the plant's own trim at Theta_T = 45 deg on 50 m): the scenario's
+    criteria (their T* window is checked against the shipped table here).  The paper's
+    proportional tension law alone (K_T_i = 0) leaves a steady tension excess there and the
+    vehicle settles far above 45 deg: it fails the same criteria, so that they are known to
+    discriminate."""
     out, s = runs("deployment")
     assert s["tension_model"] == "bilateral" and s["compression_ticks"] > 0                         # this model's cable pushes
     # the scenario's tension window is T* of its own trim table +-5 % (not a free-standing number)
