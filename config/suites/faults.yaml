@@ -7,7 +7,7 @@
 # no lateral maneuver without the rudder), and an aileron at half effectiveness (Phi_T 42.25-47.14,
 # as nominal: the roll SCAS needs little aileron in Case 1).
 name: faults
-description: The fault scenarios (vertical-gyro bias, stuck aileron, elevator hardover, tension dropout, reel jam) and Case 1 with a vertical-gyro roll bias, a cable-angle dropout, NaN rate-gyro readings, tension-sensor noise.
+description: The fault scenarios (vertical-gyro bias, stuck aileron, elevator hardover, tension dropout, reel jam, cable break) and Case 1 with a vertical-gyro roll bias, a cable-angle dropout, NaN rate-gyro readings, tension-sensor noise.
 expect:                     # every case
   - {id: no_failsafe, signal: failsafe_ticks, equals: 0}
   - {id: no_rejected_commands, signal: rejected_commands, equals: 0, note: "no NaN or malformed command although an input was NaN/missing"}
@@ -18,6 +18,7 @@ cases:
   - {name: faults_elevator_hardover, scenario: ../scenarios/faults_elevator_hardover.yaml}
   - {name: faults_tension_dropout, scenario: ../scenarios/faults_tension_dropout.yaml}
   - {name: faults_reel_jam, scenario: ../scenarios/faults_reel_jam.yaml}
+  - {name: faults_cable_break, scenario: ../scenarios/faults_cable_break.yaml}
   - name: vg_roll_bias
     scenario: ../scenarios/case1_lateral_maneuver.yaml
     description: vertical gyro reads phi 1 deg too high from 1 s (Fig. 5b's offset, during Case 1)
