@@ -154,3 +154,21 @@ def test_break_during_deployment_keeps_the_cable_it_had():
     assert ev.momentum_change_Ns == pytest.approx(0.5 * pl.mu * pl.seglen[pl.n - 2] * Ld, rel=1e-3)
     assert [e.kind for e in pl.events if e.t > 4.5] == []
     assert math.isfinite(pl.outputs().alpha)
+
+
+def test_scene_line_starts_at_the_free_end_after_a_break():
+    """/tow/scene's cable line strip: from P before the break, from the free end after it (no
+    chord to the tug); /tow/cable/points keeps P first (docs/interfaces.md 2.4)."""
+    from tow_msgs_py import frames as F
+    from tow_sim.nodes.plant_node import scene_markers
+    loop = ClosedLoop(load_scenario(CASE1, ["sim.duration_s=0.2"], ["id=b,target=cable,kind=break,start_s=0.1"]))
+    lines = []
+    while not loop.done():
+        r = loop.tick()
+        if r.k in (9, 10):
+            line = scene_markers(r.out, 0, 1.0)[1]["points"]
+            lines.append((np.array(line), F.ned_to_enu(np.asarray(r.out.tug.p_pos_ned)),
+                          F.ned_to_enu(np.asarray(r.out.node_pos_ned)[-1]), r.out.n_masses))
+    (l0, p0, _e0, n0), (l1, _p1, e1, n1) = lines
+    assert len(l0) == n0 + 1 and np.array_equal(l0[0], p0)
+    assert n1 == n0 + 1 and len(l1) == n1 and np.array_equal(l1[0], e1)

@@ -403,7 +403,7 @@ class Plant:
     def break_cable(self) -> None:
         """The cable parts at the tow point P (fault ``cable: break``, docs/faults.md).
 
-        The chain becomes free at its top, exactly: the top segment (mass n-1 to P, length
+        ASSUMPTION (the paper has no break; docs/physics.md 'Assumptions'): the chain becomes free at its top, exactly: the top segment (mass n-1 to P, length
         r_top) keeps its cable and its length, and its upper end, the half of its mass the tug
         carried (mu r_top / 2), becomes a new free end mass at P.  Its velocity is the cable's
         material velocity at P, v_P - (dL/dt) e_top (e_top from mass n-1 to P): with the reel

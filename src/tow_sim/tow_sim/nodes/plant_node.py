@@ -52,7 +52,13 @@ def scene_markers(out, t_ns: int, vehicle_length_m: float) -> list:
                 float(q[0]))
 
     base = {"t_ns": t_ns, "frame_id": TP.MAP, "action": 0}         # Marker.ADD
-    pts = np.vstack([np.asarray(out.tug.p_pos_ned)[None, :], np.asarray(out.node_pos_ned)[::-1]])
+    nodes = np.asarray(out.node_pos_ned)[::-1]
+    seg = getattr(out, "extra", None) or {}
+    seg = seg.get("segment_lengths") if isinstance(seg, dict) else None
+    if seg is not None and len(seg) > 1 and seg[-1] == 0.0:
+        pts = nodes          # a broken cable (its top segment length is 0): the line starts at the free end
+    else:
+        pts = np.vstack([np.asarray(out.tug.p_pos_ned)[None, :], nodes])
     return [
         {**base, "ns": "tug", "id": 0, "type": 0, "pose": pose(out.tug.pos_ned, out.tug.quat),
          "scale": (12.0, 2.0, 2.0), "color": (0.2, 0.4, 1.0, 1.0)},           # Marker.ARROW
