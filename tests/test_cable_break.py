@@ -14,6 +14,9 @@ from tow_msgs_py.config import ConfigError
 from tow_sim.closedloop import ClosedLoop
 from tow_sim.core import dynamics as dyn
 from tow_sim.core.config import load_scenario
+from tow_sim.core.plant import Plant
+from tow_sim.core.reference import reference_derivative
+from tow_sim.core.trim import trim_by_angles
 
 CASE1 = "config/scenarios/case1_lateral_maneuver.yaml"
 KICK = ["sim.duration_s=1.0", "perturbation.body_rates_radps=[0.2, 0.1, -0.1]"]
@@ -172,3 +175,28 @@ def test_scene_line_starts_at_the_free_end_after_a_break():
     (l0, p0, _e0, n0), (l1, _p1, e1, n1) = lines
     assert len(l0) == n0 + 1 and np.array_equal(l0[0], p0)
     assert n1 == n0 + 1 and len(l1) == n1 and np.array_equal(l1[0], e1)
+
+
+@pytest.mark.parametrize("lump", ["midpoint", "paper", "node"])
+def test_broken_kernel_agrees_with_the_dense_reference(lump):
+    """The O(n) kernel of the broken cable against the dense Lagrange-multiplier reference
+    (tow_sim.core.reference: constraint mechanics written separately), with the cable drag on
+    (each lumping), wake flow, an attachment offset and random states of the free chain."""
+    cfg = load_scenario(CASE1, [f"cable.drag_lumping={lump}", "cable.n_segments=6", "flow.model=wake",
+                                "flow.wake_core_radius_m=0.8", "vehicle.attach_point_body_m=[0.3, 0.02, -0.05]"])
+    plant = Plant(cfg)
+    trim_by_angles(plant, math.radians(1.0), 0.0)
+    plant.break_cable()
+    rng = np.random.default_rng(7)
+    n = plant.n
+    for _trial in range(4):
+        y = plant.y.copy()
+        y[:3 * n] += rng.normal(0.0, 0.5, 3 * n)
+        y[3 * n:6 * n] += rng.normal(0.0, 3.0, 3 * n)
+        y[6 * n + 4:6 * n + 7] = rng.normal(0.0, 1.0, 3)
+        cmd = rng.normal(0.0, 0.05, 3)
+        t = float(rng.uniform(0.0, 3.0))
+        fast, T = plant.evaluate(t, y, cmd)
+        ref = reference_derivative(plant, t, y, cmd)
+        assert np.max(np.abs(fast - ref) / np.maximum(1.0, np.abs(ref))) < 1e-8
+        assert T[n - 1] == 0.0 and np.abs(T[:n - 1]).max() > 1.0

@@ -13,6 +13,9 @@ counterpart (e_s . (a_upper - a_lower)), and gamma the velocity-product terms.  
 written again here from the equations (the constraint mechanics share no code with the fast
 O(n) kernel); only the force models (Eq. (10) cable drag, Table 1 aerodynamics, air velocity,
 tug kinematics, reel) are shared.  O(n^3) per evaluation.
+
+A broken cable (``cablep[C_BROKEN]``, Plant.break_cable): segment n-1 does not exist (no length,
+mass, drag or constraint: the top mass is free); its tension is 0 (inactive in the solve).
 """
 from __future__ import annotations
 
@@ -29,9 +32,11 @@ def _skew(v):
 
 
 def reference_derivative(plant, t: float, y: np.ndarray, cmd=None) -> np.ndarray:
-    """dy/dt with every segment a constraint (the bilateral cable)."""
+    """dy/dt with every segment a constraint (the bilateral cable; a broken one: all but n-1)."""
     sysm = reference_system(plant, t, y, cmd)
-    return reference_solve(sysm, np.ones(sysm["n"], bool))[0]
+    active = np.ones(sysm["n"], bool)
+    active[sysm["ns"]:] = False
+    return reference_solve(sysm, active)[0]
 
 
 def reference_system(plant, t: float, y: np.ndarray, cmd=None) -> dict:
@@ -48,6 +53,10 @@ def reference_system(plant, t: float, y: np.ndarray, cmd=None) -> dict:
     rdot = np.zeros(n)
     rddot = np.zeros(n)
     rdot[n - 1], rddot[n - 1] = Ld, Ldd
+    ns = n
+    if p.cablep[dyn.C_BROKEN] != 0.0:       # no segment n-1: the top mass is the free end
+        ns = n - 1
+        r[n - 1] = rdot[n - 1] = rddot[n - 1] = 0.0
     X = y[: 3 * n].reshape(n, 3)
     V = y[3 * n: 6 * n].reshape(n, 3)
     q = y[6 * n: 6 * n + 4] / np.linalg.norm(y[6 * n: 6 * n + 4])
@@ -70,7 +79,7 @@ def reference_system(plant, t: float, y: np.ndarray, cmd=None) -> dict:
     F += m[:, None] * g
     air = np.zeros(3)
     A = np.zeros(3)
-    for s in range(n):
+    for s in range(ns):
         e = (upper[s] - lower[s]) / np.linalg.norm(upper[s] - lower[s])
         if p.cablep[dyn.C_AERO] != 0.0:
             lump = p.cablep[dyn.C_LUMP]
@@ -112,7 +121,7 @@ def reference_system(plant, t: float, y: np.ndarray, cmd=None) -> dict:
     B = np.zeros((nz, n))
     C = np.zeros((n, nz))
     gam = np.zeros(n)
-    for s in range(n):
+    for s in range(ns):
         d = upper[s] - lower[s]
         dn = np.linalg.norm(d)
         e = d / dn
@@ -139,7 +148,7 @@ def reference_system(plant, t: float, y: np.ndarray, cmd=None) -> dict:
         else:
             C[s, 3 * s: 3 * s + 3] -= e
         gam[s] = rhs
-    return {"n": n, "y": y, "cmd": cmd, "M": Mm, "B": B, "C": C, "gamma": gam, "F": np.concatenate([F.ravel(), Mb]),
+    return {"n": n, "ns": ns, "y": y, "cmd": cmd, "M": Mm, "B": B, "C": C, "gamma": gam, "F": np.concatenate([F.ravel(), Mb]),
             "q": q, "w": w, "act": act, "actp": p.actp}
 
 
