@@ -107,3 +107,22 @@ def test_reel_ramp_with_a_two_second_ramp_down():
     assert reel_eval(rp, 4.0)[2] == pytest.approx(-0.5 * 2.0 * (math.pi / 2.0))
     # L = L0 + R (t1/2 + (t2 - t1) + (t3 - t2)/2) = 10 + 2 (0.5 + 2 + 1) = 17
     assert reel_eval(rp, 5.0)[0] == pytest.approx(17.0) and reel_eval(rp, 8.0) == pytest.approx((17.0, 0.0, 0.0))
+
+
+# --------------------------------------------------------------------------- sensors: attitude
+def test_sensor_dcm_is_the_rotation_of_the_quaternion():
+    """sensors.quat_to_dcm against an independent construction: Rodrigues' formula from the
+    quaternion's axis and angle (v_ned = R v_body), for random and non-normalised quaternions."""
+    from tow_sim.core.sensors import quat_to_dcm
+    rng = np.random.default_rng(15)
+    for _ in range(20):
+        q = rng.normal(size=4) * rng.uniform(0.2, 5.0)
+        u = q / np.linalg.norm(q)
+        ang = 2.0 * math.atan2(np.linalg.norm(u[1:]), u[0])
+        ax = u[1:] / np.linalg.norm(u[1:])
+        K = np.array([[0, -ax[2], ax[1]], [ax[2], 0, -ax[0]], [-ax[1], ax[0], 0]])
+        R = np.eye(3) + math.sin(ang) * K + (1 - math.cos(ang)) * K @ K
+        assert np.allclose(quat_to_dcm(q), R, atol=1e-12)
+    # a 90 deg yaw: body x (forward) points east
+    c = math.cos(math.pi / 4)
+    assert np.allclose(quat_to_dcm(np.array([c, 0.0, 0.0, c])) @ [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], atol=1e-15)
