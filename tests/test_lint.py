@@ -109,11 +109,7 @@ def all_violations() -> list[str]:
 
 
 #: private names imported across modules that predate the check (to be made public by their owners)
-PRIVATE_IMPORT_DEBT = {("tow_sim.suite", "tow_sim.verdict.criteria._BOUND_TEXT"),
-                       ("tow_sim.suite", "tow_sim.verdict.criteria._fmt"),
-                       ("tow_sim.campaign.spec", "tow_sim.suite._criterion_dict"),
-                       ("tow_sim.replay", "tow_sim.launch._trim_json"),
-                       ("tow_sim.replay", "tow_sim.launch._write_params")}
+PRIVATE_IMPORT_DEBT: set = set()     # none left
 
 
 def private_imports(source: str, mod: str, is_pkg: bool) -> list[tuple[int, str]]:

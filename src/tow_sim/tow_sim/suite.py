@@ -179,17 +179,17 @@ class CaseResult:
 
 
 def _describe_failures(verdict: dict) -> str:
-    from .verdict.criteria import _BOUND_TEXT, _fmt
+    from .verdict.criteria import BOUND_TEXT, fmt_value
     parts = []
     for c in verdict.get("criteria", []):
         if c.get("error"):
             parts.append(f"{c['id']} ({c['signal']}): not evaluated: {c['error']}")
         elif not c.get("passed") and not c.get("skipped"):
-            meas = _fmt(c.get("measured"))
+            meas = fmt_value(c.get("measured"))
             if c.get("measured") is not None and c.get("measured_unit"):
                 meas += f" {c['measured_unit']}"
-            margin = "" if c.get("margin") is None else f", margin {_fmt(c['margin'])}"
-            parts.append(f"{c['id']} ({c['signal']} {_BOUND_TEXT[c['test']].format(_fmt(c['bound']))}): "
+            margin = "" if c.get("margin") is None else f", margin {fmt_value(c['margin'])}"
+            parts.append(f"{c['id']} ({c['signal']} {BOUND_TEXT[c['test']].format(fmt_value(c['bound']))}): "
                          f"measured {meas}{margin}")
     return "; ".join(parts)
 

@@ -79,7 +79,7 @@ def _col(rows, k):
     return np.array([float(r[k]) if _is_num(r.get(k)) else math.nan for r in rows])
 
 
-def _fmt(v, prec=4):
+def fmt_value(v, prec=4):
     if v is None:
         return ""
     if isinstance(v, float):
@@ -232,14 +232,14 @@ def write_report(out_dir: str, run_reports: int = 5) -> str:
                     cnt[i, j] += 1
                 fig, ax = plt.subplots(figsize=(6.4, 4.4))
                 im = ax.imshow(np.ma.masked_invalid(Zs), origin="lower", aspect="auto", cmap="viridis")
-                ax.set_xticks(range(len(xs)), [_fmt(v) for v in xs], fontsize=8)
-                ax.set_yticks(range(len(ys)), [_fmt(v) for v in ys], fontsize=8)
+                ax.set_xticks(range(len(xs)), [fmt_value(v) for v in xs], fontsize=8)
+                ax.set_yticks(range(len(ys)), [fmt_value(v) for v in ys], fontsize=8)
                 ax.set_xlabel(p)
                 ax.set_ylabel(q)
                 for i in range(len(ys)):
                     for j in range(len(xs)):
                         if np.isfinite(Zs[i, j]):
-                            ax.text(j, i, _fmt(float(Zs[i, j]), 3), ha="center", va="center", fontsize=7, color="w")
+                            ax.text(j, i, fmt_value(float(Zs[i, j]), 3), ha="center", va="center", fontsize=7, color="w")
                 fig.colorbar(im, ax=ax, label=what)
                 ax.set_title(f"{what} over the sweep" + (" (mean over the other keys)" if len(sweep) > 2 else ""),
                              fontsize=9)
@@ -326,8 +326,8 @@ def _html(meta, rows, rates, metrics, sens, grid_rows, sweep, worst, reports, fi
     for name, k, nn in rates:
         lo, hi = wilson_interval(k, nn)
         rate = k / nn if nn else math.nan
-        out.append(f"<tr><td class='l'>{e(name)}</td><td>{k}</td><td>{nn}</td><td>{_fmt(rate, 3)}</td>"
-                   f"<td>[{_fmt(lo, 3)}, {_fmt(hi, 3)}]</td></tr>")
+        out.append(f"<tr><td class='l'>{e(name)}</td><td>{k}</td><td>{nn}</td><td>{fmt_value(rate, 3)}</td>"
+                   f"<td>[{fmt_value(lo, 3)}, {fmt_value(hi, 3)}]</td></tr>")
     out.append("</table>")
     if not crit_pass:
         out.append("<p class='sub'>No criteria (<code>expect:</code>) in this campaign: 'pass' means the run "
@@ -344,7 +344,7 @@ def _html(meta, rows, rates, metrics, sens, grid_rows, sweep, worst, reports, fi
             else:
                 cells = [math.nan] * 7
             out.append(f"<tr><td class='l'>{e(m)}</td><td>{x.size}</td>" +
-                       "".join(f"<td>{_fmt(float(c))}</td>" for c in cells) + "</tr>")
+                       "".join(f"<td>{fmt_value(float(c))}</td>" for c in cells) + "</tr>")
         out.append("</table>")
     if sens:
         out.append("<h2 id='sensitivity'>Sensitivity ranking</h2><p class='sub'>Spearman rank correlation of "
@@ -360,9 +360,9 @@ def _html(meta, rows, rates, metrics, sens, grid_rows, sweep, worst, reports, fi
                    "<th>pass</th><th>runs</th><th>95 % Wilson</th>" +
                    "".join(f"<th>mean {e(m)}</th>" for m in metrics) + "</tr>")
         for g, vals, kp, nn, lo, hi, means in grid_rows:
-            out.append(f"<tr><td>{g}</td>" + "".join(f"<td class='l'>{e(_fmt(vals[p]))}</td>" for p in sweep) +
-                       f"<td>{kp}</td><td>{nn}</td><td>[{_fmt(lo, 3)}, {_fmt(hi, 3)}]</td>" +
-                       "".join(f"<td>{_fmt(means[m])}</td>" for m in metrics) + "</tr>")
+            out.append(f"<tr><td>{g}</td>" + "".join(f"<td class='l'>{e(fmt_value(vals[p]))}</td>" for p in sweep) +
+                       f"<td>{kp}</td><td>{nn}</td><td>[{fmt_value(lo, 3)}, {fmt_value(hi, 3)}]</td>" +
+                       "".join(f"<td>{fmt_value(means[m])}</td>" for m in metrics) + "</tr>")
         out.append("</table>")
     out.append("<h2 id='worst'>Worst runs</h2>")
     if not worst:

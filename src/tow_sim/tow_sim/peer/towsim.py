@@ -27,7 +27,7 @@ _ZERO_AERO = ["CD0", "CL_alpha", "CL_de", "CY_beta", "CY_dr", "Cm_alpha", "Cm_q"
               "Cn_r", "Cn_dr", "Cl_p", "Cl_da", "Cl_beta", "induced_drag_k"]
 
 
-def _fmt(x: float) -> str:
+def fmt_value(x: float) -> str:
     return repr(float(x))
 
 
@@ -57,23 +57,23 @@ def overrides(problem: TowProblem, n: int, dt: float, integrator: str = "rk4",
     Eq. (10) (``cable.drag_lumping``); the peer tests and the crumpled-cable study keep
     ``midpoint`` (their figures were measured with it), bench_moordyn --lumpings compares all three."""
     p = problem
-    man = "[" + ", ".join("{" + ", ".join(f"{k}: {v if isinstance(v, str) else _fmt(v)}" for k, v in d.items()) + "}"
+    man = "[" + ", ".join("{" + ", ".join(f"{k}: {v if isinstance(v, str) else fmt_value(v)}" for k, v in d.items()) + "}"
                           for d in maneuvers(p)) + "]"
     ov = [
-        f"atmosphere.altitude_m={_fmt(p.altitude_m)}", "atmosphere.temperature_offset_K=0.0",
-        f"tug.speed_mps={_fmt(p.motion.speed_mps)}", f"tug.initial_altitude_m={_fmt(p.altitude_m)}",
+        f"atmosphere.altitude_m={fmt_value(p.altitude_m)}", "atmosphere.temperature_offset_K=0.0",
+        f"tug.speed_mps={fmt_value(p.motion.speed_mps)}", f"tug.initial_altitude_m={fmt_value(p.altitude_m)}",
         "tug.tow_point_body_m=[0.0, 0.0, 0.0]", f"tug.maneuvers={man}",
         "flow.model=uniform", "flow.wind_ned_mps=[0.0, 0.0, 0.0]",
-        f"cable.length_m={_fmt(p.length_m)}", f"cable.n_segments={int(n)}",
-        f"cable.diameter_m={_fmt(p.diameter_m)}", f"cable.mass_per_length_kg_per_m={_fmt(p.mass_per_length_kg_m)}",
-        "cable.drag_model=constant", f"cable.crossflow_cd={_fmt(p.normal_cd)}",
-        f"cable.tangential_picf={_fmt(p.tangential_picf)}", f"cable.aerodynamics={'true' if p.cable_drag else 'false'}",
+        f"cable.length_m={fmt_value(p.length_m)}", f"cable.n_segments={int(n)}",
+        f"cable.diameter_m={fmt_value(p.diameter_m)}", f"cable.mass_per_length_kg_per_m={fmt_value(p.mass_per_length_kg_m)}",
+        "cable.drag_model=constant", f"cable.crossflow_cd={fmt_value(p.normal_cd)}",
+        f"cable.tangential_picf={fmt_value(p.tangential_picf)}", f"cable.aerodynamics={'true' if p.cable_drag else 'false'}",
         f"cable.drag_lumping={drag_lumping}",
-        f"vehicle.mass_kg={_fmt(p.end_mass_kg)}", "vehicle.aero_model=linear",
+        f"vehicle.mass_kg={fmt_value(p.end_mass_kg)}", "vehicle.aero_model=linear",
         "vehicle.attach_point_body_m=[0.0, 0.0, 0.0]",
-        "reel.profile=hold", f"reel.min_length_m={_fmt(0.5 * p.length_m)}", f"reel.max_length_m={_fmt(2.0 * p.length_m)}",
-        f"sim.duration_s={_fmt(p.duration_s)}", f"sim.plant_dt_s={_fmt(dt)}", f"sim.integrator={integrator}",
-        f"sim.control_rate_hz={_fmt(_control_rate(dt))}", f"sim.project_constraints={'true' if project else 'false'}",
+        "reel.profile=hold", f"reel.min_length_m={fmt_value(0.5 * p.length_m)}", f"reel.max_length_m={fmt_value(2.0 * p.length_m)}",
+        f"sim.duration_s={fmt_value(p.duration_s)}", f"sim.plant_dt_s={fmt_value(dt)}", f"sim.integrator={integrator}",
+        f"sim.control_rate_hz={fmt_value(_control_rate(dt))}", f"sim.project_constraints={'true' if project else 'false'}",
         "trim.by=angles", "trim.alpha_deg=0.0", "trim.beta_deg=0.0", "controls.mode=fixed",
     ]
     ov += [f"vehicle.{k}=0.0" for k in _ZERO_AERO]

@@ -294,13 +294,13 @@ class Verdict:
         return s
 
 
-def _fmt(x) -> str:
+def fmt_value(x) -> str:
     if x is None:
         return "never"
     if isinstance(x, (list, tuple)):
-        return " .. ".join(_fmt(v) for v in x)
+        return " .. ".join(fmt_value(v) for v in x)
     if isinstance(x, dict):
-        return f"{_fmt(x['target'])} +- {_fmt(x['tol'])} by {_fmt(x['by_s'])} s"
+        return f"{fmt_value(x['target'])} +- {fmt_value(x['tol'])} by {fmt_value(x['by_s'])} s"
     if isinstance(x, (int, np.integer)) and not isinstance(x, bool):
         return str(int(x))
     x = float(x)
@@ -311,7 +311,7 @@ def _fmt(x) -> str:
     return f"{x:.5g}"
 
 
-_BOUND_TEXT = {"within": "in {}", "max": "<= {}", "min": ">= {}", "final": "final in {}",
+BOUND_TEXT = {"within": "in {}", "max": "<= {}", "min": ">= {}", "final": "final in {}",
                "rms_max": "rms <= {}", "equals": "== {}", "settles": "settles {}",
                "overshoot_max_pct": "overshoot <= {} %", "rise_time_max_s": "rise <= {} s"}
 
@@ -319,13 +319,13 @@ _BOUND_TEXT = {"within": "in {}", "max": "<= {}", "min": ">= {}", "final": "fina
 def format_table(results) -> str:
     rows = [("id", "signal", "window [s]", "measured", "bound", "result", "margin")]
     for r in results:
-        win = "run" if r.window_s is None else f"{_fmt(r.window_s[0])}-{_fmt(r.window_s[1])}"
-        meas = "-" if (r.error or r.skipped) else _fmt(r.measured)
+        win = "run" if r.window_s is None else f"{fmt_value(r.window_s[0])}-{fmt_value(r.window_s[1])}"
+        meas = "-" if (r.error or r.skipped) else fmt_value(r.measured)
         if not r.error and r.measured_unit and r.measured is not None:
             meas += f" {r.measured_unit}"
         res = "ERROR" if r.error else ("skip" if r.skipped else ("pass" if r.passed else "FAIL"))
-        margin = "-" if r.margin is None or r.error else f"{'+' if r.margin >= 0 else ''}{_fmt(r.margin)}"
-        rows.append((r.id, r.signal, win, meas, _BOUND_TEXT[r.test].format(_fmt(r.bound)), res, margin))
+        margin = "-" if r.margin is None or r.error else f"{'+' if r.margin >= 0 else ''}{fmt_value(r.margin)}"
+        rows.append((r.id, r.signal, win, meas, BOUND_TEXT[r.test].format(fmt_value(r.bound)), res, margin))
     w = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
     lines = ["  ".join(c.ljust(w[i]) for i, c in enumerate(row)).rstrip() for row in rows]
     lines.insert(1, "  ".join("-" * x for x in w))
@@ -351,23 +351,23 @@ def _window(c: Criterion, sig: S.Signal, t_end: float | None):
     a = t[0] if c.from_s is None else c.from_s
     b = t[-1] if c.to_s is None else c.to_s
     if c.to_s is not None and c.to_s > t[-1] + tol:
-        raise _Bad(f"the window ends at {_fmt(c.to_s)} s, after the signal ({_fmt(t[-1])} s: bag "
+        raise _Bad(f"the window ends at {fmt_value(c.to_s)} s, after the signal ({fmt_value(t[-1])} s: bag "
                    f"too short or truncated)")
     if c.from_s is not None and c.from_s > t[-1] + tol:
-        raise _Bad(f"the window starts at {_fmt(c.from_s)} s, after the signal ends ({_fmt(t[-1])} s: "
+        raise _Bad(f"the window starts at {fmt_value(c.from_s)} s, after the signal ends ({fmt_value(t[-1])} s: "
                    f"bag too short or truncated)")
     if c.from_s is not None and c.from_s < t[0] - tol:
-        raise _Bad(f"the window starts at {_fmt(c.from_s)} s, before the signal ({_fmt(t[0])} s)")
+        raise _Bad(f"the window starts at {fmt_value(c.from_s)} s, before the signal ({fmt_value(t[0])} s)")
     if t_end is not None and t[-1] < t_end - tol:
-        raise _Bad(f"the signal ends at {_fmt(t[-1])} s, before the end of the run ({_fmt(t_end)} s): "
+        raise _Bad(f"the signal ends at {fmt_value(t[-1])} s, before the end of the run ({fmt_value(t_end)} s): "
                    f"truncated bag or a run that stopped early")
     sel = (t >= a - _EPS) & (t <= b + _EPS)
     if not np.any(sel):
-        raise _Bad(f"no samples in the window [{_fmt(a)}, {_fmt(b)}] s (the signal has samples "
-                   f"{_fmt(t[0])}-{_fmt(t[-1])} s)")
+        raise _Bad(f"no samples in the window [{fmt_value(a)}, {fmt_value(b)}] s (the signal has samples "
+                   f"{fmt_value(t[0])}-{fmt_value(t[-1])} s)")
     if not np.all(np.isfinite(y[sel])):
         k = int(np.argmax(~np.isfinite(y[sel])))
-        raise _Bad(f"non-finite sample at t = {_fmt(t[sel][k])} s")
+        raise _Bad(f"non-finite sample at t = {fmt_value(t[sel][k])} s")
     return t, y, sel, a, b
 
 
@@ -413,19 +413,19 @@ def _eval_one(c: Criterion, signals: S.Signals, t_end: float | None) -> Result:
         bad = (yw < lo) | (yw > hi)
         if bad.any():
             k = int(np.argmax(bad))
-            res.detail = f"first outside at t = {_fmt(tw[k])} s ({_fmt(yw[k])} {spec_.unit}), {int(bad.sum())} samples outside"
+            res.detail = f"first outside at t = {fmt_value(tw[k])} s ({fmt_value(yw[k])} {spec_.unit}), {int(bad.sum())} samples outside"
     elif test in ("max", "min"):
         k = int(np.argmax(yw) if test == "max" else np.argmin(yw))
         res.measured = float(yw[k])
         res.margin = bound - res.measured if test == "max" else res.measured - bound
         res.passed = res.margin >= 0
-        res.detail = f"{test} at t = {_fmt(tw[k])} s"
+        res.detail = f"{test} at t = {fmt_value(tw[k])} s"
     elif test == "final":
         lo, hi = bound
         res.measured = float(yw[-1])
         res.margin = min(res.measured - lo, hi - res.measured)
         res.passed = res.margin >= 0
-        res.detail = f"last sample at t = {_fmt(tw[-1])} s"
+        res.detail = f"last sample at t = {fmt_value(tw[-1])} s"
     elif test == "rms_max":
         res.measured = float(np.sqrt(np.mean(yw * yw)))
         res.margin = bound - res.measured
@@ -435,7 +435,7 @@ def _eval_one(c: Criterion, signals: S.Signals, t_end: float | None) -> Result:
         res.measured_unit = "s"
         ts = M.settling_time(tw, yw, st.target, st.tol, t0=float(a))
         if math.isnan(ts):
-            res.detail = f"last sample {_fmt(yw[-1])} {spec_.unit} is outside {_fmt(st.target)} +- {_fmt(st.tol)}"
+            res.detail = f"last sample {fmt_value(yw[-1])} {spec_.unit} is outside {fmt_value(st.target)} +- {fmt_value(st.tol)}"
         else:
             res.measured = float(a) + ts
             res.margin = st.by_s - res.measured
@@ -445,7 +445,7 @@ def _eval_one(c: Criterion, signals: S.Signals, t_end: float | None) -> Result:
         y0 = c.step_from if c.step_from is not None else M.value_before(t[before], y[before], float(a))
         y1 = c.step_to if c.step_to is not None else M.final_value(tw, yw)
         sm = M.step_metrics(tw, yw, float(a), y0=y0, y_final=y1)
-        res.detail = f"step {_fmt(y0)} -> {_fmt(y1)} {spec_.unit} at {_fmt(a)} s"
+        res.detail = f"step {fmt_value(y0)} -> {fmt_value(y1)} {spec_.unit} at {fmt_value(a)} s"
         if test == "overshoot_max_pct":
             res.measured_unit = "%"
             v = 100.0 * sm.overshoot
@@ -484,7 +484,7 @@ def evaluate(criteria, signals: S.Signals, t_end: float | None = None, label: st
             v.results.append(Result(id=c.id, signal=c.signal, unit=spec_.unit, test=c.test, bound=c.bound,
                                     window_s=None, measured=None, measured_unit=spec_.unit, passed=True,
                                     margin=None, note=c.note, source=spec_.source,
-                                    skipped=f"its window ends after the run's end {_fmt(t_end)} s "
+                                    skipped=f"its window ends after the run's end {fmt_value(t_end)} s "
                                             f"(sim.duration_s changed by --set)"))
             continue
         v.results.append(_eval_one(c, signals, t_end))
