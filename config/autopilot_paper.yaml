@@ -27,7 +27,7 @@ stationkeeping:
   # (Theta_T 59.3 deg vs 45): the washed-out pitch SCAS holds a steady -3 deg elevator offset that
   # K_T e_T had to carry. Integrates only after the phase-in (g = 1); reset with the azimuth one.
   K_T_i_rad_per_N_s: 1.5e-4       # integral time K_T / K_T_i = 2.7 s
-  tension_integral_limit_rad: 0.1
+  tension_integral_limit_rad: 0.2  # 0.1 before issue 16: the unilateral n = 20 deployment sat at the clamp (Theta_T 47.5 deg)
   # The flutter limits of the SKA (tension_error_limit_below_N / _above_N, derivative_limit_rad;
   # docs/autopilot.md, "Slack-cable deployment") stay off here (0 = no limit): they change Case 1
   # (Phi_T peak 50.1 -> 54.0 deg). config/scenarios/deployment_slack.yaml turns them on.
