@@ -27,7 +27,7 @@ venv: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/python -m tow_sim.warmup
-	$(BIN)/tow-sil demo --out runs/demo
+	$(BIN)/tow-sil demo --out runs/demo --overwrite
 
 # headless Chromium for tests/test_browser.py (Debian's package; nothing to do when present)
 browser:

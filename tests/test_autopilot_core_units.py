@@ -227,3 +227,134 @@ def test_axis_scas_washout():
     s.reset()
     s.set_washout(True, 1.0, 0.0)                        # reset at the value: no 1.0 default
     assert s.wo_rate.step(1.0) == pytest.approx(0.0, abs=1e-15)
+
+
+# --------------------------------------------------------------------------- MA blend, phase-in
+from tow_autopilot.core.maneuver import CosineBlend, phase_in      # noqa: E402
+
+
+def test_cosine_blend_eq21_by_hand():
+    b = CosineBlend([0.0, 0.1, -0.2], [0.2, 0.1, 0.2], t_1=2.0, t_M=4.0)
+    assert b.t_end == 6.0
+    assert b.value(1.0).tolist() == [0.0, 0.1, -0.2] and b.value(7.0).tolist() == pytest.approx([0.2, 0.1, 0.2])
+    # half-way: 1/2 (d2 - d1)(1 - cos(pi/2)) + d1
+    assert b.value(4.0).tolist() == pytest.approx([0.1, 0.1, 0.0], abs=1e-15)
+    assert b.value(3.0)[0] == pytest.approx(0.1 * (1 - math.cos(math.pi / 4)))
+    assert not b.done(5.999) and b.done(6.0)
+    two = CosineBlend([1.0, 2.0], [3.0, 6.0], 0.0, 1.0)       # any length (the generic path)
+    assert two.value3(0.5) == pytest.approx((2.0, 4.0)) and two.value3(0.0) == (1.0, 2.0)
+
+
+def test_phase_in_cosine_ramp_by_hand():
+    assert phase_in(0.5, 1.0, 2.0) == 0.0 and phase_in(-10.0, 1.0, 2.0) == 0.0
+    assert phase_in(1.0, 1.0, 2.0) == 0.0
+    assert phase_in(2.0, 1.0, 2.0) == pytest.approx(0.5)
+    assert phase_in(1.5, 1.0, 2.0) == pytest.approx(0.5 * (1 - math.cos(math.pi / 4)))
+    assert phase_in(3.0, 1.0, 2.0) == 1.0 and phase_in(30.0, 1.0, 2.0) == 1.0
+
+
+# --------------------------------------------------------------------------- SKA
+from tow_autopilot.core.config import StationkeepingConfig     # noqa: E402
+from tow_autopilot.core.stationkeeping import Stationkeeper, wrap_pi   # noqa: E402
+
+
+def test_wrap_pi():
+    assert wrap_pi(0.5) == 0.5 and wrap_pi(-0.5) == -0.5
+    assert wrap_pi(4.0) == pytest.approx(4.0 - 2 * math.pi) and wrap_pi(-4.0) == pytest.approx(2 * math.pi - 4.0)
+    assert wrap_pi(1.5 * math.pi) == pytest.approx(-0.5 * math.pi)
+    assert wrap_pi(7.0) == pytest.approx(7.0 - 2 * math.pi)
+
+
+def test_ska_paper_law_by_hand_and_initial_state():
+    c = StationkeepingConfig(K_PhiT_rad_per_rad=0.05, K_T_rad_per_N=2e-4)
+    s = Stationkeeper(c)
+    assert s.correction.tolist() == [0.0, 0.0, 0.0] and (s.e_phi, s.e_T, s.e_T_used) == (0.0, 0.0, 0.0)
+    ph, e_phi, e_T = 0.3, 0.1, 50.0
+    got = s.corrections(ph, 200.0, ph + e_phi, 250.0)
+    assert got[0] == 0.0
+    assert got[1] == pytest.approx(0.05 * math.sin(ph) * e_phi - 2e-4 * math.cos(ph) * e_T, rel=1e-12)
+    assert got[2] == pytest.approx(-0.05 * math.cos(ph) * e_phi - 2e-4 * math.sin(ph) * e_T, rel=1e-12)
+    assert (s.e_phi, s.e_T, s.e_T_used) == pytest.approx((e_phi, e_T, e_T))
+    assert s.corrections2(ph, 200.0, ph, None) == (0.0, 0.0)       # no tension target: no e_T
+    # azimuth_source = target resolves with Phi_T,target
+    t = Stationkeeper(StationkeepingConfig(azimuth_source="target"))
+    d_e, d_r = t.corrections2(ph, 250.0, ph + e_phi, 250.0)
+    assert d_e == pytest.approx(0.05 * math.sin(ph + e_phi) * e_phi, rel=1e-12)
+
+
+def test_ska_tension_error_limits_of_half_a_newton():
+    c = StationkeepingConfig(tension_error_limit_below_N=0.5, tension_error_limit_above_N=0.25)
+    s = Stationkeeper(c)
+    s.corrections2(0.0, 100.0, 0.0, 101.0)
+    assert s.e_T == 1.0 and s.e_T_used == 0.5
+    s.corrections2(0.0, 101.0, 0.0, 100.0)
+    assert s.e_T == -1.0 and s.e_T_used == -0.25
+
+
+def test_ska_pid_terms_by_hand():
+    dt = 0.01
+    c = StationkeepingConfig(K_PhiT_rad_per_rad=0.0, K_T_rad_per_N=0.0, K_PhiT_i_rad_per_rad_s=2.0,
+                             integral_limit_rad=0.1, K_PhiT_d_rad_per_radps=0.3, derivative_filter_s=0.2,
+                             derivative_limit_rad=0.02)
+    s = Stationkeeper(c, dt)
+    # Phi_T = 0 (measured): d_elev = sin 0 u = 0, d_rud = -u_phi
+    d_e, d_r = s.corrections2(0.0, 0.0, -0.2, None)               # e = -0.2: integral only
+    assert s.i_phi == pytest.approx(2.0 * -0.2 * dt) and d_r == pytest.approx(-s.i_phi)
+    d_e, d_r = s.corrections2(0.0, 0.0, -0.1, None)               # de/dt = +10 rad/s
+    a = dt / (0.2 + dt)
+    assert s.d_phi == pytest.approx(a * 10.0)
+    u_d = min(0.02, 0.3 * a * 10.0)                                # 0.143 -> limited to 0.02
+    assert d_r == pytest.approx(-(s.i_phi + u_d))
+    d_e, d_r = s.corrections2(0.0, 0.0, -0.4, None)               # de/dt = -30 rad/s
+    assert s.d_phi < 0 and d_r == pytest.approx(-(s.i_phi - 0.02))
+    for _ in range(200):                                           # the integral clamps at -0.1
+        s.corrections2(0.0, 0.0, -0.4, None)
+    assert s.i_phi == -0.1
+    s.reset()
+    assert (s.i_phi, s.i_T, s.d_phi) == (0.0, 0.0, 0.0)
+    # the default step is the autopilot's 100 Hz
+    assert Stationkeeper(c).dt == 0.01
+
+
+def test_output_without_advancing_for_every_order_and_defaults():
+    # order 2 (numpy path) and order 0: output(u) is the next step's y, state untouched
+    g2 = DiscreteTF(np.polymul([1 / 0.6, 1], [1 / 5.35, 1]), np.polymul([10.0, 1], [0.01, 1]), DT)
+    for _ in range(3):
+        g2.step(0.5)
+    x = g2.x.copy()
+    y = g2.output(-2.0)
+    assert g2.x.tolist() == x.tolist()
+    assert y == pytest.approx(float(g2.C[0] @ x + g2.D[0, 0] * -2.0), rel=1e-15)
+    assert g2.step(-2.0) == y
+    g1 = DiscreteTF([1.0, 3.0], [1.0, 2.0], DT)          # order 1 with feed-through D = 1
+    g1.step(1.0)
+    assert g1.output(2.0) == pytest.approx(g1._c * g1._xs + g1._d * 2.0) and g1._d == pytest.approx(1.0, rel=1e-2)
+    assert g1.output(2.0) == g1.step(2.0)
+    g0 = DiscreteTF([2.0], [1.0], DT)
+    assert g0.output(-3.0) == -6.0 and g0.output(0.5) == 1.0
+    # defaults: reset() is the zero steady state, Integrator gain 1 and reset to 0
+    g1.reset()
+    assert g1.x.tolist() == [0.0] and g1.y == 0.0
+    it = Integrator(DT, trapezoidal=False)
+    assert it.step(1.0) == pytest.approx(DT)
+    it.reset()
+    assert it.x == 0.0
+
+
+def test_axis_scas_discretisation_reaches_the_washout_filters():
+    s = AxisScas(AxisScasConfig(), DT, 1.0, "zoh")
+    assert s.F.method == s.wo_rate.method == s.wo_acc.method == "zoh"
+
+
+def test_ska_phase_in_factor_reaches_the_tension_integrator_and_no_derivative_without_gain():
+    c = StationkeepingConfig(K_T_i_rad_per_N_s=1e-4, tension_integral_limit_rad=0.1)
+    s = Stationkeeper(c)
+    s.corrections(0.0, 100.0, 0.0, 150.0, 0.5)           # phasing in: the integrator waits
+    assert s.i_T == 0.0
+    s.corrections(0.0, 100.0, 0.0, 150.0)                 # default g = 1: it integrates
+    assert s.i_T == pytest.approx(1e-4 * 50.0 * 0.01)
+    # K_PhiT_d = 0 (the paper's law): the reported azimuth rate stays 0 (status ska_rate_phi_t_radps)
+    p = Stationkeeper(StationkeepingConfig())
+    p.corrections2(0.0, 0.0, 0.1, None)
+    p.corrections2(0.0, 0.0, 0.3, None)
+    assert p.d_phi == 0.0

@@ -98,6 +98,9 @@ BAD = [
      "dispersions.vehicle.mass_kg", "either swept or dispersed"),
     ("metrics: [phi_t_within_s, happiness]\n", "metrics[1]", "unknown metric"),
     ("set: {sim.duration_s: -1}\n", "base", "does not load"),
+    ("expect: [{id: x, signal: happiness, max: 1}]\n", "expect[0].signal", "unknown signal"),
+    ("expect: [{id: starts_behind_p, signal: tension_tug_N, max: 1}]\n", "expect[0].id", "duplicate id"),
+    ("expect: [{id: late, signal: tension_tug_N, from_s: 30.0, max: 1}]\n", "expect[0].from_s", "beyond sim.duration_s"),
     ("set: {'vehicle.inertia_kg_m2[5]': 1}\n", "base", "no [5]"),
 ]
 
@@ -210,7 +213,7 @@ def test_same_rows_on_a_hand_started_cluster(small, tmp_path):
     dask = os.path.join(os.path.dirname(sys.executable), "dask")
     sf = str(tmp_path / "scheduler.json")
     procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                               "--scheduler-file", sf], env=env, stdout=subprocess.DEVNULL,
+                               "--dashboard-address", "127.0.0.1:0", "--scheduler-file", sf], env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL, start_new_session=True)]
     try:
         t0 = time.monotonic()
@@ -220,7 +223,8 @@ def test_same_rows_on_a_hand_started_cluster(small, tmp_path):
         addr = json.load(open(sf))["address"]
         assert addr.startswith("tcp://127.0.0.1:"), addr
         procs.append(subprocess.Popen([dask, "worker", addr, "--host", "127.0.0.1", "--nworkers", "2",
-                                       "--nthreads", "1", "--no-dashboard"], env=env,
+                                       "--nthreads", "1", "--no-dashboard",
+                                       "--dashboard-address", "127.0.0.1:0", "--nanny-port", "0"], env=env,
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True))
         out = str(tmp_path / "hand")
         r = subprocess.run(TOW_SIL + ["campaign", small[0], "--out", out, "--scheduler", addr, "--no-report"],
@@ -230,6 +234,15 @@ def test_same_rows_on_a_hand_started_cluster(small, tmp_path):
         rows = _table(out)
         _same_rows(small[2], rows)
         assert all(w.startswith("tcp://127.0.0.1:") for w in (x["worker"] for x in rows))
+        # every socket the scheduler and the workers listen on is on loopback
+        import psutil
+
+        pids = set()
+        for p in procs:
+            pp = psutil.Process(p.pid)
+            pids |= {pp.pid} | {c.pid for c in pp.children(recursive=True)}
+        listen = [c.laddr for c in psutil.net_connections("inet") if c.pid in pids and c.status == psutil.CONN_LISTEN]
+        assert listen and all(a.ip == "127.0.0.1" for a in listen), listen
     finally:
         for p in reversed(procs):
             with __import__("contextlib").suppress(ProcessLookupError):
@@ -293,6 +306,8 @@ def test_resume_after_a_kill_completes_without_repeating_rows(small, tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert f"({4 - n_before} run now" in r.stdout, r.stdout
+    # not a terminal: plain progress lines (done, failed, rate, ETA)
+    assert re.search(r"small: \d+/\d+ done, \d+ failed, [\d.]+ runs/s, ETA \d+ s", r.stderr), r.stderr
     lines = [json.loads(l) for l in open(jl) if l.strip()]
     assert sorted(l["index"] for l in lines) == [0, 1, 2, 3]      # each row once
     ref = str(tmp_path / "ref")
@@ -333,3 +348,118 @@ def test_reproduction_command_gives_the_rows_metrics(small, tmp_path):
     num = {m.key for m in run_metrics(run, {"maneuver", "roll", "nz_step", "retrieval"})
            if isinstance(m.value, (int, float)) and not isinstance(m.value, bool)}
     assert num <= set(METRIC_KEYS), num - set(METRIC_KEYS)
+
+
+@pytest.mark.parametrize("name,n", [("case1_dispersion.yaml", 100), ("cable_length_speed_sweep.yaml", 25)])
+def test_shipped_campaigns_validate(name, n):
+    c = load_campaign(os.path.join(ROOT, "config", "campaigns", name))
+    assert len(c) == n
+    p = c.params(n - 1)
+    from tow_sim.core.config import load_scenario
+
+    load_scenario(c.base_path, list(p.overrides))        # the last run's scenario loads
+
+
+def test_criteria_columns_and_the_verdict_of_the_reproduction_command(tmp_path):
+    """The campaign's expect: (added to the scenario's) gives per-criterion measured / margin / pass
+    columns through the verdict core; the row's command makes tow-sil run store the same verdict."""
+    text = f"""name: judged
+base: {CASE1}
+set: {{sim.duration_s: 0.3}}
+runs: 2
+seed: 9
+dispersions: {{vehicle.mass_kg: {{dist: normal, sd_rel: 0.02}}}}
+expect:
+  - {{id: tension_cap, signal: tension_tug_N, max: 1.0}}
+  - {{id: level, signal: phi_t_deg, within: [-1.0, 1.0]}}
+metrics: [peak_tension_tug_N]
+keep_bags: none
+"""
+    c = load_campaign(_write(tmp_path, text))
+    out = str(tmp_path / "o")
+    E.run_campaign(c, out, workers=0, progress=False)
+    rows = _table(out)
+    for r in rows:
+        assert r["status"] == "fail" and r["pass"] is False
+        assert r["expect.tension_cap.pass"] is False and r["expect.tension_cap.measured"] > 1.0
+        assert r["expect.tension_cap.margin"] < 0
+        assert r["expect.tension_cap.measured"] == r["peak_tension_tug_N"]
+        assert r["expect.level.pass"] is True and r["expect.level.margin"] > 0
+        assert r["expect.on_the_cable_sphere.pass"] is True          # the scenario's own
+        assert r["expect.phi_t_45_by_12s.pass"] is None              # beyond the shortened run: skipped
+    import shlex
+
+    argv = shlex.split(rows[1]["command"])
+    argv[argv.index("--out") + 1] = str(tmp_path / "repro")
+    r = subprocess.run(TOW_SIL + argv[1:] + ["--quiet"], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    v = json.load(open(tmp_path / "repro" / "summary.json"))["verdict"]
+    got = {x["id"]: x for x in v["criteria"]}
+    assert v["status"] == "fail"
+    for cid in ("tension_cap", "level", "on_the_cable_sphere"):
+        assert got[cid]["passed"] == rows[1][f"expect.{cid}.pass"]
+        assert got[cid]["margin"] == rows[1][f"expect.{cid}.margin"]
+    page = __import__("tow_sim.campaign.report", fromlist=["write_report"]).write_report(out)
+    html = open(page).read()
+    assert "tension_cap" in html and "[0, 0.658]" in html        # 0 of 2 passed: Wilson [0, 0.658]
+
+
+def test_local_cluster_listens_on_loopback_only():
+    import psutil
+
+    with E.cluster(1, warm=False) as client:
+        assert client.scheduler.address.startswith("tcp://127.0.0.1:")
+        me = psutil.Process()
+        pids = {me.pid} | {c.pid for c in me.children(recursive=True)}
+        listen = [c.laddr for c in psutil.net_connections("inet") if c.pid in pids and c.status == psutil.CONN_LISTEN]
+    assert listen and all(a.ip == "127.0.0.1" for a in listen), listen
+
+
+def test_a_run_stuck_where_the_tick_check_cannot_see_it_is_a_timeout_row(tmp_path):
+    """The watchdog: a run stuck (in compiled code, here a sleep) past 2 x timeout_s + grace has
+    its worker restarted and becomes a 'timeout' row; the other run is unaffected."""
+    import cloudpickle
+
+    import campaign_helpers as H
+
+    cloudpickle.register_pickle_by_value(H)
+    text = CAMPAIGN.replace("runs: 2", "runs: 1").replace("timeout_s: 60", "timeout_s: 3")
+    c = load_campaign(_write(tmp_path, text))
+    out = str(tmp_path / "o")
+    t0 = time.monotonic()
+    s = E.run_campaign(c, out, workers=1, progress=False, run_fn=H.hang_one, watchdog_grace_s=2.0)
+    rows = _table(out)
+    assert [r["status"] for r in rows] == ["pass", "timeout"], rows
+    assert "its worker was restarted" in rows[1]["error"]
+    assert s["counts"]["timeout"] == 1 and time.monotonic() - t0 < 120
+
+
+def test_fault_times_and_magnitudes_can_be_dispersed(tmp_path):
+    text = f"""name: faults
+base: {CASE1}
+runs: 3
+seed: 2
+set:
+  faults: [{{id: gyro_bias, target: sensors.imu.gyro, kind: bias, axis: p, start_s: 5.0, value: 0.01}}]
+dispersions:
+  faults[0].start_s: {{dist: uniform, low: 3.0, high: 8.0}}
+  faults[0].value: {{dist: normal, sd: 0.005}}
+"""
+    c = load_campaign(_write(tmp_path, text))
+    from tow_sim.core.config import load_scenario
+
+    for i in range(3):
+        p = c.params(i)
+        cfg = load_scenario(c.base_path, list(p.overrides))
+        f = cfg.faults[0]
+        assert 3.0 <= f.start_s <= 8.0 and f.start_s == p.values["faults[0].start_s"]
+        assert f.value == p.values["faults[0].value"]
+
+
+def test_an_unreachable_scheduler_exits_2_with_one_line(small, tmp_path, monkeypatch, capsys):
+    from tow_sim.cli import main
+
+    monkeypatch.setenv("TOW_SIL_SCHEDULER_TIMEOUT", "3s")
+    assert main(["campaign", small[0], "--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in err[0], err

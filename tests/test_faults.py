@@ -131,7 +131,7 @@ def _surfaces(rec):
     return np.asarray(rec[4].surfaces, float)
 
 
-ACT_CASES = [("stuck", {}), ("stuck", {"position_rad": 0.05}), ("hardover", {"direction": -1}),
+ACT_CASES = [("stuck", {}), ("stuck", {"position_rad": 0.03}), ("hardover", {"direction": -1}),
              ("bias", {"value": 0.02}), ("effectiveness", {"factor": 0.0})]
 
 
@@ -139,9 +139,6 @@ ACT_CASES = [("stuck", {}), ("stuck", {"position_rad": 0.05}), ("hardover", {"di
 @pytest.mark.parametrize("kind,params", ACT_CASES, ids=["stuck", "stuck_at", "hardover", "bias", "effectiveness"])
 def test_actuator_fault_changes_exactly_its_surface(base, surface, kind, params):
     name = ("aileron", "elevator", "rudder")[surface]
-    lim = _cfg().actuator.limits_rad[surface]       # the paper actuator: aileron 0.04458 (D = 27.3 N m), 0.349
-    if "position_rad" in params:                    # a stuck position inside this surface's travel
-        params = {**params, "position_rad": min(params["position_rad"], 0.5 * lim)}
     f = {"id": "a", "target": f"actuators.{name}", "kind": kind, "start_s": 0.5, "end_s": 0.8, **params}
     _loop, recs = _run(_cfg(faults=[f]))
     _identical_before(recs, base, K_ON)
@@ -158,6 +155,7 @@ def test_actuator_fault_changes_exactly_its_surface(base, surface, kind, params)
     s1, sb = _surfaces(recs[K_ON + 1]), _surfaces(base[K_ON + 1])
     assert s1[surface] != sb[surface]
     assert all(s1[i] == sb[i] for i in others)
+    lim = (0.04458, 0.349, 0.349)[surface]    # config/actuator_paper.yaml: the aileron's own limit
     pos = np.array([_surfaces(recs[k])[surface] for k in range(K_ON, 80)])
     if kind == "stuck" and "position_rad" not in params:        # held exactly where it was
         assert np.allclose(pos, _surfaces(base[K_ON])[surface], rtol=0, atol=1e-15)
@@ -170,8 +168,8 @@ def test_actuator_fault_changes_exactly_its_surface(base, surface, kind, params)
         assert pos[-1] == pytest.approx(-lim, abs=1e-3) and np.all(pos >= -lim)
         rates = np.diff(pos) * 100.0
         assert np.all(np.abs(rates) <= 5.236 + 1e-9)                # actuator max_rate_rad_s
-        if lim > 2 * 5.236 * 0.01:                                   # travel longer than two ticks at the rate limit
-            assert np.min(rates) < -0.99 * 5.236                     # runs at the rate limit
+        if lim > 0.1:   # runs at the rate limit (the aileron's 0.045 rad takes less than a tick)
+            assert np.min(rates) < -0.99 * 5.236
     if kind == "bias":       # commands unchanged on the wire, the surface settles 0.02 off
         assert _same(recs[K_ON][3], base[K_ON][3])
 
@@ -268,10 +266,16 @@ def test_bad_fault_specs_exit_2_with_one_line(capsys):
     assert rc == 2 and "\n" not in err and "faults[1].id" in err and "used twice" in err and "--fault" in err
     rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault", "id=a,target"])
     assert rc == 2 and "faults[0]" in capsys.readouterr().err
-    # a SIL-only fault in a headless run: the run has no links
+    # a fault of a group this build does not implement (link., node., cable) is refused, not ignored
     rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault",
                "id=d,target=link./tow/sensors/imu,kind=drop,probability=0.1,start_s=1"])
-    assert rc == 2 and "SIL node network only" in capsys.readouterr().err
+    assert rc == 2 and "not implemented in this build" in capsys.readouterr().err
+    # every sensor topic dropped at once
+    four = [f"id=d{i},target={t},kind=dropout,start_s={1 + 0.1 * i},end_s=3" for i, t in
+            enumerate(("sensors.imu.accel", "sensors.vertical_gyro", "sensors.tension", "sensors.cable_angle"))]
+    with pytest.raises(ConfigError, match="every sensor topic is in a dropout"):
+        load_scenario(CASE1, [], four)
+    load_scenario(CASE1, [], four[:3] + ["id=d3,target=sensors.cable_angle,kind=dropout,start_s=3"])   # no overlap
     # a sensor fault in a scenario without sensors
     with pytest.raises(ConfigError, match="no sensors section"):
         load_scenario("config/scenarios/towed_trim.yaml", [],
@@ -297,3 +301,67 @@ def test_no_faults_no_machinery():
     assert loop.faults is None and loop.plant_faults is None and loop.sensors._fx is None
     assert loop.fault_statuses() is None
     assert dataclasses.fields(loop.cfg)    # the config is untouched
+
+
+def test_report_lists_and_shades_the_faults(tmp_path):
+    import matplotlib
+    matplotlib.use("Agg")
+    from tow_sim.analysis import plots as P
+    from tow_sim.analysis.report import build_report
+    from tow_sim.headless import run_headless
+    cfg = _cfg(sets=["sim.duration_s=0.5"],
+               faults=[{"id": "ebias", "target": "actuators.elevator", "kind": "bias", "value": 0.01,
+                        "start_s": 0.2, "end_s": 0.3}])
+    s = run_headless(cfg, str(tmp_path / "run"), progress=False)
+    man = build_report([s["bag"]], str(tmp_path / "rep"))
+    assert man["runs"][0]["faults"][0]["id"] == "ebias"
+    html = (tmp_path / "rep" / "index.html").read_text()
+    assert "id='faults'" in html and "ebias" in html and "actuators.elevator" in html
+    # every time plot of the run shades the window [0.2, 0.3) s on each of its axes
+    from tow_sim.analysis.run import load_run
+    run = load_run(s["bag"])
+    assert P.fault_windows(run) == [("ebias", 0.2, 0.3)]
+    f = P.fig_surfaces(run)
+    for ax in f.fig.axes:
+        if not getattr(ax, "_tow_twin", False):
+            spans = [p for p in ax.patches if abs(p.get_x() - 0.2) < 1e-12]
+            assert len(spans) == 1 and spans[0].get_width() == pytest.approx(0.1)
+
+
+def test_docs_table_lists_exactly_the_kinds_of_the_schema():
+    """docs/faults.md's target/kind table is the KINDS table (one source of truth)."""
+    import re
+    from pathlib import Path
+    from tow_sim.core.faults import group_of
+    text = (Path(__file__).resolve().parents[1] / "docs" / "faults.md").read_text()
+    start = text.index("| target | kind |")
+    rows = []
+    group = None
+    for line in text[start:].splitlines()[2:]:
+        if not line.startswith("|"):
+            break
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if cells[0]:
+            first = re.findall(r"`([^`]+)`", cells[0])[0]
+            group = group_of(first.replace("<topic>", "/clock").replace("<autopilot, sensors, tug>", "autopilot"))
+        for kind in re.findall(r"`(\w+)`", re.sub(r"\([^)]*\)", "", cells[1])):
+            rows.append((group, kind))
+    assert sorted(rows) == sorted(KINDS)
+
+
+def test_a_copy_of_the_faulted_sensors_does_not_touch_the_original():
+    """The SIL nodes warm up on deep copies of their cores before the run: sampling a copy must
+    leave the original's fault state (noise stream, stuck value, delay history) alone."""
+    import copy
+    faults = [{"id": "n", "target": "sensors.imu.gyro", "kind": "noise", "sigma": 0.01, "start_s": 0.0},
+              {"id": "s", "target": "sensors.vertical_gyro", "kind": "stuck", "start_s": 0.0},
+              {"id": "d", "target": "sensors.cable_angle", "kind": "delay", "ticks": 2, "start_s": 0.0}]
+    cfg = _cfg(faults=faults)
+    a, b = ClosedLoop(cfg), ClosedLoop(cfg)
+    out = a.observe()
+    b.observe()
+    c = copy.deepcopy(a.sensors)
+    c.sample(b.plant.outputs())           # the copy consumes its own state
+    for _ in range(5):
+        ma, mb = a.sensors.sample(out), b.sensors.sample(out)
+        assert _mvec(ma) == _mvec(mb)

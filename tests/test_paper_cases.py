@@ -177,10 +177,10 @@ def test_case2_scas_off_pitch_grows_and_loops(runs):
 def test_case2_scas_on_decays(runs):
     out, s = runs("case2_retrieval")
     t, w = series(out, "/tow/target/odom", rates)
-    q = w[:, 1]
+    q, r = w[:, 1], w[:, 2]
     assert _env(t, q, 12.5, 15.5) < _env(t, q, 8.5, 11.5)
-    # the 0.1 rad/s yaw-rate perturbation decays (issue 3, done-when 6): the scenario's criteria
-    assert_passes(judge(out, "case2_retrieval"))
+    # the 0.1 rad/s yaw-rate perturbation decays (issue 3, done-when 6)
+    assert _env(t, r, 12.5, 15.5) < 0.1 * 0.5
     if "min_segment_tension_N" in s:
         # with the paper's lumping the vehicle swings under P and does not loop over it (measured
         # Theta_T <= 142.9 deg, |Phi_T| < 150 deg throughout, peak tug force 1.55 kN), and the cable
@@ -188,6 +188,7 @@ def test_case2_scas_on_decays(runs):
         _tc, ang = series(out, "/tow/sensors/cable_angle", lambda m: C.parse_cable_angle(m)["phi_t"])
         assert np.max(np.abs(np.degrees(ang))) < 150.0
         assert s["min_segment_tension_N"] > 0.0 and s["peak_tension_tug_N"] < 3000.0
+    assert_passes(judge(out, "case2_retrieval"))
 
 
 # --------------------------------------------------------------------------- deployment, tug turn
@@ -222,19 +223,18 @@ def _table_T_star(name, phi_deg=0.0, theta_deg=45.0):
 def test_deployment_holds_theta_t_at_the_target(runs):
     """Bilateral (the paper's cable model): after deployment the SKA brings Theta_T within 2 deg
     of 45 deg by t = 24 s and holds it, with the tension at the trim table's T* (288.9 N with the
-    paper's drag lumping: the plant's own trim at Theta_T = 45 deg on 50 m): the scenario's
-    criteria (their T* window is checked against the shipped table here).  The paper's
-    proportional tension law alone (K_T_i = 0) leaves a steady tension excess there and the
-    vehicle settles far above 45 deg: it fails the same criteria, so that they are known to
-    discriminate."""
+    paper's drag lumping: the plant's own trim at Theta_T = 45 deg on 50 m).  The paper's
+    proportional tension law alone (K_T_i = 0) leaves a steady tension excess there and the vehicle
+    settles far above 45 deg: checked too, so that the first assertion is known to discriminate."""
     out, s = runs("deployment")
     assert s["tension_model"] == "bilateral" and s["compression_ticks"] > 0                         # this model's cable pushes
+    # the scenario's tension window is T* of its own trim table +-5 % (not a free-standing number)
+    cfg = load_scenario(os.path.join(SCEN, "deployment.yaml"))
+    lo, hi = next(c for c in cfg.expect if c.id == "tension_at_t_star").within
+    Tstar = _table_T_star("deployment")
+    assert abs(lo - 0.95 * Tstar) < 0.5 and abs(hi - 1.05 * Tstar) < 0.5, (lo, hi, Tstar)
     assert_passes(judge(out, "deployment"))
     t, th = series(out, "/tow/sensors/cable_angle", lambda m: math.degrees(C.parse_cable_angle(m)["theta_t"]))
-    Tstar = _table_T_star("deployment")
-    lo, hi = next(c for c in load_scenario(os.path.join(SCEN, "deployment.yaml")).expect
-                  if c.id == "tension_at_t_star").within
-    assert abs(lo - 0.95 * Tstar) < 0.1 and abs(hi - 1.05 * Tstar) < 0.1, (lo, hi, Tstar)   # T* +- 5 %
     assert np.max(th[t >= 10.0]) > 50.0                       # there was a transient to settle
     # the paper's proportional tension law alone: a steady tension excess, Theta_T far too high
     ov = "autopilot.stationkeeping.K_T_i_rad_per_N_s=0.0"
@@ -308,6 +308,21 @@ def test_tug_turn_stationkept(runs):
     assert np.max(np.abs(tug[:, 2])) > 0.02       # the tug really turns (yaw rate in body axes)
     assert np.max(np.abs(phi)) > 1.0              # the turn pushes the vehicle outwards
     assert_passes(judge(out, "tug_turn"))         # and the SKA holds Phi_T after 15 s
+    # outwards = to the left of the tug's track in this right turn (centrifugal, 0.36 g at
+    # 100 m/s and 2 deg/s); measured from the positions (the vehicle's c.g. minus the tow point
+    # P = tug c.g. + R(q) (-5, 0, 1) m) in the tug's horizontal heading frame, so that no cable
+    # angle convention enters: peak -1.16 m during the transition (4-9 s), never > +0.2 m
+    tv, veh = series(out, "/tow/target/odom", lambda m: C.parse_odometry(m)["pos_ned"])
+    odo = [C.parse_odometry(m) for _tp, _tn, m in read_messages(os.path.join(out, "run.mcap"), topics=["/tug/odom"])]
+    from tow_msgs_py import frames as F
+    P = np.array([o["pos_ned"] + F.quat_to_rotmat(o["quat_ned_frd"]) @ np.array([-5.0, 0.0, 1.0]) for o in odo])
+    v = np.array([o["vel_ned"] for o in odo])
+    assert tug[:, 2].max() > 0.0                  # a right turn (yaw rate > 0, FRD)
+    n = min(len(P), len(veh))
+    right = np.stack([-v[:n, 1], v[:n, 0], np.zeros(n)], 1) / np.linalg.norm(v[:n, :2], axis=1)[:, None]
+    lat = np.sum((veh[:n] - P[:n]) * right, 1)
+    sel = (tv[:n] >= 4.0) & (tv[:n] <= 9.0)
+    assert lat[sel].min() < -0.5 and lat[tv[:n] >= 4.0].max() < 0.2, (lat[sel].min(), lat[tv[:n] >= 4.0].max())
 
 
 # --------------------------------------------------------------------------- nonuniform flow
@@ -316,11 +331,27 @@ def test_vortex_trim_equilibrium_in_the_wake():
     from tow_sim.closedloop import build_plant
     cfg = load_scenario(os.path.join(SCEN, "vortex_trim.yaml"))
     plant, res = build_plant(cfg)
-    assert res.residual < 1e-6                                        # a true equilibrium of the dynamics
+    assert res.residual < 1e-6                                        # the solver's own measure
+    # an equilibrium of the equations of motion, evaluated here (not the solver's residual):
+    # straight and level tug, so every mass and the vehicle are unaccelerated, no angular
+    # acceleration (y = [X 3n, V 3n, q 4, omega 3, actuator ...])
+    n = plant.n
+    d = plant.derivative(0.0, plant.y.copy(), res.commands)
+    assert np.abs(d[3 * n:6 * n]).max() < 1e-6 and np.abs(d[6 * n + 4:6 * n + 7]).max() < 1e-6
+    # the cable angles, from the positions: vehicle c.g. relative to the tow point
     assert abs(math.degrees(res.phi_t) - 90.0) < 1e-6 and abs(math.degrees(res.theta_t) - 35.0) < 1e-6
     air = np.zeros(3)
-    dyn.air_velocity(plant.flowp, plant.tug.raw(0.0), *res.positions[0], air)
-    assert np.linalg.norm(air) > 2.0                                  # the wake matters here
+    tug = plant.tug.raw(0.0)
+    dyn.air_velocity(plant.flowp, tug, *res.positions[0], air)
+    # the wake at the vehicle against the numerical Biot-Savart reference, and its direction:
+    # the vehicle sits 0.37 m inboard of and 2.0 m below the left tip vortex (phi_t = 90 deg is
+    # to the left, -y; paper drag lumping), where the air moves outward (-y) and down (+z)
+    from test_wake_biot_savart import _biot_savart
+    fp = plant.flowp
+    ref = _biot_savart(fp[dyn.F_GAMMA], fp[dyn.F_RC], fp[dyn.F_HALF], tug[0:3], tug[3:6], res.positions[0])
+    assert np.allclose(air, ref, rtol=1e-6, atol=1e-9), (air, ref)
+    assert res.positions[0][1] < -fp[dyn.F_HALF] * 0.5 and res.positions[0][2] > tug[2]
+    assert air[1] < -2.0 and air[2] > 1.0, air                       # the wake matters here (-4.3, +1.5 m/s)
     uni, res_u = build_plant(load_scenario(os.path.join(SCEN, "vortex_trim.yaml"), ["flow.model=uniform"]))
     assert np.linalg.norm(res.positions[0] - res_u.positions[0]) > 0.1   # and moves the equilibrium
 

@@ -160,3 +160,9 @@ def test_shipped_suites_load():
         load_suite(os.path.join(SCEN, "case1_lateral_maneuver.yaml"))     # a scenario is not a suite
     suite, cases = load_suite(os.path.join(SUITES, "smoke.yaml"))
     assert sum(c.duration_s for c in cases) <= 10.0                         # under a minute in lockstep
+    suite, cases = load_suite(os.path.join(SUITES, "faults.yaml"))
+    shipped = {f for f in os.listdir(SCEN) if f.startswith("faults_")}
+    assert shipped <= {os.path.basename(c.scenario) for c in cases}        # every fault scenario
+    for c in cases:
+        assert c.fault_options or os.path.basename(c.scenario) in shipped, c.name
+        assert len(c.criteria) >= 4, c.name

@@ -55,12 +55,18 @@ def cluster(workers: int | None = None, scheduler: str | None = None, warm: bool
     os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(sys.prefix, "numba_cache"))
     os.environ.setdefault("MPLBACKEND", "Agg")
     if scheduler:
-        client = Client(scheduler, timeout="20s")
+        try:
+            client = Client(scheduler, timeout=os.environ.get("TOW_SIL_SCHEDULER_TIMEOUT", "20s"))
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise CampaignError(f"cannot reach the Dask scheduler at {scheduler}: {type(exc).__name__}: {exc}") from None
         lc = None
     else:
         n = int(workers) if workers else (os.cpu_count() or 1)
+        # the worker's statistical profiler keeps a call-tree history that grew the RSS by 32 MB
+        # per 100 Case 1 runs (1.2 MB without it, bench_campaign): off
         with dask.config.set({"distributed.scheduler.allowed-failures": 0,
                               "distributed.scheduler.worker-saturation": 1.0,
+                              "distributed.worker.profile.enabled": False,
                               "distributed.worker.daemon": False}):
             lc = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                               dashboard_address=None, silence_logs=logging.ERROR)
@@ -192,7 +198,7 @@ def make_task(camp: Campaign, i: int, out_dir: str) -> dict:
             "overrides": list(p.overrides), "base": os.path.abspath(camp.base_path),
             "out_dir": os.path.abspath(out_dir), "keep_bags": camp.cfg.keep_bags,
             "timeout_s": camp.cfg.timeout_s, "metrics": list(camp.cfg.metrics) or None,
-            "expect": camp.expect, "name": camp.name}
+            "name": camp.name}
 
 
 def _finish_row(camp: Campaign, row: dict, out_dir: str) -> dict:
@@ -295,7 +301,7 @@ def _prepare(camp: Campaign, out_dir: str, resume: bool) -> dict:
             "seed": camp.cfg.seed, "parameters": camp.parameter_keys, "sweep": list(camp.sweep),
             "dispersions": {k: _dist_text(d) for k, d in camp.dispersions.items()},
             "metrics": list(camp.cfg.metrics), "keep_bags": camp.cfg.keep_bags, "timeout_s": camp.cfg.timeout_s,
-            "expect": camp.expect, "set": camp.set_overrides,
+            "expect": [c.id for c in tuple(camp.base_cfg.expect) + tuple(camp.expect)], "set": camp.set_overrides,
             "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
     with open(meta_p + ".part", "w", encoding="utf-8") as fh:
         json.dump(meta, fh, indent=2, default=str)
@@ -415,6 +421,10 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s) -> list
             seen.pop(f.key, None)
             if f.status == "finished":
                 row = f.result()
+            elif f.status == "cancelled":
+                # lost with the scheduler or cancelled by it: not the run's doing, no row (--resume reruns it)
+                f.release()
+                continue
             else:
                 exc = f.exception()
                 name = type(exc).__name__

@@ -28,12 +28,22 @@ def add_arguments(p):
                    help="exit 1 when a criterion of the scenario's expect: fails (default: the verdict "
                         "is printed and stored in summary.json, the exit code says only whether the run completed)")
     p.add_argument("--quiet", action="store_true")
+    from ._out import add_overwrite
+    add_overwrite(p)
 
 
 def run(args) -> int:
     from tow_sim.core.config import load_scenario
 
+    from ._out import RUN_FILES, UsageError, out_dir
+
+    if args.seed is not None and args.seed < 0:
+        raise UsageError(f"--seed must be >= 0 (got {args.seed})")
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        raise UsageError(f"--domain-id must be 0..232 (got {args.domain_id})")
     cfg = load_scenario(args.scenario, args.set, args.fault)
+    # before any simulation: an output that holds a run, or cannot be written, is refused
+    out_dir(args.out, bool(getattr(args, "overwrite", False)), RUN_FILES, "run")
     if args.mode == "headless":
         from tow_msgs_py.config import ConfigError
         from tow_sim.core.faults import SIL_ONLY_GROUPS, group_of
@@ -52,6 +62,9 @@ def run(args) -> int:
             print(f"tow-sil: the SIL network is not available in this build ({exc})", file=sys.stderr)
             return 2
         s = run_network(cfg, args)
+    # the --fault entries of this run (the scenario file's faults are in the file): what
+    # tow-sil replay needs to rebuild the run's autopilot parameters (sensor dropout windows)
+    s["fault_options"] = list(args.fault or [])
     v = store_verdict(cfg, s, args.out, args.set)
     if not args.quiet:
         print(json.dumps({k: s[k] for k in ("scenario", "mode", "ok", "sim_time_s", "wall_time_s",
