@@ -156,7 +156,23 @@ def _check(b: _Pipe, path: str, timeout: float) -> PageCheck:
     for dom in ("Page", "Runtime", "Log"):
         b.send(f"{dom}.enable", session=sid)
     b.send("Page.navigate", {"url": "file://" + os.path.abspath(path)}, session=sid)
-    b.wait_event("Page.loadEventFired", session=sid, timeout=timeout)
+    # the load event; if it does not come (seen once in CI with the other xdist worker busy), the
+    # document's own readyState decides, so a lost event is told from a page that never loads
+    t0 = time.monotonic()
+    while True:
+        try:
+            b.wait_event("Page.loadEventFired", session=sid, timeout=min(10.0, timeout))
+            break
+        except TimeoutError as exc:
+            st = b.send("Runtime.evaluate", {"expression": "document.readyState + ' ' + location.href",
+                                             "returnByValue": True}, session=sid, timeout=timeout)
+            state = str(st.get("result", {}).get("value", ""))
+            if state.startswith("complete file://"):
+                break
+            if time.monotonic() - t0 > timeout:
+                seen = sorted({m.get("method", "") for m in b.events if m.get("sessionId") == sid})
+                raise TimeoutError(f"{path}: not loaded in {timeout} s (readyState {state!r}; "
+                                   f"events seen: {seen})") from exc
     res = b.send("Runtime.evaluate", {"expression": CHECK_IMAGES, "awaitPromise": True, "returnByValue": True},
                  session=sid, timeout=timeout)
     page = json.loads(res["result"]["value"])
