@@ -268,10 +268,15 @@ def test_bad_fault_specs_exit_2_with_one_line(capsys):
     assert rc == 2 and "\n" not in err and "faults[1].id" in err and "used twice" in err and "--fault" in err
     rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault", "id=a,target"])
     assert rc == 2 and "faults[0]" in capsys.readouterr().err
-    # a fault of a group this build does not implement (link., node., cable) is refused, not ignored
+    # a fault of a group this build does not implement (node., cable) is refused, not ignored
+    rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault",
+               "id=d,target=cable,kind=break,start_s=1"])
+    assert rc == 2 and "not implemented in this build" in capsys.readouterr().err
+    # a link fault in a headless run (no links there): refused, not ignored
     rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault",
                "id=d,target=link./tow/sensors/imu,kind=drop,probability=0.1,start_s=1"])
-    assert rc == 2 and "not implemented in this build" in capsys.readouterr().err
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "\n" not in err and "SIL node network only" in err and "faults[0].target" in err
     # every sensor topic dropped at once
     four = [f"id=d{i},target={t},kind=dropout,start_s={1 + 0.1 * i},end_s=3" for i, t in
             enumerate(("sensors.imu.accel", "sensors.vertical_gyro", "sensors.tension", "sensors.cable_angle"))]

@@ -393,6 +393,29 @@ def dropout_windows(cfg) -> list:
     return out
 
 
+def link_fault_windows(cfg, seed: int) -> dict:
+    """The node parameter link_faults_json: ``{"rate_hz", "faults": [{id, topic, kind, k_on,
+    k_off, probability | ticks, seed}]}`` of the scenario's ``link./<topic>`` faults (applied by
+    every node to what it publishes on the topic: tow_msgs_py.linkfaults).  A drop fault's
+    generator seed is drawn from ``faults.fault_rng(run seed, fault id)``."""
+    from .core.faults import FaultSchedule, fault_rng, group_of
+    sched = FaultSchedule(cfg.faults, cfg.sim.control_rate_hz)
+    n = int(round(cfg.sim.duration_s * cfg.sim.control_rate_hz))
+    out = []
+    for i, f in enumerate(sched.faults):
+        if group_of(f.target) != "link":
+            continue
+        w = {"id": f.id, "topic": f.target[len("link."):], "kind": f.kind,
+             "k_on": sched.k_on[i], "k_off": min(sched.k_off[i], n + 1)}
+        if f.kind == "drop":
+            w["probability"] = float(f.probability)
+            w["seed"] = int(fault_rng(seed, f.id).integers(0, 2**63 - 1))
+        elif f.kind == "delay":
+            w["ticks"] = int(f.ticks)
+        out.append(w)
+    return {"rate_hz": cfg.sim.control_rate_hz, "faults": out}
+
+
 def trim_json_parameter(cfg) -> str:
     from .closedloop import build_plant
     _plant, tr = build_plant(cfg)
@@ -448,6 +471,17 @@ def run_network(cfg, args) -> dict:
 
     topo = topology(sensors, not external, faults=bool(cfg.faults))
     expect = expectations(topo, external, sensors, use_sim_time=bool(net.use_sim_time))
+    # a link fault acts in the bench node that publishes the topic: a topic no bench node of
+    # this run publishes (an external flight computer's, the operator's, the sensors' without
+    # a sensors section) would be a fault that silently does nothing: refused
+    from .core.faults import group_of
+    bench_pub = {t for r in topo.values() for t in r["pub"]}
+    for i, f in enumerate(cfg.faults):
+        if group_of(f.target) == "link" and f.target[len("link."):] not in bench_pub:
+            raise ConfigError(scenario, f"faults[{i}].target",
+                              f"fault {f.id!r}: no node of this run's bench publishes "
+                              f"{f.target[len('link.'):]} (link faults act in the bench's publishing node"
+                              f"{'; the flight computer is external' if external else ''})", f.target)
     trim_json = trim_json_parameter(cfg) if (not external and cfg.controls.mode in ("trim", "autopilot")) else ""
     common = {"scenario": scenario, "overrides_json": json.dumps(overrides), "seed": seed,
               "mode": mode, "control": "stdio", "executor": net.executor, "out_dir": out_dir,
@@ -457,7 +491,8 @@ def run_network(cfg, args) -> dict:
               # the protocol uses message stamps only; use_sim_time (default true, the
               # contract) makes the nodes' ROS clocks follow /clock
               "use_sim_time": bool(net.use_sim_time),
-              "faults_json": json.dumps(list(getattr(args, "fault", None) or []))}
+              "faults_json": json.dumps(list(getattr(args, "fault", None) or [])),
+              "link_faults_json": json.dumps(link_fault_windows(cfg, seed))}
     extra = {
         "plant": {"tug_node": True, "truth_every_tick": sensors, "external_fc": external,
                   "recorder_lag_ticks": net.recorder_lag_ticks, "end_timeout_s": net.end_timeout_s},
@@ -791,6 +826,16 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
               "max_snap_impulse_Ns", "lcp_not_converged"):
         if k in phys:
             summary[k] = phys[k]
+    # link faults: what each publishing node did (seen, dropped, delayed, duplicated,
+    # lost_at_end), summed over the nodes that publish the topic
+    for row in summary["faults"]:
+        if str(row.get("target", "")).startswith("link."):
+            tot: dict = {}
+            for r in roles:
+                c = ((procs[r].done or {}).get("link_faults") or {}).get(row["id"])
+                for key, v in (c or {}).items():
+                    tot[key] = tot.get(key, 0) + int(v)
+            row["link"] = tot or None
     with open(os.path.join(out_dir, "summary.json"), "w") as fh:
         json.dump(summary, fh, indent=2)
     return summary

@@ -163,8 +163,11 @@ class Runtime:
       mode (lockstep|realtime), control (none|stdio), expect_json ({"pub": {topic: n},
       "sub": {topic: n}}: matches to wait for before starting), executor, out_dir,
       lockstep_timeout_s, startup_timeout_s, diagnostics_rate_hz, use_sim_time, faults_json
-      (JSON list of ``tow-sil run --fault`` strings).
+      (JSON list of ``tow-sil run --fault`` strings), link_faults_json (the link faults of the
+      run in ticks, ``tow_msgs_py.linkfaults``; applied by :meth:`publish`).
     """
+
+    link = None          # tow_msgs_py.linkfaults.LinkFaults of the run's link faults, if any
 
     def __init__(self, role: str, argv=None, extra_params: dict | None = None):
         import rclpy
@@ -182,7 +185,7 @@ class Runtime:
         base = {"scenario": "", "overrides_json": "[]", "seed": -1, "mode": "lockstep",
                 "control": "none", "expect_json": "{}", "executor": "waitset",
                 "out_dir": "", "lockstep_timeout_s": 2.0, "startup_timeout_s": 60.0,
-                "diagnostics_rate_hz": 1.0, "faults_json": "[]"}
+                "diagnostics_rate_hz": 1.0, "faults_json": "[]", "link_faults_json": "{}"}
         base.update(extra_params or {})
         self.p = {}
         for k, v in base.items():
@@ -198,6 +201,11 @@ class Runtime:
             self.fault_options = list(json.loads(self.p["faults_json"]))    # tow-sil run --fault
         except ValueError as exc:
             fail(f"parameter overrides_json/expect_json/faults_json: not JSON ({exc})")
+        from tow_msgs_py.linkfaults import LinkFaults
+        try:
+            self.link = LinkFaults.from_json(self.p["link_faults_json"])
+        except (ValueError, KeyError, TypeError) as exc:
+            fail(f"parameter link_faults_json: {exc}")
         if not self.p["scenario"]:
             fail("parameter scenario: required (the scenario YAML file)")
         self.lockstep = self.p["mode"] == "lockstep"
@@ -272,7 +280,21 @@ class Runtime:
         return sub
 
     def publish(self, topic: str, msg) -> None:
-        """``msg``: a message or its CDR bytes (tow_msgs_py.fastcdr)."""
+        """``msg``: a message or its CDR bytes (tow_msgs_py.fastcdr).  With link faults
+        (``self.link``) the message of a faulted topic may be dropped, held or sent twice, and
+        held messages that are due at this tick go out first."""
+        link = self.link
+        if link is not None:
+            k = link.tick(self.sim_ns)
+            for tp, m in link.due(k):
+                self._publish(tp, m)
+            if topic in link.topics:
+                for m in link.outgoing(topic, k, msg):
+                    self._publish(topic, m)
+                return
+        self._publish(topic, msg)
+
+    def _publish(self, topic: str, msg) -> None:
         if self.prof is not None:
             t0 = time.thread_time()
             self.pubs[topic].publish(msg)
@@ -430,6 +452,8 @@ class Runtime:
                                  "gc_collections": [g["collections"] for g in gc.get_stats()]}
         if self.signal_num is not None:
             fields["signal"] = self.signal_num     # stopped by a signal before 'done'
+        if self.link is not None:
+            fields["link_faults"] = self.link.finish()  # per fault id: seen, dropped, delayed, ...
         n_signals = self.signal_count
         if self.control.enabled:
             emit("done", sent=self.sent, **fields)

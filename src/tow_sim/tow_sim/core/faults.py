@@ -71,7 +71,7 @@ PARAMS = ("value", "rate", "factor", "sigma", "ticks", "axis", "position_rad", "
 #: groups applied by the SIL nodes only (a headless run does not have them)
 SIL_ONLY_GROUPS = ("link", "node")
 #: groups implemented in this build (a valid entry of another group is refused with exit 2)
-IMPLEMENTED_GROUPS = ("sensors", "actuators", "reel")
+IMPLEMENTED_GROUPS = ("sensors", "actuators", "reel", "link")
 
 
 def group_of(target: str) -> str:

@@ -1,0 +1,69 @@
+"""Link faults in a lockstep run (docs/faults.md, tow_msgs_py.linkfaults): one 1 s run of Case 1
+with a seeded drop and a duplicate of the surface command and a delay of the autopilot status.
+The pure filter: tests/test_link_faults.py."""
+
+import numpy as np
+import pytest
+
+from test_network_support import CASE1, run_tow_sil, summary
+from tow_msgs_py import topics as TP
+from tow_msgs_py.bag import read_raw
+
+DROP = "id=cmd_drop,target=link./tow/autopilot/surface_cmd,kind=drop,probability=0.25,start_s=0.2,end_s=0.4"
+DUP = "id=cmd_dup,target=link./tow/autopilot/surface_cmd,kind=duplicate,start_s=0.5,end_s=0.6"
+DELAY = "id=status_delay,target=link./tow/autopilot/status,kind=delay,ticks=5,start_s=0.55,end_s=0.95"
+
+
+@pytest.fixture(scope="module")
+def link_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("link")
+    r = run_tow_sil("run", CASE1, "--mode", "lockstep", "--out", out, "--quiet",
+                    "--set", "sim.duration_s=1.0", "--set", "network.lockstep_timeout_s=0.2",
+                    "--fault", DROP, "--fault", DUP, "--fault", DELAY)
+    return r, out
+
+
+def test_link_drop_duplicate_delay_act_as_scheduled(link_run):
+    r, out = link_run
+    assert r.returncode == 0, r.stderr[-3000:]
+    s = summary(out)
+    rows = {f["id"]: f for f in s["faults"]}
+    # drop: the messages of ticks 20..39 whose draw from the fault's seeded generator is < p
+    # (the launcher's seed: faults.fault_rng(run seed, id)); each a lockstep timeout + failsafe
+    from tow_sim.core.faults import fault_rng
+    draws = np.random.default_rng(int(fault_rng(s["seed"], "cmd_drop").integers(0, 2**63 - 1))).random(20)
+    n_drop = int(np.sum(draws < 0.25))
+    assert n_drop > 0
+    assert rows["cmd_drop"]["link"]["dropped"] == n_drop and rows["cmd_drop"]["link"]["seen"] == 20
+    assert s["lockstep_timeouts"] == n_drop and s["failsafe_ticks"] == n_drop
+    # duplicate: 10 ticks, each second copy rejected by the plant as a past stamp
+    assert rows["cmd_dup"]["link"]["duplicated"] == 10
+    assert s["rejected_by_reason"].get("bad_stamp_past") == 10
+    # the bag: the surface commands the plant's tick got (dropped ticks missing), the
+    # duplicates recorded twice; the delayed status written 5 ticks late (after /clock t_k+5)
+    cmd_ticks, clocks, status_pos = [], 0, []
+    for topic, _ty, lt, _pt, _d in read_raw(str(out / "run.mcap"), [TP.SURFACE_CMD, TP.CLOCK, TP.AUTOPILOT_STATUS]):
+        k = int(round(lt / 1e7))
+        if topic == TP.CLOCK:
+            clocks += 1
+        elif topic == TP.SURFACE_CMD:
+            cmd_ticks.append(k)
+        else:
+            status_pos.append((k, clocks))
+    dropped = {20 + i for i in range(20) if draws[i] < 0.25}
+    want = sorted([k for k in range(100) if k not in dropped] + list(range(50, 60)))
+    assert sorted(cmd_ticks) == want
+    for k, n_clock in status_pos:
+        if 55 <= k < 95:      # released with the autopilot's tick k + 5 (after /clock k + 5)
+            assert n_clock >= k + 5, (k, n_clock)
+        else:
+            assert n_clock <= k + 2, (k, n_clock)
+    assert rows["status_delay"]["link"]["delayed"] == 4 and rows["status_delay"]["link"]["lost_at_end"] == 0
+    assert rows["status_delay"]["activated_s"] == pytest.approx(0.55)
+
+
+def test_link_fault_on_a_topic_no_bench_node_publishes_is_refused(tmp_path):
+    r = run_tow_sil("run", CASE1, "--mode", "lockstep", "--out", tmp_path, "--quiet", "--autopilot", "external",
+                    "--fault", DUP)
+    err = r.stderr.strip()
+    assert r.returncode == 2 and "\n" not in err and "faults[0].target" in err and "external" in err, err
