@@ -249,6 +249,9 @@ BAD = [
     ({"id": "x", "target": "actuators.aileron", "kind": "hardover", "direction": 2, "start_s": 1}, "faults[0].direction", "+1 or -1"),
     ({"id": "x", "target": "node.plant", "kind": "kill", "start_s": 1}, "faults[0].target", "may kill"),
     ({"id": "x", "target": "link./tow/nope", "kind": "duplicate", "start_s": 1}, "faults[0].target", "contract topic"),
+    ({"id": "x", "target": "link./tow/sensors/imu", "kind": "drop", "probability": 1.5, "start_s": 1}, "faults[0].probability", "<="),
+    ({"id": "x", "target": "node.autopilot", "kind": "kill", "start_s": 1, "end_s": 2}, "faults[0].end_s", "stays dead"),
+    ({"id": "x", "target": "node.tug", "kind": "kill", "start_s": 1}, "faults[0].kind", "not implemented"),
 ]
 
 

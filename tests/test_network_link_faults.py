@@ -67,3 +67,36 @@ def test_link_fault_on_a_topic_no_bench_node_publishes_is_refused(tmp_path):
                     "--fault", DUP)
     err = r.stderr.strip()
     assert r.returncode == 2 and "\n" not in err and "faults[0].target" in err and "external" in err, err
+    # the bench kills only its own autopilot node; a headless run has no nodes
+    r = run_tow_sil("run", CASE1, "--mode", "lockstep", "--out", tmp_path, "--quiet", "--autopilot", "external",
+                    "--fault", KILL)
+    err = r.stderr.strip()
+    assert r.returncode == 2 and "\n" not in err and "faults[0].target" in err and "external" in err, err
+    r = run_tow_sil("run", CASE1, "--mode", "headless", "--out", tmp_path / "h", "--quiet", "--fault", KILL)
+    assert r.returncode == 2 and "SIL node network only" in r.stderr, r.stderr
+
+
+KILL = "id=fc_kill,target=node.autopilot,kind=kill,start_s=0.5"
+
+
+@pytest.mark.parametrize("on_timeout", ["continue", "stop"])
+def test_scheduled_autopilot_kill_is_the_fault_and_the_failsafe_takes_over(tmp_path, on_timeout):
+    r = run_tow_sil("run", CASE1, "--mode", "lockstep", "--out", tmp_path, "--quiet",
+                    "--set", "sim.duration_s=1.0", "--set", "network.lockstep_timeout_s=0.05",
+                    "--set", f"network.on_timeout={on_timeout}", "--fault", KILL)
+    s = summary(tmp_path)
+    kills = s["node_kills"]
+    assert [(k["fault"], k["node"], k["tick"], k["exit_code"]) for k in kills] == [("fc_kill", "autopilot", 50, -9)]
+    row = {f["id"]: f for f in s["faults"]}["fc_kill"]
+    assert row["killed_at_s"] == pytest.approx(0.5) and row["activated_s"] == pytest.approx(0.5)
+    assert s["nodes"]["autopilot"]["exit_code"] == -9 and s["failed_node"] is None
+    cmd_ticks = [int(round(lt / 1e7)) for _t, _ty, lt, _pt, _d in read_raw(str(tmp_path / "run.mcap"), [TP.SURFACE_CMD])]
+    assert cmd_ticks == list(range(50))            # the flight computer's last command: tick 49
+    if on_timeout == "continue":
+        # the planned death is not a crash: the rest of the run flies on the failsafe, ok
+        assert r.returncode == 0 and s["ok"], (r.stderr[-2000:], s["error"])
+        assert s["sim_time_s"] == pytest.approx(1.0) and s["failsafe_ticks"] == 50
+    else:
+        # network.on_timeout=stop: the first tick without a command ends the run, not ok
+        assert r.returncode == 1 and not s["ok"] and "on_timeout=stop" in s["error"], s["error"]
+        assert s["sim_time_s"] == pytest.approx(0.5, abs=0.011)

@@ -194,6 +194,7 @@ class NodeProc:
         self.done = None
         self.ready = False
         self.error = None
+        self.planned_kill = None         # the 'fault_kill' line of a scheduled node.<name> kill
         self.exit_code = None
         self.signalled: set = set()      # signals the launcher itself sent (shutdown)
         self._log = open(log_path, "w", buffering=1, encoding="utf-8")
@@ -474,7 +475,12 @@ def run_network(cfg, args) -> dict:
     # a link fault acts in the bench node that publishes the topic: a topic no bench node of
     # this run publishes (an external flight computer's, the operator's, the sensors' without
     # a sensors section) would be a fault that silently does nothing: refused
-    from .core.faults import group_of
+    from .core.faults import group_of, kill_tick
+    if external and kill_tick(cfg.faults, "node.autopilot", rate)[0] >= 0:
+        i = next(i for i, f in enumerate(cfg.faults) if f.target == "node.autopilot")
+        raise ConfigError(scenario, f"faults[{i}].target",
+                          f"fault {cfg.faults[i].id!r}: the flight computer is external (the bench "
+                          f"kills only its own autopilot node)", "node.autopilot")
     bench_pub = {t for r in topo.values() for t in r["pub"]}
     for i, f in enumerate(cfg.faults):
         if group_of(f.target) == "link" and f.target[len("link."):] not in bench_pub:
@@ -503,7 +509,9 @@ def run_network(cfg, args) -> dict:
                       "fixed_cmd_json": json.dumps([float(x) for x in cfg.controls.fixed_rad]),
                       "trim_json": trim_json, "sensors": sensors,
                       "status_rate_hz": net.status_rate_hz,
-                      "dropouts_json": json.dumps(dropout_windows(cfg))},
+                      "dropouts_json": json.dumps(dropout_windows(cfg)),
+                      "kill_at_tick": kill_tick(cfg.faults, "node.autopilot", rate)[0],
+                      "kill_fault_id": kill_tick(cfg.faults, "node.autopilot", rate)[1]},
     }
     roles = [r for r in ROLES if r in topo]
     events: queue.Queue = queue.Queue()
@@ -586,6 +594,10 @@ def run_network(cfg, args) -> dict:
                         node_signalled(role, p, sig)
                 elif kind == "error":
                     p.error = ev.get("message")
+                elif kind == "fault_kill":
+                    p.planned_kill = ev
+                    say(f"fault {ev.get('fault')!r}: node {role} killed as scheduled at "
+                        f"t = {ev.get('t_s', 0.0):.2f} s (tick {ev.get('tick')})")
                 elif kind == "fc_lost":
                     status["fc_lost"] = ev
                     print(f"tow-sil: error: {ev.get('message')}", file=sys.stderr, flush=True)
@@ -597,7 +609,8 @@ def run_network(cfg, args) -> dict:
                 except queue.Empty:
                     role = None
             for role, p in procs.items():
-                if p.poll() is not None and p.done is None and status["error"] is None:
+                if p.poll() is not None and p.done is None and status["error"] is None \
+                        and p.planned_kill is None:
                     time.sleep(0.05)         # let the reader deliver its last lines
                     while not events.empty():
                         r2, e2 = events.get_nowait()
@@ -608,7 +621,7 @@ def run_network(cfg, args) -> dict:
                                 node_signalled(r2, procs[r2], sig)
                         elif e2.get("event") == "error":
                             procs[r2].error = e2.get("message")
-                    if p.done is None:
+                    if p.done is None and p.planned_kill is None:
                         node_died(role, p)
 
         # ---- start-up
@@ -678,7 +691,8 @@ def run_network(cfg, args) -> dict:
             procs[r].stop(5.0)
         pump(0.05)
         for r in roles:
-            if procs[r].done is None and procs[r].poll() is not None and status["error"] is None:
+            if procs[r].done is None and procs[r].poll() is not None and status["error"] is None \
+                    and procs[r].planned_kill is None:
                 node_died(r, procs[r])
             sig = procs[r].stopped_by_signal()
             if sig is not None and not status["interrupted"]:
@@ -707,7 +721,8 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
     cmds = plant.get("commands") or {}
     error = status["error"] or plant.get("error")
     lost = plant.get("flight_computer_lost") or status.get("fc_lost")
-    if lost and error is None:
+    killed = {r: procs[r].planned_kill for r in roles if procs[r].planned_kill is not None}
+    if lost and error is None and "autopilot" not in killed:
         # the run may have gone on (network.on_timeout=continue), but without its controller
         error = (f"flight computer lost at t = {lost.get('t_s', lost.get('t', 0.0)):.2f} s (no "
                  f"writer of {TP.SURFACE_CMD}); the rest of the run flew on the failsafe")
@@ -731,7 +746,10 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         warnings.append(f"node {r} was ended by signal {-procs[r].exit_code} at shutdown, after "
                         f"reporting done (DDS release hung; its results are in)")
         print(f"tow-sil: warning: {warnings[-1]}", file=sys.stderr)
-    bad_exit = [r for r in roles if procs[r].exit_code != 0 and r not in killed_after_done]
+    # a node killed by its scheduled node.<name> fault (it said so before dying) is the fault,
+    # not a crash: listed in node_kills, its exit code kept, the run judged on what followed
+    bad_exit = [r for r in roles if procs[r].exit_code != 0 and r not in killed_after_done
+                and not (r in killed and procs[r].exit_code == -signal.SIGKILL)]
     if bad_exit and error is None:       # say why the run is not ok
         error = "; ".join(
             f"node {r} exited with code {procs[r].exit_code}"
@@ -811,6 +829,9 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "timing": plant.get("timing"),
         "messages": rec.get("received"), "recorder_complete": rec.get("complete"),
         "faults": phys.get("faults", []),
+        "node_kills": [{"fault": ev.get("fault"), "node": r, "pid": procs[r].pid, "tick": ev.get("tick"),
+                        "t_s": ev.get("t_s"), "exit_code": procs[r].exit_code, "sent": ev.get("sent")}
+                       for r, ev in killed.items()],
         "warnings": warnings + list(phys.get("fault_warnings") or []),
         "notes": list(status.get("notes") or []),
         "scheduling": status.get("scheduling"),
@@ -836,6 +857,14 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
                 for key, v in (c or {}).items():
                     tot[key] = tot.get(key, 0) + int(v)
             row["link"] = tot or None
+        if str(row.get("target", "")).startswith("node."):
+            ev = killed.get(row["target"][len("node."):])
+            row["killed_at_s"] = None if ev is None else ev.get("t_s")
+            if ev is not None and row.get("activated_s") is None:
+                # killed at the tick the plant then never completed (on_timeout=stop): it acted
+                row["activated_s"], row["active_ticks"] = ev.get("t_s"), 1
+                summary["warnings"] = [w for w in summary["warnings"]
+                                       if not w.startswith(f"fault {row['id']!r} ")]
     with open(os.path.join(out_dir, "summary.json"), "w") as fh:
         json.dump(summary, fh, indent=2)
     return summary

@@ -683,7 +683,8 @@ def main(argv=None) -> int:
 def _main(argv) -> int:
     rt = Runtime("autopilot", argv, extra_params={
         "control_rate_hz": 100.0, "n_ticks": 0, "controls_mode": "", "fixed_cmd_json": "",
-        "trim_json": "", "sensors": True, "status_rate_hz": 10.0, "dropouts_json": "[]"})
+        "trim_json": "", "sensors": True, "status_rate_hz": 10.0, "dropouts_json": "[]",
+        "kill_at_tick": -1, "kill_fault_id": ""})
     from tow_msgs_py import convert as C
     from tow_msgs_py import external as E
     from tow_msgs_py import fastcdr as X
@@ -754,8 +755,17 @@ def _main(argv) -> int:
             return ()
         return tuple(dict.fromkeys(tp for tp, a, b in dropouts if a <= k < b))
 
+    kill_at = int(p["kill_at_tick"])
+
     def process(k: int, t_ns: int, meas) -> None:
         rt.sim_ns = t_ns
+        if 0 <= kill_at <= k:
+            # the scheduled node.autopilot kill fault (docs/faults.md): say so to the launcher
+            # (so that the run's verdict knows this death was planned), then die as a crashed
+            # flight computer does: SIGKILL, no 'done', the tick's command never sent
+            emit("fault_kill", fault=p["kill_fault_id"], tick=k, t_s=k / rate, sent=rt.sent)
+            sys.stdout.flush()
+            os.kill(os.getpid(), signal.SIGKILL)
         status = None
         if ap is not None:
             op = state.pending

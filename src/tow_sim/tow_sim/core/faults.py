@@ -72,6 +72,8 @@ PARAMS = ("value", "rate", "factor", "sigma", "ticks", "axis", "position_rad", "
 SIL_ONLY_GROUPS = ("link", "node")
 #: groups implemented in this build (a valid entry of another group is refused with exit 2)
 IMPLEMENTED_GROUPS = ("sensors", "actuators", "reel", "link")
+#: node.<name> kills implemented in this build (the launcher's kill_at_tick parameter)
+IMPLEMENTED_KILLS = ("node.autopilot",)
 
 
 def group_of(target: str) -> str:
@@ -149,6 +151,8 @@ class FaultConfig:
                 raise ValueError(f"target: {who}: link.<topic> needs a contract topic ({self.target!r})")
         if grp == "node" and self.target[len("node."):] not in KILLABLE_NODES:
             raise ValueError(f"target: {who}: node.<name> may kill {list(KILLABLE_NODES)} ({self.target!r})")
+        if grp == "node" and self.end_s is not None:
+            raise ValueError(f"end_s: {who}: a killed node stays dead (no end_s) ({self.end_s})")
 
 
 def parse_fault_option(text: str) -> dict:
@@ -207,7 +211,7 @@ def check_schedule(faults, cfg) -> list[tuple[int, str, str]]:
             if abs(f.position_rad) > lim:
                 errs.append((i, "position_rad", f"{who}: beyond the surface's position limit "
                                                 f"(actuator.limits_rad) {lim} ({f.position_rad})"))
-        if grp not in IMPLEMENTED_GROUPS:
+        if grp not in IMPLEMENTED_GROUPS and f.target not in IMPLEMENTED_KILLS:
             errs.append((i, "kind", f"{who}: {f.target} {f.kind} is not implemented in this build"))
     # a tick with every sensor topic dropped leaves the flight computer nothing to answer (in a
     # SIL run it could not even tell the tick came): refused.  If the four windows overlap, the
@@ -222,7 +226,20 @@ def check_schedule(faults, cfg) -> list[tuple[int, str, str]]:
                 errs.append((i, "start_s", f"fault {f.id!r}: at t = {k / cfg.sim.control_rate_hz:g} s every sensor "
                                            f"topic is in a dropout (nothing for the flight computer to answer)"))
                 break
+    kills = [(i, f) for i, f in enumerate(faults) if group_of(f.target) == "node"]
+    for i, f in kills[1:]:
+        if f.target in {g.target for _j, g in kills[:kills.index((i, f))]}:
+            errs.append((i, "target", f"fault {f.id!r}: {f.target} is killed twice"))
     return errs
+
+
+def kill_tick(faults, target: str, rate_hz: float) -> tuple[int, str]:
+    """(first tick at or after start_s, fault id) of the ``node.<name>`` kill of ``target``;
+    (-1, "") if none (the node parameter kill_at_tick / kill_fault_id)."""
+    for f in faults:
+        if f.target == target and f.kind == "kill":
+            return tick_on(f.start_s, rate_hz), f.id
+    return -1, ""
 
 
 # ----------------------------------------------------------------------------- schedule
