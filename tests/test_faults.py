@@ -271,9 +271,9 @@ def test_bad_fault_specs_exit_2_with_one_line(capsys):
     assert rc == 2 and "\n" not in err and "faults[1].id" in err and "used twice" in err and "--fault" in err
     rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault", "id=a,target"])
     assert rc == 2 and "faults[0]" in capsys.readouterr().err
-    # a fault of a group this build does not implement (node., cable) is refused, not ignored
+    # a fault this build does not implement (node.tug, node.sensors kill) is refused, not ignored
     rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault",
-               "id=d,target=cable,kind=break,start_s=1"])
+               "id=d,target=node.tug,kind=kill,start_s=1"])
     assert rc == 2 and "not implemented in this build" in capsys.readouterr().err
     # a link fault in a headless run (no links there): refused, not ignored
     rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault",
