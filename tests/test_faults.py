@@ -249,6 +249,9 @@ BAD = [
     ({"id": "x", "target": "actuators.aileron", "kind": "hardover", "direction": 2, "start_s": 1}, "faults[0].direction", "+1 or -1"),
     ({"id": "x", "target": "node.plant", "kind": "kill", "start_s": 1}, "faults[0].target", "may kill"),
     ({"id": "x", "target": "link./tow/nope", "kind": "duplicate", "start_s": 1}, "faults[0].target", "contract topic"),
+    ({"id": "x", "target": "link./tow/sensors/imu", "kind": "drop", "probability": 1.5, "start_s": 1}, "faults[0].probability", "<="),
+    ({"id": "x", "target": "node.autopilot", "kind": "kill", "start_s": 1, "end_s": 2}, "faults[0].end_s", "stays dead"),
+    ({"id": "x", "target": "node.tug", "kind": "kill", "start_s": 1}, "faults[0].kind", "not implemented"),
 ]
 
 
@@ -268,10 +271,15 @@ def test_bad_fault_specs_exit_2_with_one_line(capsys):
     assert rc == 2 and "\n" not in err and "faults[1].id" in err and "used twice" in err and "--fault" in err
     rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault", "id=a,target"])
     assert rc == 2 and "faults[0]" in capsys.readouterr().err
-    # a fault of a group this build does not implement (link., node., cable) is refused, not ignored
+    # a fault this build does not implement (node.tug, node.sensors kill) is refused, not ignored
+    rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault",
+               "id=d,target=node.tug,kind=kill,start_s=1"])
+    assert rc == 2 and "not implemented in this build" in capsys.readouterr().err
+    # a link fault in a headless run (no links there): refused, not ignored
     rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault",
                "id=d,target=link./tow/sensors/imu,kind=drop,probability=0.1,start_s=1"])
-    assert rc == 2 and "not implemented in this build" in capsys.readouterr().err
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "\n" not in err and "SIL node network only" in err and "faults[0].target" in err
     # every sensor topic dropped at once
     four = [f"id=d{i},target={t},kind=dropout,start_s={1 + 0.1 * i},end_s=3" for i, t in
             enumerate(("sensors.imu.accel", "sensors.vertical_gyro", "sensors.tension", "sensors.cable_angle"))]
