@@ -157,6 +157,17 @@ class VehicleConfig:
     aero_model: Literal["linear", "nonlinear"] = spec(doc="linear stability-derivative model or the nonlinear option (saturation, induced drag)")
     attach_point_body_m: Vec3 = spec((0.0, 0.0, 0.0), length=3, doc="cable attachment in body axes from the c.g. (m); (0,0,0) = c.g. as in Secs. II-IV")
     thrust_N: float = spec(0.0, ge=0.0, doc="constant thrust along body x (N); 0 for the unpowered tow target (free-flight checks only)")
+    wing_span_m: Optional[float] = spec(None, gt=0.0, le=20.0, doc="tip-to-tip span b of the wing pair carrying the ailerons (m), "
+                                        "body y axis; used only by wake_strip_points > 1",
+                                        assumption="not in the paper (Table 1 gives S = body cross-section, c = diameter)")
+    wake_strip_points: int = spec(1, ge=1, le=64, doc="beyond the paper: spanwise stations at which the tug's wake is "
+                                  "sampled (strip theory, docs/physics.md 'Wake across the span'); 1 = the paper's c.g. "
+                                  "evaluation. The station mean is the c.g. relative wind, the spanwise upwash gradient a "
+                                  "rolling moment through C_l_p. Uniform flow: no effect")
+
+    def validate(self):
+        if self.wake_strip_points > 1 and self.wing_span_m is None:
+            raise ValueError(f"wing_span_m: required for wake_strip_points = {self.wake_strip_points} (None)")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -59,7 +59,10 @@ V_CLA, V_CMA, V_CMQ, V_CLDE, V_CMDE, V_CLP, V_CLDA = 6, 7, 8, 9, 10, 11, 12
 V_CYB, V_CNB, V_CNR, V_CYDR, V_CNDR, V_CLB, V_CD0, V_K, V_CNMAX, V_NL = 13, 14, 15, 16, 17, 18, 19, 20, 21, 22
 V_RHOX, V_RHOY, V_RHOZ = 23, 24, 25
 V_THRUST = 26
-NVEH = 27
+# wake strip integration (beyond the paper; docs/physics.md 'Wake across the span'): the wing
+# span b and the number N of spanwise stations; N <= 1 = the paper's c.g. evaluation
+V_SPAN, V_NSTRIP = 27, 28
+NVEH = 29
 # cable
 C_D, C_MU, C_MODEL, C_CC, C_PICF, C_AERO, C_ATTACHED, C_TENSION, C_LUMP = 0, 1, 2, 3, 4, 5, 6, 7, 8
 NCAB = 9
@@ -249,6 +252,46 @@ def _air_t(flowp, t, tug, turb, x, y, z):
         gx, gy, gz = _gust(flowp, t, tug, flowp[F_WX], flowp[F_WY], flowp[F_WZ], x, y, z)
         return ax + gx, ay + gy, az + gz
     return ax, ay, az
+
+
+def strip_stations(span, nstrip):
+    """Spanwise stations y_i (body y, m) of :func:`_wake_strips`: the midpoints of N equal-width
+    strips of the wing span b, y_i = b ((i + 1/2)/N - 1/2), i = 0..N-1 (symmetric, sum y_i = 0)."""
+    return [span * ((i + 0.5) / nstrip - 0.5) for i in range(int(nstrip))]
+
+
+@njit(cache=True)
+def _wake_strips(flowp, t, tug, turb, vehp, x, y, z, jx, jy, jz, kx, ky, kz):
+    """Beyond the paper (docs/physics.md 'Wake across the span'): the air velocity at N spanwise
+    stations y_i of the wing (body y axis j = (jx, jy, jz) NED, body z axis k), strip theory.
+
+    Returns (mean air velocity NED over the stations, p_wash): the mean replaces the c.g. air
+    velocity in the relative wind; p_wash is the roll rate whose strip angle-of-attack change
+    p y_i / V best fits (least squares, uniform chord) the wake's, -w_i / V with w_i = a_i . k
+    the body-z air velocity at station i:
+
+        p_wash = - sum_i y_i w_i / sum_i y_i^2
+
+    so the wake's rolling moment is the Table 1 roll damping's, qbar S c C_l_p (p_wash c / 2V)
+    (the strip-theory rolling moment -qbar a c_s sum y_i dalpha_i dy of a rectangular wing is
+    linear in dalpha, and C_l_p is its value for dalpha_i = p y_i / V).
+    """
+    nst = int(vehp[V_NSTRIP])
+    span = vehp[V_SPAN]
+    sx = 0.0
+    sy = 0.0
+    sz = 0.0
+    num = 0.0
+    den = 0.0
+    for i in range(nst):
+        yi = span * ((i + 0.5) / nst - 0.5)
+        ax, ay, az = _air_t(flowp, t, tug, turb, x + yi * jx, y + yi * jy, z + yi * jz)
+        sx += ax
+        sy += ay
+        sz += az
+        num += yi * (ax * kx + ay * ky + az * kz)
+        den += yi * yi
+    return sx / nst, sy / nst, sz / nst, -num / den
 
 
 @njit(cache=True)
@@ -498,8 +541,14 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
         wk[j, 5] = fx
         wk[j, 6] = fy
         wk[j, 7] = fz
-    # vehicle aerodynamics at the c.g.
-    air0, air1, air2 = _air_t(flowp, t, tug, turb, y[0], y[1], y[2])
+    # vehicle aerodynamics at the c.g. (or, wake strips, the span mean and the wash roll rate)
+    p_aero = p
+    if flowp[F_MODEL] != 0.0 and vehp[V_NSTRIP] > 1.0:
+        air0, air1, air2, p_wash = _wake_strips(flowp, t, tug, turb, vehp, y[0], y[1], y[2], R01, R11, R21,
+                                                R02, R12, R22)
+        p_aero = p + p_wash
+    else:
+        air0, air1, air2 = _air_t(flowp, t, tug, turb, y[0], y[1], y[2])
     rvx = y[3 * n] - air0
     rvy = y[3 * n + 1] - air1
     rvz = y[3 * n + 2] - air2
@@ -511,7 +560,7 @@ def deriv(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, cab
     de = actuator_output(actp, y[ia + 1], cmd[1], 1)
     dr = actuator_output(actp, y[ia + 2], cmd[2], 2)
     Fab_x, Fab_y, Fab_z, MA_x, MA_y, MA_z, v_alpha, v_beta, v_V = _vehicle_aero(
-        vehp, envp, ub, vb, wb, p, q, r, da, de, dr)
+        vehp, envp, ub, vb, wb, p_aero, q, r, da, de, dr)
     Fab_x += vehp[V_THRUST]
     wk[0, 5] += R00 * Fab_x + R01 * Fab_y + R02 * Fab_z
     wk[0, 6] += R10 * Fab_x + R11 * Fab_y + R12 * Fab_z

@@ -52,6 +52,8 @@ def vehicle_params(v) -> np.ndarray:
     p[dyn.V_NL] = 1.0 if v.aero_model == "nonlinear" else 0.0
     p[dyn.V_RHOX:dyn.V_RHOZ + 1] = v.attach_point_body_m
     p[dyn.V_THRUST] = v.thrust_N
+    p[dyn.V_SPAN] = v.wing_span_m or 0.0
+    p[dyn.V_NSTRIP] = v.wake_strip_points
     return p
 
 

@@ -179,10 +179,26 @@ class TrimSolver:
         """Attitude, deflections and aero force (NED) of the trimmed vehicle at position x_cg."""
         p = self.p
         w = self._air(x_cg)
+        strips = p.flowp[dyn.F_MODEL] != 0.0 and p.vehp[dyn.V_NSTRIP] > 1.0
+        p_wash = 0.0
+        for _ in range(30 if strips else 1):
+            v_rel = self.vP - w
+            eul = attitude_from_wind(v_rel, alpha, beta, roll)
+            q = euler_to_quat(*eul)
+            R = quat_to_matrix(q)
+            if not strips:
+                break
+            # wake across the span (docs/physics.md): the stations depend on the attitude, which
+            # depends on their mean air velocity: fixed-point iteration
+            a0, a1, a2, p_wash = dyn._wake_strips(p.flowp, 0.0, self.tug, False, p.vehp, float(x_cg[0]),
+                                                  float(x_cg[1]), float(x_cg[2]), R[0, 1], R[1, 1], R[2, 1],
+                                                  R[0, 2], R[1, 2], R[2, 2])
+            w_new = np.array([a0, a1, a2])
+            done = np.max(np.abs(w_new - w)) < 1e-12
+            w = w_new
+            if done:
+                break
         v_rel = self.vP - w
-        eul = attitude_from_wind(v_rel, alpha, beta, roll)
-        q = euler_to_quat(*eul)
-        R = quat_to_matrix(q)
         vb = R.T @ v_rel
         rho = np.asarray(p.cfg.vehicle.attach_point_body_m, float)
         va = np.zeros(9)
@@ -190,7 +206,7 @@ class TrimSolver:
         m0 = self.m[0]
 
         def forces(defl, e0_guess):
-            dyn.vehicle_aero(p.vehp, p.envp, vb[0], vb[1], vb[2], 0.0, 0.0, 0.0, defl[0], defl[1], defl[2], va)
+            dyn.vehicle_aero(p.vehp, p.envp, vb[0], vb[1], vb[2], p_wash, 0.0, 0.0, defl[0], defl[1], defl[2], va)
             A = R @ va[0:3]
             return A, va[3:6].copy()
 
