@@ -68,24 +68,31 @@ def _ref_strips(plant, y, n_st, span=SPAN):
 
 
 def test_one_station_is_the_c_g_evaluation_bit_identical(today):
-    p0, r0 = _plant()
+    """N = 1: the vehicle's air is exactly the kernel's air at the c.g. and the rolling moment has
+    no wake term; in uniform flow N has no effect at all (bit-identical state and derivative)."""
     p1, r1 = today
-    assert np.array_equal(p0.y, p1.y) and np.array_equal(r0.commands, r1.commands)
-    aux0 = np.zeros(dyn.AUX_FIXED + 8 * p0.n)
-    aux1 = aux0.copy()
-    assert np.array_equal(p0.derivative(0.0, p0.y.copy(), r0.commands, aux0),
-                          p1.derivative(0.0, p1.y.copy(), r1.commands, aux1))
-    assert np.array_equal(aux0, aux1)
-    # and in uniform flow N has no effect at all
-    u1, ru1 = _plant("flow.model=uniform")
-    u9, ru9 = _plant("flow.model=uniform", "vehicle.wake_strip_points=9", "vehicle.wing_span_m=0.6")
-    assert np.array_equal(u1.y, u9.y)
+    y = p1.y.copy()
+    y[6 * p1.n + 4] = 0.3
+    aux = np.zeros(dyn.AUX_FIXED + 8 * p1.n)
+    p1.derivative(0.0, y, r1.commands, aux)
+    air = np.zeros(3)
+    dyn.air_velocity(p1.flowp, p1.tug.raw(0.0), y[0], y[1], y[2], air)
+    assert np.array_equal(aux[dyn.X_AIR:dyn.X_AIR + 3], air)
+    v = p1.vehp
+    V = aux[dyn.X_VA]
+    qsc = 0.5 * p1.envp[dyn.E_RHO] * V * V * v[dyn.V_S] * v[dyn.V_C]
+    L = qsc * (v[dyn.V_CLP] * 0.3 * v[dyn.V_C] / (2.0 * V) + v[dyn.V_CLDA] * aux[dyn.X_DEFL])
+    assert aux[dyn.X_MAERO] == pytest.approx(L, rel=1e-12)
+    u1, ru1 = _plant("flow.model=uniform", "vehicle.wake_strip_points=1")
+    u9, ru9 = _plant("flow.model=uniform")
+    assert u9.vehp[dyn.V_NSTRIP] == 9
+    assert np.array_equal(u1.y, u9.y) and np.array_equal(ru1.commands, ru9.commands)
     assert np.array_equal(u1.derivative(0.0, u1.y.copy(), ru1.commands), u9.derivative(0.0, u9.y.copy(), ru9.commands))
 
 
 def test_strip_points_need_a_span():
     with pytest.raises((ConfigError, ValueError), match="wing_span_m"):
-        load_scenario(VORTEX, ["vehicle.wake_strip_points=5"])
+        load_scenario(os.path.join(ROOT, "config", "scenarios", "tug_turn.yaml"), ["vehicle.wake_strip_points=5"])
 
 
 def test_strip_rolling_moment_is_c_l_p_of_the_hand_wash_roll_rate(today):

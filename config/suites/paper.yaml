@@ -21,7 +21,7 @@ cases:
   - {name: vortex_trim, scenario: ../scenarios/vortex_trim.yaml}
   - name: vortex_trim_hold
     scenario: ../scenarios/vortex_trim.yaml
-    description: controls held at the wake trim, 0.05 rad/s yaw perturbation - stays near the trim
-    set: {controls.mode: trim, sim.duration_s: 8.0}
+    description: controls held at the wake trim, 0.05 rad/s yaw perturbation - stays near the trim (the paper's c.g. wake; with the wake across the span the fixed-control vehicle rolls over, Phi_T 26 deg in 8 s, docs/autopilot.md)
+    set: {controls.mode: trim, sim.duration_s: 8.0, vehicle.wake_strip_points: 1}
     expect:
       - {id: phi_t_near_trim, signal: phi_t_sensed_deg, within: [85.0, 95.0]}
