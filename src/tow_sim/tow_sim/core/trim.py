@@ -194,10 +194,14 @@ class TrimSolver:
                                                   float(x_cg[1]), float(x_cg[2]), R[0, 1], R[1, 1], R[2, 1],
                                                   R[0, 2], R[1, 2], R[2, 2])
             w_new = np.array([a0, a1, a2])
-            done = np.max(np.abs(w_new - w)) < 1e-12
+            change = float(np.max(np.abs(w_new - w)))
             w = w_new
-            if done:
+            if change < 1e-12:
                 break
+        else:
+            if strips:
+                raise TrimError("wake strips: the attitude and the stations' mean air did not converge in 30 "
+                                f"iterations (last change {change:.3g} m/s)")
         v_rel = self.vP - w
         vb = R.T @ v_rel
         rho = np.asarray(p.cfg.vehicle.attach_point_body_m, float)
