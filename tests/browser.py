@@ -176,10 +176,15 @@ def _check(b: _Pipe, path: str, timeout: float) -> PageCheck:
     res = b.send("Runtime.evaluate", {"expression": CHECK_IMAGES, "awaitPromise": True, "returnByValue": True},
                  session=sid, timeout=timeout)
     page = json.loads(res["result"]["value"])
-    try:
-        b._read(time.monotonic() + 0.3)         # late console messages
-    except TimeoutError:
-        pass
+    # late messages: the renderer's console events and the browser's page events travel apart, so
+    # under load a console error can arrive after the load event; keep what arrives in 1 s
+    # (before, what this read returned was dropped: a console error could go unseen)
+    t_late = time.monotonic() + 1.0
+    while True:
+        try:
+            b.events.extend(b._read(t_late))
+        except TimeoutError:
+            break
     ev = [m for m in b.events if m.get("sessionId") == sid]
     b.events = [m for m in b.events if m.get("sessionId") != sid]
     console = [" ".join(str(a.get("value", a.get("description", ""))) for a in m["params"]["args"])
