@@ -6,6 +6,8 @@ entries from summary.json).  Our autopilot node replayed against its own lockste
 reproduces the recorded commands bit for bit; a changed gain (--scenario --set) and an external
 flight computer (tests/fc_minimal.py) differ, exit 1, with the first tick beyond the tolerance.
 ~4 replays of 300 ticks, ~10 s wall each."""
+import sys
+import shlex
 import json
 import os
 
@@ -69,7 +71,7 @@ def test_a_changed_gain_and_another_flight_computer_differ(tmp_path_factory, tmp
     # gyro noise from 0.5 s): 7.5e-8 rad measured, against 3e-4 rad of elevator
     assert res["surfaces"]["aileron"]["bit_identical"]
     assert res["surfaces"]["rudder"]["max_abs_diff_rad"] < 1e-2 * el["max_abs_diff_rad"]
-    r, res = _replay(d, tmp_path / "fc", "--autopilot", "external", "--fc-cmd", f"python {FC} --idle-exit 3",
+    r, res = _replay(d, tmp_path / "fc", "--autopilot", "external", "--fc-cmd", f"{shlex.quote(sys.executable)} {FC} --idle-exit 3",
                      "--tol", "1e-3")
     assert r.returncode == 1, r.stdout + r.stderr
     assert res["surfaces"]["elevator"]["first_tick_beyond_tol"] == 0      # fc_minimal holds no trim elevator

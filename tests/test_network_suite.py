@@ -2,6 +2,8 @@
 only) driven through the shipped smoke suite gets a verdict per case, each case on its own ROS
 domain (--jobs 2); the same flight computer sending malformed commands fails the contract
 criteria, with the counts in the JUnit failure.  ~25 s wall for the two suite runs."""
+import sys
+import shlex
 import json
 import os
 
@@ -13,10 +15,10 @@ SMOKE = str(REPO / "config" / "suites" / "smoke.yaml")
 
 
 def _make(base):
-    good = run_tow_sil("test", SMOKE, "--autopilot", "external", "--fc-cmd", f"python {FC} --idle-exit 3",
+    good = run_tow_sil("test", SMOKE, "--autopilot", "external", "--fc-cmd", f"{shlex.quote(sys.executable)} {FC} --idle-exit 3",
                        "--jobs", "2", "--no-report", "--out", base / "good", timeout=400)
     bad = run_tow_sil("test", SMOKE, "--autopilot", "external", "--case", "case1_start", "--no-report",
-                      "--fc-cmd", f"python {FC} --idle-exit 3 --bad-commands", "--out", base / "bad", timeout=400)
+                      "--fc-cmd", f"{shlex.quote(sys.executable)} {FC} --idle-exit 3 --bad-commands", "--out", base / "bad", timeout=400)
     return {k: {"rc": r.returncode, "out": r.stdout, "err": r.stderr, "dir": str(base / k)}
             for k, r in (("good", good), ("bad", bad))}
 
