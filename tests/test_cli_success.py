@@ -122,3 +122,17 @@ def test_shipped_uniform_flow_table_is_symmetric_in_phi_t():
         ok = np.isfinite(a) & np.isfinite(a[::-1])
         assert ok.sum() >= 0.5 * a.size, k
         assert np.allclose(a[ok], (sgn * a[::-1])[ok], rtol=1e-5, atol=1e-9), k
+
+
+def test_demo_headless_writes_a_passing_run_and_its_report(tmp_path):
+    """`tow-sil demo` (the README's main job; lockstep under `make demo`) composes `run` and
+    `report`: its run options come from `run`'s own parser (a missing option once crashed it)."""
+    out = tmp_path / "demo"
+    assert main(["demo", "--mode", "headless", "--out", str(out)]) == 0
+    run = out / "case1_lateral_maneuver"
+    s = json.loads((run / "summary.json").read_text())
+    assert s["ok"] and s["sim_time_s"] == pytest.approx(20.0) and s["verdict"]["status"] == "pass"
+    assert (run / "run.mcap").stat().st_size > 0
+    assert any(p.suffix == ".png" for p in out.rglob("*.png"))
+    # a second demo into the same directory is refused without --overwrite
+    assert main(["demo", "--mode", "headless", "--out", str(out)]) == 2

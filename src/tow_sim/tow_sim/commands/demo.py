@@ -33,9 +33,11 @@ def run(args) -> int:
         print("demo: SIL network not in this build; running headless", file=sys.stderr)
         mode = "headless"
     run_dir = os.path.join(args.out, os.path.splitext(os.path.basename(scen))[0])
-    ns = argparse.Namespace(scenario=scen, mode=mode, out=run_dir, set=[], seed=None, autopilot="internal",
-                            domain_id=None, network=False, quiet=False, fault=[],
-                            overwrite=bool(getattr(args, "overwrite", False)))
+    # the run's options from `tow-sil run`'s own parser (its defaults written once, there)
+    rp = argparse.ArgumentParser()
+    run_cmd.add_arguments(rp)
+    ns = rp.parse_args([scen, "--mode", mode, "--out", run_dir])
+    ns.overwrite = bool(getattr(args, "overwrite", False))
     rc = run_cmd.run(ns)
     if rc != 0:
         return rc
