@@ -13,36 +13,18 @@ import sys
 import numpy as np
 import pytest
 
-from test_network_support import CASE1, FC, rosbags_read, shared, start_tow_sil, summary
+from test_network_support import external_run, finish_external, CASE1, FC, rosbags_read, shared, start_tow_sil, summary
 from tow_msgs_py import convert as C
 from tow_msgs_py import dds
 from tow_msgs_py import topics as TP
 
 
-def _external_run(out_dir, duration, fc_args, sets=()):
-    lease = dds.allocate_domain_id()
-    env = dds.ros_env(lease.domain_id)
-    launcher = start_tow_sil("run", CASE1, "--mode", "lockstep", "--autopilot", "external",
-                             "--domain-id", lease.domain_id, "--out", out_dir, "--quiet",
-                             "--set", f"sim.duration_s={duration}", *sets)
-    fc = subprocess.Popen([sys.executable, FC, "--idle-exit", "3", *fc_args], env=env,
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    return lease, launcher, fc
-
-
-def _finish(lease, launcher, fc):
-    lo, le = launcher.communicate(timeout=240)
-    fo, fe = fc.communicate(timeout=60)
-    lease.release()
-    return {"rc": launcher.returncode, "stderr": le, "fc_out": fo, "fc_err": fe}
-
-
 def _make_good_and_bad(base):
-    g = _external_run(base / "good", 1.0, [])
+    g = external_run(base / "good", 1.0, [])
     # timeout 1.0 s: far above a tick's latency even on a loaded machine, 5 stale ticks
-    b = _external_run(base / "bad", 0.8, ["--bad-commands", "--stale-after", "75"],
+    b = external_run(base / "bad", 0.8, ["--bad-commands", "--stale-after", "75"],
                       ["--set", "network.lockstep_timeout_s=1.0"])
-    rg, rb = _finish(*g), _finish(*b)
+    rg, rb = finish_external(*g), finish_external(*b)
     rg["summary"], rb["summary"] = summary(base / "good"), summary(base / "bad")
     return rg, rb
 
@@ -136,10 +118,10 @@ def test_stale_flight_computer_triggers_failsafe_and_diagnostic(good_and_bad):
 
 
 def test_stale_flight_computer_with_on_timeout_stop_ends_the_run(tmp_path):
-    lease, launcher, fc = _external_run(tmp_path, 1.0, ["--stale-after", "5"],
+    lease, launcher, fc = external_run(tmp_path, 1.0, ["--stale-after", "5"],
                                         ["--set", "network.lockstep_timeout_s=1.0",
                                          "--set", "network.on_timeout=stop"])
-    r = _finish(lease, launcher, fc)
+    r = finish_external(lease, launcher, fc)
     s = summary(tmp_path)
     assert r["rc"] == 1
     assert not s["ok"] and "lockstep timeout" in s["error"] and "on_timeout=stop" in s["error"]
@@ -151,9 +133,9 @@ def test_stale_flight_computer_with_on_timeout_stop_ends_the_run(tmp_path):
 def test_slow_first_answer_is_waited_for_once(tmp_path):
     """Tick 0 waits up to network.startup_timeout_s (the FC matched but is still starting):
     a 2.5 s first answer with a 1 s lockstep timeout is no timeout; later ticks keep the 1 s."""
-    lease, launcher, fc = _external_run(tmp_path, 0.3, ["--first-delay", "2.5"],
+    lease, launcher, fc = external_run(tmp_path, 0.3, ["--first-delay", "2.5"],
                                         ["--set", "network.lockstep_timeout_s=1.0"])
-    r = _finish(lease, launcher, fc)
+    r = finish_external(lease, launcher, fc)
     s = summary(tmp_path)
     assert r["rc"] == 0 and s["ok"], (r["stderr"][-2000:], s.get("error"))
     assert s["lockstep_timeouts"] == 0 and s["missed_deadlines"] == 0

@@ -13,41 +13,18 @@ from pathlib import Path
 
 import pytest
 
-from test_network_support import (CASE1, FC, TRIM, node_pids, rosbags_read, start_tow_sil, summary,
+from test_network_support import (external_run, finish_external, CASE1, FC, TRIM, node_pids, rosbags_read, start_tow_sil, summary,
                                   wait_for_file_text)
 from tow_msgs_py import dds
 from tow_msgs_py import topics as TP
-
-
-def _external_run(out_dir, duration, fc_args, sets=()):
-    lease = dds.allocate_domain_id()
-    env = dds.ros_env(lease.domain_id)
-    launcher = start_tow_sil("run", CASE1, "--mode", "lockstep", "--autopilot", "external",
-                             "--domain-id", lease.domain_id, "--out", out_dir, "--quiet",
-                             "--set", f"sim.duration_s={duration}", *sets)
-    fc = subprocess.Popen([sys.executable, FC, "--idle-exit", "3", *fc_args], env=env,
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    return lease, launcher, fc
-
-
-def _finish(lease, launcher, fc, timeout=240):
-    try:
-        lo, le = launcher.communicate(timeout=timeout)
-        fo, fe = fc.communicate(timeout=60)
-    finally:
-        for p in (launcher, fc):
-            if p.poll() is None:
-                p.kill()
-        lease.release()
-    return {"rc": launcher.returncode, "stderr": le, "fc_out": fo, "fc_err": fe}
 
 
 def test_rejected_command_answers_its_tick_without_a_timeout(tmp_path):
     """A flight computer sending NaN in every 7th command over 3 s of Case 1 (the default 2 s
     lockstep timeout): before, each NaN cost a 2 s timeout and a failsafe tick (42 of them, a
     90 s run); now the rejected command ends the tick's wait and the held command is applied."""
-    lease, launcher, fc = _external_run(tmp_path, 3.0, ["--nan-every", "7", "--duplicate-at", "22"])
-    r = _finish(lease, launcher, fc)
+    lease, launcher, fc = external_run(tmp_path, 3.0, ["--nan-every", "7", "--duplicate-at", "22"])
+    r = finish_external(lease, launcher, fc)
     s = summary(tmp_path)
     assert r["rc"] == 0, r["stderr"][-2000:]
     assert "FC NAN 42" in r["fc_out"], r["fc_out"]
@@ -65,8 +42,8 @@ def test_flight_computer_that_disappears_fails_the_run_loudly(tmp_path):
     /tow/autopilot/surface_cmd disappears): an ERROR on /diagnostics, a console line, ok false,
     flight_computer_lost in summary.json; with network.on_timeout=continue the run goes on with
     the failsafe and without waiting a timeout per tick for a writer that is gone."""
-    lease, launcher, fc = _external_run(tmp_path, 1.0, ["--exit-after", "50"])
-    r = _finish(lease, launcher, fc)
+    lease, launcher, fc = external_run(tmp_path, 1.0, ["--exit-after", "50"])
+    r = finish_external(lease, launcher, fc)
     s = summary(tmp_path)
     assert r["rc"] == 1
     assert "error: flight computer lost" in r["stderr"]

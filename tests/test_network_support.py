@@ -156,3 +156,30 @@ def inet_sockets(pid: int) -> list:
 def is_loopback(addr: str) -> bool:
     host = addr.rsplit(":", 1)[0].strip("[]")
     return host.startswith("127.") or host == "::1"
+
+
+def external_run(out_dir, duration, fc_args, sets=()):
+    """A Case 1 lockstep run with --autopilot external and tests/fc_minimal.py (``fc_args``) as the
+    flight computer on the run's own domain; returns (lease, launcher, fc) for :func:`finish_external`."""
+    from tow_msgs_py import dds
+    lease = dds.allocate_domain_id()
+    env = dds.ros_env(lease.domain_id)
+    launcher = start_tow_sil("run", CASE1, "--mode", "lockstep", "--autopilot", "external",
+                             "--domain-id", lease.domain_id, "--out", out_dir, "--quiet",
+                             "--set", f"sim.duration_s={duration}", *sets)
+    fc = subprocess.Popen([sys.executable, FC, "--idle-exit", "3", *fc_args], env=env,
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return lease, launcher, fc
+
+
+def finish_external(lease, launcher, fc, timeout=240):
+    """Wait for both processes (killing what is left on a timeout), release the domain."""
+    try:
+        _lo, le = launcher.communicate(timeout=timeout)
+        fo, fe = fc.communicate(timeout=60)
+    finally:
+        for p in (launcher, fc):
+            if p.poll() is None:
+                p.kill()
+        lease.release()
+    return {"rc": launcher.returncode, "stderr": le, "fc_out": fo, "fc_err": fe}
