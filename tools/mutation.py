@@ -38,7 +38,8 @@ PACKAGES = ("tow_autopilot", "tow_sim", "tow_msgs_py")
 # module -> test files that exercise it (fast, pure: no network, no long plant runs)
 AUTOPILOT_TESTS = ["test_autopilot_config.py", "test_autopilot_discrete.py", "test_autopilot_margins.py",
                    "test_autopilot_modes.py", "test_autopilot_pitch_fig7.py", "test_autopilot_roll_fig5.py",
-                   "test_ska_tension_integral.py", "test_ska_flutter_limits.py", "test_autopilot_core_units.py"]
+                   "test_ska_tension_integral.py", "test_ska_flutter_limits.py", "test_autopilot_core_units.py",
+                   "test_trimtable.py", "test_autopilot_config_checks.py"]
 TESTS = {
     "tow_autopilot/core/*": AUTOPILOT_TESTS,
     "tow_msgs_py/frames.py": ["test_msgs_frames.py", "test_msgs_convert.py"],
@@ -47,7 +48,8 @@ TESTS = {
     # njit modules run as Python (NUMBA_DISABLE_JIT=1): only tests that do not integrate the plant
     "tow_sim/core/reel.py": ["test_core_units.py"],
     "tow_sim/core/tug.py": ["test_plant_components.py::test_tug_kinematics_analytic_and_consistent",
-                            "test_plant_components.py::test_coordinated_turn_and_climb_values", "test_core_units.py"],
+                            "test_plant_components.py::test_coordinated_turn_and_climb_values", "test_core_units.py",
+                            "test_tug.py"],
     "tow_sim/core/sensors.py": ["test_sensors.py", "test_core_units.py"],
     "tow_sim/core/dynamics.py": ["test_wake_biot_savart.py", "test_plant_components.py::test_cable_coefficients_sec_iv",
                                  "test_plant_components.py::test_actuator_second_order_scale_error_and_limits",
