@@ -399,41 +399,14 @@ def _gen_fields(g: _Gen, type_str: str, prefix: str, ind: int, outs: list, e: st
         g.emit(ind, f"p += {st}.size")
         run.clear()
 
-    for f in fields(type_str):
-        path = prefix + f.name
-        skipped = _under(path, g.skip)
-        if f.kind == "prim":
-            v = g.var()
-            run.append((f.code, 1, skipped, [] if skipped else [v]))
-            if not skipped:
-                outs.append(v)
-        elif f.kind == "msg":
-            flush_later = run            # nested fixed fields continue the same run
-            sub: list = []
-            _gen_fields_inline(g, f.type, path + ".", ind, sub, e, flush_later, flush)
-            outs.extend(sub)
-        elif f.kind == "array" and f.elem == "prim":
-            if skipped:
-                run.append((f.code, f.n, True, []))
-            else:
-                vs = [g.var() for _ in range(f.n)]
-                run.append((f.code, f.n, False, vs))
-                t = g.var("t")
-                outs.append(t)
-                g.lines.append(("__after_flush__", ind, f"{t} = ({', '.join(vs)},)"))
-        else:
-            flush()
-            _resolve_after(g)
-            v = g.var()
-            _gen_dynamic(g, f, path, ind, v, e)
-            if not skipped:
-                outs.append(v)
+    _gen_fields_inline(g, type_str, prefix, ind, outs, e, run, flush)
     flush()
     _resolve_after(g)
 
 
 def _gen_fields_inline(g, type_str, prefix, ind, outs, e, run, flush):
-    """Nested message: its fields join the enclosing run (the layout is inline)."""
+    """The fields of ``type_str`` (a nested message's join the enclosing run: the layout is
+    inline); fixed fields collect in ``run``, ``flush`` emits it before a dynamic field."""
     for f in fields(type_str):
         path = prefix + f.name
         skipped = _under(path, g.skip)
