@@ -192,25 +192,23 @@ def parse_criteria(items, origin: str = "<criteria>", duration_s: float | None =
     """Criteria from plain dicts (as in YAML), validated like a scenario's ``expect:``
     (:class:`ConfigError` naming ``origin``, ``expect[i].key`` and the value)."""
     tree = Tree({"expect": list(items)}, {}, origin)
-    crit = build(ExpectFile, tree).expect
+    return _within_run(build(ExpectFile, tree).expect, duration_s, origin)
+
+
+def load_expect_file(path: str, duration_s: float | None = None) -> tuple:
+    from tow_msgs_py.config import load_config
+    return _within_run(load_config(ExpectFile, path).expect, duration_s, path)
+
+
+def _within_run(crit: tuple, duration_s: float | None, origin: str) -> tuple:
+    """``crit`` checked against a run of ``duration_s`` (None: not checked); a window beyond
+    the run is a :class:`ConfigError` naming ``origin`` and ``expect[i].key``."""
     if duration_s is not None:
         try:
             check_criteria(crit, duration_s)
         except ValueError as exc:
             key, _, rest = str(exc).partition(": ")
             raise ConfigError(origin, key, rest) from None
-    return crit
-
-
-def load_expect_file(path: str, duration_s: float | None = None) -> tuple:
-    from tow_msgs_py.config import load_config
-    crit = load_config(ExpectFile, path).expect
-    if duration_s is not None:
-        try:
-            check_criteria(crit, duration_s)
-        except ValueError as exc:
-            key, _, rest = str(exc).partition(": ")
-            raise ConfigError(path, key, rest) from None
     return crit
 
 
