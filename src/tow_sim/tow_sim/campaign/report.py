@@ -89,6 +89,20 @@ def fmt_value(v, prec=4):
     return str(v)
 
 
+def _grid(plt, k: int):
+    """A figure of ``k`` panels, three per row."""
+    nc = min(3, k)
+    nr = int(math.ceil(k / nc))
+    return plt.subplots(nr, nc, figsize=(4.2 * nc, 3.0 * nr), squeeze=False)
+
+
+def _close_grid(fig, axs, k: int) -> None:
+    """Blank the panels past the ``k`` used ones and lay the figure out."""
+    for ax in list(axs.flat)[k:]:
+        ax.axis("off")
+    fig.tight_layout()
+
+
 def write_report(out_dir: str, run_reports: int = 5) -> str:
     """Write DIR/campaign.html (figures in DIR/campaign_fig/); returns its path.  ``run_reports``: how
     many of the worst runs with a kept bag get a ``tow-sil report`` under DIR/runs/NNNNNN/report/."""
@@ -138,10 +152,7 @@ def write_report(out_dir: str, run_reports: int = 5) -> str:
 
     # ---- histograms
     if metrics:
-        k = len(metrics)
-        nc = min(3, k)
-        nr = int(math.ceil(k / nc))
-        fig, axs = plt.subplots(nr, nc, figsize=(4.2 * nc, 3.0 * nr), squeeze=False)
+        fig, axs = _grid(plt, len(metrics))
         for ax, m in zip(axs.flat, metrics):
             x = _col(rows, m)
             x = x[np.isfinite(x)]
@@ -149,9 +160,7 @@ def write_report(out_dir: str, run_reports: int = 5) -> str:
                 ax.hist(x, bins=min(30, max(5, int(math.sqrt(x.size)) + 1)), color="tab:blue", alpha=0.8)
             ax.set_title(f"{m} (n = {x.size})", fontsize=9)
             ax.tick_params(labelsize=8)
-        for ax in list(axs.flat)[k:]:
-            ax.axis("off")
-        fig.tight_layout()
+        _close_grid(fig, axs, len(metrics))
         save(fig, "histograms.png", "Histograms of the metrics (finite values).")
 
     # ---- scatter: each metric against each numeric parameter
@@ -159,10 +168,7 @@ def write_report(out_dir: str, run_reports: int = 5) -> str:
         if not num_params:
             break
         y = _col(rows, m)
-        k = len(num_params)
-        nc = min(3, k)
-        nr = int(math.ceil(k / nc))
-        fig, axs = plt.subplots(nr, nc, figsize=(4.2 * nc, 3.0 * nr), squeeze=False)
+        fig, axs = _grid(plt, len(num_params))
         for ax, p in zip(axs.flat, num_params):
             x = _col(rows, p)
             ok = np.isfinite(x) & np.isfinite(y)
@@ -172,9 +178,7 @@ def write_report(out_dir: str, run_reports: int = 5) -> str:
             ax.set_xlabel(p, fontsize=8)
             ax.set_ylabel(m, fontsize=8)
             ax.tick_params(labelsize=7)
-        for ax in list(axs.flat)[k:]:
-            ax.axis("off")
-        fig.tight_layout()
+        _close_grid(fig, axs, len(num_params))
         save(fig, f"scatter_{_slug(m)}.png", f"{m} against each dispersed or swept parameter (x: not pass).")
 
     # ---- sensitivity ranking
