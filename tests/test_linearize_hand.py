@@ -149,3 +149,28 @@ def test_describe_gives_gain_zeros_and_poles():
     assert sorted(p.real for p in r["poles"]) == pytest.approx([-2.0, -1.0])
     r = describe([5.0], [2.0, 1.0])
     assert r["gain"] == 2.5 and r["zeros"] == [] and r["poles"] == [pytest.approx(-0.5)]
+
+
+def test_nonzero_trim_alpha_heave_damping_speed_and_defaults(veh):
+    """At alpha0 = 3 deg (linear aerodynamics: the nonlinear option is switched off for the
+    linearisation): dZ/dw = -qbar S CL_alpha u0/V^2 - rho w0 S C_Z0 with C_Z0 = CL_alpha alpha0 + CL_de de0,
+    beta = asin(v/V) with V the full speed; the defaults are the paper's 100 m/s at sea level."""
+    V, a0 = 100.0, math.radians(3.0)
+    u0, w0 = V * math.cos(a0), V * math.sin(a0)
+    rho = isa(0.0)[0]
+    qs = 0.5 * rho * V * V * veh.ref_area_m2
+    de0 = -veh.Cm_alpha * a0 / veh.Cm_de
+    cz0 = veh.CL_alpha * a0 + veh.CL_de * de0
+    A, B, C, D, _ = linear_model(veh, V, 0.0, alpha0=a0)
+    assert A[2, 2] == pytest.approx((-qs * veh.CL_alpha * u0 / V ** 2 - rho * w0 * veh.ref_area_m2 * cz0) / veh.mass_kg,
+                                    rel=1e-6)
+    assert C[10, 1] == pytest.approx(1.0 / V, rel=1e-7)
+    for got, want in zip(linear_model(veh), linear_model(veh, 100.0, 0.0)):
+        np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(free_vehicle_tfs(veh)["q_de"][1], free_vehicle_tfs(veh, speed_mps=100.0)["q_de"][1])
+
+
+def test_vehicle_without_roll_control_has_a_zero_aileron_transfer(veh):
+    tfs = free_vehicle_tfs(dataclasses.replace(veh, Cl_da=0.0), speed_mps=100.0)
+    for key in ("p_da", "phi_da"):
+        np.testing.assert_array_equal(tfs[key][0], [0.0])

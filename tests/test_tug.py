@@ -145,7 +145,8 @@ def test_derivatives_rates_and_tow_point_agree_with_differences_and_the_quaterni
                                           -thd * sph + psid * cth * cph], atol=1e-7)
 
 
-def test_state_is_the_raw_layout(tug):
+def test_state_is_the_raw_layout():
+    tug = Tug(cfg())            # built here: mutmut relates a module fixture's construction to one test only
     t = 10.5
     o, s = tug.raw(t), tug.state(t)
     assert s.t == t

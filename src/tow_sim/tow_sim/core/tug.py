@@ -260,7 +260,6 @@ class Tug:
         self.pieces = pieces
         self.glx = _GL_X.copy()
         self.glw = _GL_W.copy()
-        self._buf = np.zeros(31)
 
     def raw(self, t: float) -> np.ndarray:
         out = np.zeros(31)
