@@ -64,6 +64,10 @@ def test_hamilton_product_composes_rotations_and_the_conjugate_inverts():
                                          ((1.0, 0.05, 0.1), 3.0),            # x pivot (near 180 deg about x)
                                          ((0.1, -1.0, 0.07), -3.05),         # y pivot
                                          ((0.03, 0.08, 1.0), 3.1),           # z pivot
+                                         # off-diagonal elements larger than every diagonal one, with a zero
+                                         # x (resp. y) component: a pivot chosen off the diagonal would be 0
+                                         ((0.0, 0.6, 0.8), math.radians(-150.0)),
+                                         ((0.8, 0.0, 0.6), math.radians(150.0)),
                                          ((0.0, 0.0, 1.0), math.pi),         # exactly 180 deg: w = 0
                                          ((1.0, 1.0, 0.0), math.pi)])
 def test_rotmat_to_quat_every_shepperd_branch(axis, angle):
