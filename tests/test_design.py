@@ -106,13 +106,20 @@ def test_complete_plant_from_the_project_linearisation():
     beta, C_Y = -CL_alpha beta + CL_de dr) equal the linearisation's own specific-force outputs."""
     lin = pytest.importorskip("tow_sim.core.linearize")
     from tow_sim.core.config import load_scenario
-    tfs = lin.free_vehicle_tfs(load_scenario(os.path.join(ROOT, "config/scenarios/towed_trim.yaml")))
+    veh = load_scenario(os.path.join(ROOT, "config/scenarios/towed_trim.yaml")).vehicle
+    # yaw derivatives unlike the pitch ones (no pitch/yaw symmetry): N_y/dr is not the -N_z/de mirror
+    veh = dataclasses.replace(veh, CY_beta=-veh.CL_alpha, CY_dr=veh.CL_de, Cn_beta=50.0, Cn_r=-900.0, Cn_dr=30.0)
+    tfs = lin.free_vehicle_tfs(veh, speed_mps=100.0)
     given = {k: tfs[k] for k in ("q_de", "alpha_de", "beta_dr", "phi_da")}
     p = D.complete_plant(given)
     for key in ("nz_de", "ny_dr"):
         for w in (0.5, 10.0, 80.0):
             assert val(D.tf(p[key]), 1j * w) == pytest.approx(val(D.tf(tfs[key]), 1j * w), rel=2e-4), key
     assert p["r_dr"] is given["q_de"]                              # no yaw rate model given: the pitch mirror
+    assert val(D.tf(p["ny_dr"]), 3j) != pytest.approx(-val(D.tf(p["nz_de"]), 3j), rel=1e-2)
+    full = D.complete_plant(dict(tfs))                             # every entry given: all kept
+    for key in ("r_dr", "ny_dr", "nz_de"):
+        assert full[key] is tfs[key]
     assert p["q_de"] is given["q_de"] and p["phi_da"] is given["phi_da"]
     # without beta: N_y/dr is the mirror -N_z/de; entries given are kept as they are
     mirror = D.complete_plant({"q_de": tfs["q_de"], "alpha_de": tfs["alpha_de"], "phi_da": tfs["phi_da"],
