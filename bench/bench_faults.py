@@ -1,7 +1,9 @@
 """Fault injection: cost, and the figures of the shipped fault scenarios (docs/faults.md).
 
   cost       Case 1 headless (tow_sim.headless.run_headless, 20 s), real-time factor on CPU time
-             with no fault and with 10 faults active from t = 0.5 s to the end; best of --repeat
+             with no fault, with 10 faults active from t = 0.5 s to the end, and with no fault
+             and the fault machinery's hooks compiled out (compiled_out); interleaved, pinned to
+             one CPU, best of --repeat
   turbulence Case 1 without, in light and in moderate Dryden turbulence (seed 0)
   scenarios  each config/scenarios/faults_*.yaml headless (in-process ClosedLoop, truth every
              tick) against the same scenario without its faults, and the figures docs/faults.md
@@ -39,22 +41,113 @@ TEN = [
 ]
 
 
+#: the fault machinery's hooks in the per-tick path of a run without faults: (module, object,
+#: function, patterns of the lines that are there for faults only).  ``compiled_out()`` removes
+#: them from the source (an ``if`` line with its block) and installs the result, which is what a
+#: build without fault injection would run.
+HOOKS = [
+    ("tow_sim.closedloop", "ClosedLoop", "apply_schedule", [r"^\s*pf = self\.plant_faults$", r"^\s*if pf is not None"]),
+    ("tow_sim.closedloop", "ClosedLoop", "advance", [r"^\s*if self\.faults is not None:"]),
+    ("tow_sim.core.sensors", "Sensors", "sample", [r"^\s*fx = self\._fx$", r"^\s*if fx is not None:"]),
+    ("tow_sim.headless", None, "run_headless", [r"^\s*fst = loop\.fault_statuses\(\)", r"^\s*if fst is not None:"]),
+]
+
+
+def _strip(src: str, patterns) -> tuple[str, list[str]]:
+    import re
+    lines, out, cut = src.splitlines(), [], []
+    i = 0
+    while i < len(lines):
+        ln = lines[i]
+        if any(re.match(p, ln) for p in patterns):
+            cut.append(ln.strip())
+            ind = len(ln) - len(ln.lstrip())
+            i += 1
+            if ln.split("#")[0].rstrip().endswith(":"):     # and its block
+                while i < len(lines) and (not lines[i].strip() or len(lines[i]) - len(lines[i].lstrip()) > ind):
+                    i += 1
+            continue
+        out.append(ln)
+        i += 1
+    return "\n".join(out) + "\n", cut
+
+
+class compiled_out:
+    """Context: the hooks of HOOKS removed (and Autopilot._screen, the autopilot's screen of
+    missing / non-finite samples, the identity)."""
+
+    def __enter__(self):
+        import importlib
+        import inspect
+        import textwrap
+        self.saved, self.cut = [], []
+        for mod_name, cls_name, fn_name, pats in HOOKS:
+            mod = importlib.import_module(mod_name)
+            owner = getattr(mod, cls_name) if cls_name else mod
+            fn = owner.__dict__[fn_name]
+            src, cut = _strip(textwrap.dedent(inspect.getsource(fn)), pats)
+            if len(cut) != len(pats):
+                raise RuntimeError(f"bench_faults.HOOKS out of date: {mod_name}.{fn_name} has {cut} of {pats}")
+            ns: dict = {}
+            exec(compile(src, f"<{fn_name} without fault hooks>", "exec"), mod.__dict__, ns)
+            self.saved.append((owner, fn_name, fn))
+            setattr(owner, fn_name, ns[fn_name])
+            self.cut += [f"{fn_name}: {c}" for c in cut]
+        from tow_autopilot.core.autopilot import Autopilot
+        self.saved.append((Autopilot, "_screen", Autopilot.__dict__["_screen"]))
+        Autopilot._screen = lambda self, meas: meas
+        self.cut.append("Autopilot._screen: identity")
+        return self
+
+    def __exit__(self, *exc):
+        for owner, name, fn in reversed(self.saved):
+            setattr(owner, name, fn)
+        return False
+
+
 def cost(repeat: int) -> None:
+    """Case 1 headless 20 s (run_headless, bag and summary written), CPU real-time factor, the
+    variants interleaved ``repeat`` times and pinned to one CPU; best of the repeats."""
     from tow_sim.core.config import load_scenario
-    from tow_sim.headless import run_headless
-    res = {}
-    for name, faults in (("no fault", []), ("10 faults", TEN), ("no fault", [])):
-        cfg = load_scenario(CASE1, [], faults)
-        best = 0.0
-        for _ in range(repeat):
-            with tempfile.TemporaryDirectory() as d:
-                s = run_headless(cfg, d, progress=False)
-            best = max(best, s["real_time_factor_cpu"])
-        res.setdefault(name, []).append(best)
-        print(f"  Case 1 headless 20 s, {name:9s}: real-time factor (CPU) {best:6.1f}  "
-              f"(wall {s['real_time_factor']:.1f})", flush=True)
-    base = max(res["no fault"])
-    print(f"  10 active faults cost {100 * (1 - res['10 faults'][0] / base):+.1f} % of the no-fault RTF")
+    from tow_sim import headless
+    try:
+        os.sched_setaffinity(0, {max(os.sched_getaffinity(0))})
+    except (AttributeError, OSError):
+        pass
+    cfgs = {"no fault": load_scenario(CASE1, [], []), "10 faults": load_scenario(CASE1, [], TEN)}
+
+    def one(cfg):
+        with tempfile.TemporaryDirectory() as d:
+            return headless.run_headless(cfg, d, progress=False)["real_time_factor_cpu"]
+
+    variants = [("no fault", "no fault", False), ("10 faults", "10 faults", False),
+                ("no fault, fault machinery compiled out", "no fault", True)]
+    for _n, c, out in variants:                    # warm (numba caches, imports)
+        with (compiled_out() if out else _nullctx()):
+            one(cfgs[c])
+    rtf: dict = {v[0]: [] for v in variants}
+    for _ in range(repeat):
+        for name, c, out in variants:
+            with (compiled_out() if out else _nullctx()) as co:
+                rtf[name].append(one(cfgs[c]))
+    for name, vals in rtf.items():
+        print(f"  Case 1 headless 20 s, {name:38s}: real-time factor (CPU) best {max(vals):6.1f}  "
+              f"(runs: {' '.join(f'{v:.0f}' for v in vals)})", flush=True)
+    print(f"  compiled out: {'; '.join(co.cut)}")
+    nf, ten, off = (max(rtf[v[0]]) for v in variants)
+    half = max(1, repeat // 2)
+    a, b = max(rtf["no fault"][:half]), max(rtf["no fault"][half:] or rtf["no fault"])
+    print(f"  10 active faults cost {100 * (nf / ten - 1):+.1f} % CPU time of the no-fault run (issue 12: < 5 %)")
+    print(f"  fault machinery with no fault scheduled: {100 * (off / nf - 1):+.1f} % CPU against compiled out; "
+          f"run-to-run noise of the same no-fault run (best of each half of the repeats): {100 * abs(a / b - 1):.1f} %")
+
+
+class _nullctx:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
 
 
 def _series(cfg, seed=None):
@@ -192,7 +285,7 @@ def turbulence() -> None:
 
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--only", choices=["cost", "scenarios", "turbulence"])
     a = ap.parse_args()
     sys.path.insert(0, ROOT)

@@ -143,15 +143,21 @@ class ClosedLoop:
             self._perturbed = True
         d = cfg.disturbance
         self.plant.extm[0] = d.roll_moment_Nm if t >= d.start_s - 1e-12 else 0.0
-        if self.plant_faults is not None:
-            self.plant_faults.apply(self.k, self.plant)
+        pf = self.plant_faults
+        if pf is not None and self.k in pf.sched.change_ticks:     # PlantFaults.apply acts there only
+            pf.apply(self.k, self.plant)
 
     def fault_statuses(self):
-        """The /tow/faults statuses due at this tick (``FaultSchedule.statuses``), or None."""
+        """The /tow/faults statuses due at this tick (``FaultSchedule.statuses``), or None:
+        every ``faults_every`` ticks (FAULTS_RATE_HZ) and at every tick where a fault starts or
+        ends."""
         f = self.faults
-        if f is None or not f.status_due(self.k, self.faults_every):
+        if f is None:
             return None
-        return f.statuses(self.k)
+        k = self.k
+        if k % self.faults_every and k not in f.change_ticks:
+            return None
+        return f.statuses(k)
 
     def observe(self):
         self.apply_schedule()
@@ -175,7 +181,7 @@ class ClosedLoop:
 
     def advance(self, cmd) -> None:
         if self.faults is not None:
-            self.faults.note(self.k)
+            self.faults.last_tick = self.k          # the summary's times (FaultSchedule.note)
             if self.plant_faults is not None:
                 cmd = self.plant_faults.command(self.k, cmd)
         self.plant.step(self.nsub, cmd)

@@ -20,6 +20,8 @@ BagWriter (``close()`` does both).
 """
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 
 from tow_msgs_py import fastcdr as X
@@ -34,6 +36,8 @@ __all__ = ["Recorder", "slot_flags", "flat_imap"]
 
 #: Measurements.missing keys of the four sensor topics, in TP.SENSOR_TOPICS order
 _SENSOR_KEYS = SENSOR_TOPIC_KEYS
+#: encapsulation + builtin_interfaces/Time (the start of a message whose header comes first)
+_STAMP_HEAD = struct.Struct("<4siI")
 
 
 class Recorder:
@@ -55,6 +59,7 @@ class Recorder:
         self._pending: list = []                 # (t_ns, record offsets) of buffered ticks
         self._raw: list = []                     # (channel, t_ns, offset) of buffered others
         self._no_meas = np.zeros(len(B.MEAS))
+        self._fault_bodies: dict = {}            # /tow/faults: status set -> CDR after the stamp
 
     def _write(self, items, t_ns: int) -> None:
         enc = self._enc
@@ -118,8 +123,19 @@ class Recorder:
         self._write(items, t_ns)
 
     def faults(self, statuses: list, t_ns: int) -> None:
-        """/tow/faults (one DiagnosticStatus per fault: ``FaultSchedule.statuses``)."""
-        self._write(((TP.FAULTS, X.diagnostic_array_cdr(t_ns, statuses)),), t_ns)
+        """/tow/faults (one DiagnosticStatus per fault: ``FaultSchedule.statuses``).
+
+        The bytes are ``fastcdr.diagnostic_array_cdr``'s; everything after the stamp does not
+        depend on it (the header's frame_id starts 8-aligned), so the body is encoded once per
+        distinct status set (~180 us for 10 faults, 1 Hz: 2 % of a Case 1 run) and the stamp
+        prefixed at each tick."""
+        key = tuple((s["name"], s.get("level", "OK"), s.get("message", ""), s.get("hardware_id", ""),
+                     tuple((s.get("values") or {}).items())) for s in statuses)
+        body = self._fault_bodies.get(key)
+        if body is None:
+            body = self._fault_bodies[key] = X.diagnostic_array_cdr(0, statuses)[_STAMP_HEAD.size:]
+        data = _STAMP_HEAD.pack(X.ENCAPSULATION, *X.stamp_parts(t_ns)) + body
+        self._write(((TP.FAULTS, data),), t_ns)
 
     def surface_cmd(self, cmd3, t_ns: int) -> None:
         """/tow/autopilot/surface_cmd (wire.surface_cmd_message)."""

@@ -261,6 +261,7 @@ class FaultSchedule:
         self.rate = float(rate_hz)
         self.k_on = [tick_on(f.start_s, self.rate) for f in self.faults]
         self.k_off = [self.OPEN if f.end_s is None else tick_on(f.end_s, self.rate) for f in self.faults]
+        self._desc = [describe(f) for f in self.faults]     # the statuses' values (constant)
         #: the ticks where some fault starts or ends (O(1) test per tick)
         self.change_ticks = frozenset(self.k_on) | frozenset(k for k in self.k_off if k != self.OPEN)
         self.last_tick = None          # the last tick that ran (note): the summary's times
@@ -278,10 +279,7 @@ class FaultSchedule:
         """Record that tick k ran (for the activation/end times of the summary)."""
         self.last_tick = k
 
-    # -- /tow/faults
-    def status_due(self, k: int, every: int) -> bool:
-        return k % every == 0 or k in self.change_ticks
-
+    # -- /tow/faults (due: ClosedLoop.fault_statuses)
     def statuses(self, k: int) -> list[dict]:
         """One DiagnosticStatus per fault (tow_msgs_py.fastcdr.diagnostic_array_cdr dicts):
         WARN while active, OK before ('scheduled') and after ('ended')."""
@@ -294,7 +292,7 @@ class FaultSchedule:
             else:
                 lvl, msg = "OK", "ended"
             out.append({"name": f.id, "level": lvl, "message": msg, "hardware_id": f.target,
-                        "values": describe(f)})
+                        "values": dict(self._desc[i])})
         return out
 
     def summary(self) -> tuple[list[dict], list[str]]:
@@ -350,14 +348,25 @@ class SensorFaults:
     ``apply(k, vals)`` with ``vals`` the list of the five channel outputs in :data:`CHANNELS`
     order (rate_gyro (p, q, r), accelerometer (fx, fy, fz), vertical_gyro (phi, theta), tension
     (Fx, Fy, Fz, |F|), cable_angle (phi_t, theta_t)) replaces the faulted tuples in place and
-    returns the sensor topic keys without a sample this tick (dropout).  Faults of one channel
-    act in the order of the list.  The active set is rebuilt only at the ticks where a fault
-    starts or ends; each active fault is a small closure on the channel's values."""
+    returns the sensor topic keys without a sample this tick (dropout); ``fn(k, w, f, v, T, an,
+    S, H)`` (what ``Sensors.sample`` calls) returns the five tuples.  Faults of one channel act
+    in the order of the list.
+
+    Cost (issue 12: 10 active faults < 5 % of a Case 1 tick): at the ticks where the active set
+    changes, the active faults are compiled into one Python function (:meth:`_compile`: straight
+    -line float arithmetic on the channels' values, the parameters bound as constants; no loop,
+    dict, closure call or list per fault and tick), cached per active set.  The arithmetic is the
+    one of the per-fault definitions below, operation by operation, so the outputs are the same
+    bits (tests/test_faults_compiled.py against the per-fault reference).  The mutable state
+    (noise generator and block, stuck value, delay histories) lives in ``self.state`` /
+    ``self.hist`` and is passed in, so a deepcopy of this object copies it (the nodes warm up
+    on copies)."""
 
     def __init__(self, faults, rate_hz: float, seed: int):
         self.sched = FaultSchedule(faults, rate_hz)
         self.rate = float(rate_hz)
-        self.items = []          # (index, fault, channel, axis indices, topic key, rng)
+        self.items = []          # (index, fault, channel, axis indices, topic key, state slot)
+        self.state = []          # per-item mutable state: noise [rng, block, position], stuck []
         hist_len: dict[int, int] = {}
         for i, f in enumerate(self.sched.faults):
             if f.target not in SENSOR_TARGETS:
@@ -365,118 +374,128 @@ class SensorFaults:
             ch_name, axes, topic = SENSOR_TARGETS[f.target]
             ch = CHANNELS.index(ch_name)
             idx = tuple(range(len(axes))) if f.axis is None else (axes.index(f.axis),)
-            rng = fault_rng(seed, f.id) if f.kind == "noise" else None
-            self.items.append([i, f, ch, idx, topic, rng, None])
+            st = [fault_rng(seed, f.id), [], 0] if f.kind == "noise" else []
+            self.items.append((i, f, ch, idx, topic, len(self.state)))
+            self.state.append(st)
             if f.kind == "delay":
                 hist_len[ch] = max(hist_len.get(ch, 0), int(f.ticks) + 1)
         from collections import deque
-        #: channel -> the last outputs (nominal, before the faults), for delay faults
-        self.hist = [(ch, deque(maxlen=n)) for ch, n in sorted(hist_len.items())]
-        hist = dict(self.hist)
-        for it in self.items:
-            # one function per fault and its mutable state (kept in self.items, so that a
-            # deepcopy of this object copies the state: the nodes warm up on copies)
-            if it[1].kind != "dropout":
-                it[6] = self._closure(*it[:4], it[5], hist)
-        self._act = []           # [(channel, [(function, state)])] of the active faults
-        self._missing = ()
-        self._built = None
+        #: the channels with delay faults and their last outputs (nominal, before the faults)
+        self.hist_ch = tuple(sorted(hist_len))
+        self.hist = [deque(maxlen=hist_len[ch]) for ch in self.hist_ch]
+        self.fn = None           # the compiled stage of the active set (None: not built yet)
+        self.missing = ()
+        self._cache: dict = {}
 
     def __bool__(self):
         return bool(self.items)
 
-    def _build(self, k: int) -> None:
+    def build(self, k: int) -> None:
+        """Compile the stage of the faults active at tick k (at the first tick and where the
+        active set changes: ``sched.change_ticks``)."""
         sched = self.sched
-        by_ch: dict[int, list] = {}
-        missing = []
-        for i, f, ch, _idx, topic, _rng, fn_st in self.items:
-            if not sched.active(i, k):
+        act = tuple(j for j, it in enumerate(self.items) if sched.active(it[0], k))
+        hit = self._cache.get(act)
+        if hit is None:
+            missing = []
+            for j in act:
+                it = self.items[j]
+                if it[1].kind == "dropout" and it[4] not in missing:
+                    missing.append(it[4])
+            hit = self._cache[act] = (self._compile([self.items[j] for j in act]), tuple(missing))
+        self.fn, self.missing = hit
+
+    def _compile(self, active):
+        """One function (k, w, f, v, T, an, S, H) -> (w, f, v, T, an) for the active faults.
+
+        Per kind, on the channel's values x_j (j in the fault's axes), in list order (x_j += c
+        is the float operation the docs state):
+          bias   x_j += value          drift  x_j += rate * (k / f_c - t_on)
+                 (tension without an axis: along the measured force, x_j += off * x_j / |x|)
+          scale  x_j *= factor         stuck  x_j = (the channel's values at the first active tick)_j
+          noise  x_j += sigma * N(0, 1) (own generator, 256 samples per draw)
+          delay  x_j = (the nominal output ``ticks`` periods earlier)_j     nan  x_j = NaN
+        A faulted tension gets its magnitude from the faulted components."""
+        ns = {"sqrt": math.sqrt, "NAN": _NAN}
+        consts: list = []
+
+        def c(v):                            # a parameter bound as a global of the function
+            consts.append(v)
+            name = f"c{len(consts) - 1}"
+            ns[name] = v
+            return name
+
+        names = ("w", "f", "v", "T", "an")
+        sizes = (3, 3, 2, 4, 2)
+        body = [f"H[{h}].append({names[ch]})" for h, ch in enumerate(self.hist_ch)]
+        for ch in range(len(CHANNELS)):
+            mine = [it for it in active if it[2] == ch and it[1].kind != "dropout"]
+            if not mine:
                 continue
-            if f.kind == "dropout":
-                if topic not in missing:
-                    missing.append(topic)
-                continue
-            by_ch.setdefault(ch, []).append(fn_st)
-        self._act = sorted(by_ch.items())
-        self._missing = tuple(missing)
-        self._built = k
-
-    def _closure(self, i, f, ch, idx, rng, hist):
-        """(function(k, x, state), state) of one fault: the function captures constants only."""
-        kind = f.kind
-        t_on = self.sched.k_on[i] / self.rate
-        rate = self.rate
-        if kind in ("bias", "drift"):
-            along = ch == _TENSION and f.axis is None       # a load-cell offset along the force
-            val, drift = (f.value, 0.0) if kind == "bias" else (0.0, f.rate)
-
-            def fn(k, x, st):
-                off = val if drift == 0.0 else drift * (k / rate - t_on)
-                if along:
-                    mag = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
-                    if mag > 0:
-                        x[0] += off * x[0] / mag
-                        x[1] += off * x[1] / mag
-                        x[2] += off * x[2] / mag
-                else:
-                    for j in idx:
-                        x[j] += off
-            return fn, None
-        if kind == "scale":
-            fac = f.factor
-
-            def fn(k, x, st):
-                for j in idx:
-                    x[j] *= fac
-            return fn, None
-        if kind == "stuck":
-            def fn(k, x, st):
-                if not st:
-                    st.append(tuple(x))        # the value at the first active tick
-                h = st[0]
-                for j in idx:
-                    x[j] = h[j]
-            return fn, []
-        if kind == "noise":
-            sig, n = f.sigma, len(idx)
-
-            def fn(k, x, st):               # st = [generator, block, position]
-                buf, pos = st[1], st[2]
-                if pos >= len(buf):           # normals drawn 256 samples at a time
-                    buf = st[1] = (st[0].standard_normal((256, n)) * sig).tolist()
-                    pos = 0
-                st[2] = pos + 1
-                for j, v in zip(idx, buf[pos]):
-                    x[j] += v
-            return fn, [rng, [], 0]
-        if kind == "delay":
-            back = int(f.ticks)
-
-            def fn(k, x, st):               # st = [the channel's history]
-                dq = st[0]
-                old = dq[max(0, len(dq) - 1 - back)]
-                for j in idx:
-                    x[j] = old[j]
-            return fn, [hist[ch]]
-
-        def fn(k, x, st):                   # nan
-            for j in idx:
-                x[j] = _NAN
-        return fn, None
+            p = f"x{ch}_"
+            xs = [f"{p}{j}" for j in range(sizes[ch])]
+            body.append(f"{', '.join(xs)} = {names[ch]}")
+            for i, f, _ch, idx, _topic, slot in mine:
+                kind = f.kind
+                if kind in ("bias", "drift"):
+                    if kind == "bias":
+                        off = c(f.value)
+                    elif f.rate == 0.0:
+                        off = c(0.0)
+                    else:
+                        t_on = self.sched.k_on[i] / self.rate
+                        body.append(f"off = {c(f.rate)} * (k / {c(self.rate)} - {c(t_on)})")
+                        off = "off"
+                    if ch == _TENSION and f.axis is None:     # a load-cell offset along the force
+                        a, b_, d = xs[:3]
+                        body += [f"mag = sqrt({a} * {a} + {b_} * {b_} + {d} * {d})",
+                                 "if mag > 0:",
+                                 *(f"    {x} += {off} * {x} / mag" for x in (a, b_, d))]
+                    else:
+                        body += [f"{xs[j]} += {off}" for j in idx]
+                elif kind == "scale":
+                    fac = c(f.factor)
+                    body += [f"{xs[j]} *= {fac}" for j in idx]
+                elif kind == "stuck":
+                    body += [f"st = S[{slot}]",
+                             "if not st:",
+                             f"    st.append(({', '.join(xs)},))",
+                             "h = st[0]",
+                             *(f"{xs[j]} = h[{j}]" for j in idx)]
+                elif kind == "noise":
+                    body += [f"st = S[{slot}]",
+                             "buf = st[1]",
+                             "pos = st[2]",
+                             "if pos >= len(buf):",
+                             f"    buf = st[1] = (st[0].standard_normal((256, {len(idx)})) * {c(f.sigma)}).tolist()",
+                             "    pos = 0",
+                             "st[2] = pos + 1",
+                             "row = buf[pos]",
+                             *(f"{xs[j]} += row[{n}]" for n, j in enumerate(idx))]
+                elif kind == "delay":
+                    h = self.hist_ch.index(ch)
+                    body += [f"dq = H[{h}]",
+                             f"old = dq[max(0, len(dq) - 1 - {int(f.ticks)})]",
+                             *(f"{xs[j]} = old[{j}]" for j in idx)]
+                elif kind == "nan":
+                    body += [f"{xs[j]} = NAN" for j in idx]
+                else:                                          # pragma: no cover - KINDS
+                    raise AssertionError(kind)
+            if ch == _TENSION:
+                body.append(f"{xs[3]} = sqrt({xs[0]} * {xs[0]} + {xs[1]} * {xs[1]} + {xs[2]} * {xs[2]})")
+            body.append(f"{names[ch]} = ({', '.join(xs)},)")
+        body.append("return w, f, v, T, an")
+        src = "def _stage(k, w, f, v, T, an, S, H):\n" + "".join(f"    {ln}\n" for ln in body)
+        exec(compile(src, "<tow_sim.core.faults sensor stage>", "exec"), ns)
+        fn = ns["_stage"]
+        fn.source = src                       # for debugging and the tests
+        return fn
 
     def apply(self, k: int, vals: list) -> tuple:
-        for ch, dq in self.hist:            # the nominal outputs, for delay faults
-            dq.append(vals[ch])
-        if self._built is None or k in self.sched.change_ticks:
-            self._build(k)
-        for ch, fns in self._act:
-            x = list(vals[ch])
-            for fn, st in fns:
-                fn(k, x, st)
-            if ch == _TENSION:
-                x[3] = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
-            vals[ch] = tuple(x)
-        return self._missing
+        if self.fn is None or k in self.sched.change_ticks:
+            self.build(k)
+        vals[:] = self.fn(k, *vals, self.state, self.hist)
+        return self.missing
 
 
 # ----------------------------------------------------------------------------- plant
@@ -524,7 +543,8 @@ class PlantFaults:
         # the position limit of each surface (the aileron has its own: actuator.limits_rad)
         self.lims = (float(plant.actp[dyn.A_MAXA]), self.lim, self.lim)
         self.has_cmd = any(f.kind in ("stuck", "hardover", "bias") for _i, f, _s, _h in self.act)
-        self._cmd_act = None          # the active command faults, rebuilt where the set changes
+        self._cmd_act = None          # the compiled command stage of the active set (False: none)
+        self._cmd_fns: dict = {}
 
     def __bool__(self):
         return bool(self.act or self.reel or self.cable)
@@ -586,22 +606,41 @@ class PlantFaults:
                 plant.break_cable()          # permanent (no end_s)
 
     def command(self, k: int, cmd: np.ndarray) -> np.ndarray:
-        """The command into the actuator model at tick k (the FC's command, faulted)."""
+        """The command into the actuator model at tick k (the FC's command, faulted):
+        in list order, ``bias`` c_s = clip(c_s + value, -lim_s, lim_s), ``hardover`` c_s =
+        direction lim_s, ``stuck`` c_s = the holding command.  Compiled per active set like
+        the sensor stage (one straight-line function on Python floats: the values of the same
+        operations on a float64 array; tests/test_faults_compiled.py)."""
         if not self.has_cmd:
             return cmd
-        sched = self.sched
-        if self._cmd_act is None or k in sched.change_ticks:
-            self._cmd_act = [it for it in self.act if it[1].kind != "effectiveness" and sched.active(it[0], k)]
-        if not self._cmd_act:
-            return cmd
-        out = np.array(cmd, dtype=float)
-        lims = self.lims
-        for _i, f, s, hold in self._cmd_act:
-            kind = f.kind
-            if kind == "bias":
-                out[s] = max(-lims[s], min(lims[s], float(out[s]) + f.value))
-            elif kind == "hardover":
-                out[s] = f.direction * lims[s]
-            else:
-                out[s] = hold
-        return out
+        if self._cmd_act is None or k in self.sched.change_ticks:
+            sched = self.sched
+            act = tuple(j for j, it in enumerate(self.act)
+                        if it[1].kind != "effectiveness" and sched.active(it[0], k))
+            self._cmd_act = self._cmd_fns.get(act)
+            if self._cmd_act is None:
+                self._cmd_act = self._cmd_fns[act] = self._compile_command(act) if act else False
+        fn = self._cmd_act
+        return fn(cmd, self.act) if fn else cmd
+
+    def _compile_command(self, act):
+        ns = {"array": np.array, "asarray": np.asarray, "ndarray": np.ndarray, "f64": np.float64}
+        body = ["if cmd.__class__ is ndarray and cmd.dtype == f64:",
+                "    c0, c1, c2 = cmd.tolist()",
+                "else:",
+                "    c0, c1, c2 = asarray(cmd, float).tolist()"]
+        for j in act:
+            _i, f, s, _hold = self.act[j]
+            lim = self.lims[s]
+            if f.kind == "bias":
+                ns[f"hi{j}"], ns[f"lo{j}"], ns[f"v{j}"] = lim, -lim, f.value
+                body.append(f"c{s} = max(lo{j}, min(hi{j}, c{s} + v{j}))")
+            elif f.kind == "hardover":
+                ns[f"h{j}"] = float(f.direction * lim)
+                body.append(f"c{s} = h{j}")
+            else:                                    # stuck: the holding command (set by apply)
+                body.append(f"c{s} = float(A[{j}][3])")
+        body.append("return array((c0, c1, c2))")
+        src = "def _command(cmd, A):\n" + "".join(f"    {ln}\n" for ln in body)
+        exec(compile(src, "<tow_sim.core.faults command stage>", "exec"), ns)
+        return ns["_command"]

@@ -281,32 +281,34 @@ class Sensors:
         an = cc.push(self._cable, self._c, out)
         k = self.k
         self.k = k + 1
-        if self._fx is not None:
-            return self._faulted(k, out, w, f, v, T, an)
-        return _Measurements(t=float(out.t), p=w[0], q=w[1], r=w[2],
-                             fx=f[0], fy=f[1], fz=f[2],
-                             phi=v[0], theta=v[1],
-                             tension_body_N=np.array(T[:3]), tension_N=T[3],
-                             phi_t=an[0], theta_t=an[1])
-
-    def _faulted(self, k, out, w, f, v, T, an):
-        """The outputs with the sensor faults active at tick k (``faults.SensorFaults``); a
-        dropped-out sensor's values are NaN and its topic key is in ``Measurements.missing``."""
-        vals = [w, f, v, T, an]            # faults.CHANNELS order
-        missing = self._fx.apply(k, vals)
-        w, f, v, T, an = vals
-        nan = math.nan
-        if missing:
-            if "imu" in missing:
-                w, f = (nan, nan, nan), (nan, nan, nan)
-            if "vertical_gyro" in missing:
-                v = (nan, nan)
-            if "tension" in missing:
-                T = (nan, nan, nan, nan)
-            if "cable_angle" in missing:
-                an = (nan, nan)
+        missing = ()
+        fx = self._fx
+        if fx is not None:
+            # the sensor faults active at tick k (faults.SensorFaults: one compiled function of
+            # the active set, rebuilt where it changes); a dropped-out sensor's values are NaN
+            # and its topic key is in Measurements.missing
+            if fx.fn is None or k in fx.sched.change_ticks:
+                fx.build(k)
+            w, f, v, T, an = fx.fn(k, w, f, v, T, an, fx.state, fx.hist)     # faults.CHANNELS order
+            missing = fx.missing
+            if missing:
+                w, f, v, T, an = _dropped(missing, w, f, v, T, an)
         return _Measurements(t=float(out.t), p=w[0], q=w[1], r=w[2],
                              fx=f[0], fy=f[1], fz=f[2],
                              phi=v[0], theta=v[1],
                              tension_body_N=np.array(T[:3]), tension_N=T[3],
                              phi_t=an[0], theta_t=an[1], missing=missing)
+
+
+def _dropped(missing, w, f, v, T, an):
+    """The channel values with those of the dropped-out sensor topics NaN."""
+    nan = math.nan
+    if "imu" in missing:
+        w, f = (nan, nan, nan), (nan, nan, nan)
+    if "vertical_gyro" in missing:
+        v = (nan, nan)
+    if "tension" in missing:
+        T = (nan, nan, nan, nan)
+    if "cable_angle" in missing:
+        an = (nan, nan)
+    return w, f, v, T, an

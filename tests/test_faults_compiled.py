@@ -1,0 +1,260 @@
+"""The compiled sensor-fault stage (tow_sim.core.faults.SensorFaults) against the per-fault
+reference it replaced (issue 12, cost): random schedules of every sensor kind, axis and window
+(overlapping, several faults per channel, tension along the force) on random channel values,
+the same bits at every tick, including the noise streams, the stuck values and the delay
+histories, and on deep copies (the nodes warm up on copies)."""
+import copy
+import math
+import struct
+
+import numpy as np
+import pytest
+
+from tow_sim.core.faults import (
+    _NAN, _TENSION, CHANNELS, SENSOR_TARGETS, FaultConfig, FaultSchedule, SensorFaults, fault_rng,
+)
+
+
+class ReferenceSensorFaults:
+    """The per-fault implementation (one closure per fault, each on a list of the channel's
+    values): tow_sim.core.faults.SensorFaults before it was compiled (main at 93ac2e2)."""
+
+    def __init__(self, faults, rate_hz: float, seed: int):
+        self.sched = FaultSchedule(faults, rate_hz)
+        self.rate = float(rate_hz)
+        self.items = []          # (index, fault, channel, axis indices, topic key, rng)
+        hist_len: dict[int, int] = {}
+        for i, f in enumerate(self.sched.faults):
+            if f.target not in SENSOR_TARGETS:
+                continue
+            ch_name, axes, topic = SENSOR_TARGETS[f.target]
+            ch = CHANNELS.index(ch_name)
+            idx = tuple(range(len(axes))) if f.axis is None else (axes.index(f.axis),)
+            rng = fault_rng(seed, f.id) if f.kind == "noise" else None
+            self.items.append([i, f, ch, idx, topic, rng, None])
+            if f.kind == "delay":
+                hist_len[ch] = max(hist_len.get(ch, 0), int(f.ticks) + 1)
+        from collections import deque
+        #: channel -> the last outputs (nominal, before the faults), for delay faults
+        self.hist = [(ch, deque(maxlen=n)) for ch, n in sorted(hist_len.items())]
+        hist = dict(self.hist)
+        for it in self.items:
+            # one function per fault and its mutable state (kept in self.items, so that a
+            # deepcopy of this object copies the state: the nodes warm up on copies)
+            if it[1].kind != "dropout":
+                it[6] = self._closure(*it[:4], it[5], hist)
+        self._act = []           # [(channel, [(function, state)])] of the active faults
+        self._missing = ()
+        self._built = None
+
+    def __bool__(self):
+        return bool(self.items)
+
+    def _build(self, k: int) -> None:
+        sched = self.sched
+        by_ch: dict[int, list] = {}
+        missing = []
+        for i, f, ch, _idx, topic, _rng, fn_st in self.items:
+            if not sched.active(i, k):
+                continue
+            if f.kind == "dropout":
+                if topic not in missing:
+                    missing.append(topic)
+                continue
+            by_ch.setdefault(ch, []).append(fn_st)
+        self._act = sorted(by_ch.items())
+        self._missing = tuple(missing)
+        self._built = k
+
+    def _closure(self, i, f, ch, idx, rng, hist):
+        """(function(k, x, state), state) of one fault: the function captures constants only."""
+        kind = f.kind
+        t_on = self.sched.k_on[i] / self.rate
+        rate = self.rate
+        if kind in ("bias", "drift"):
+            along = ch == _TENSION and f.axis is None       # a load-cell offset along the force
+            val, drift = (f.value, 0.0) if kind == "bias" else (0.0, f.rate)
+
+            def fn(k, x, st):
+                off = val if drift == 0.0 else drift * (k / rate - t_on)
+                if along:
+                    mag = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+                    if mag > 0:
+                        x[0] += off * x[0] / mag
+                        x[1] += off * x[1] / mag
+                        x[2] += off * x[2] / mag
+                else:
+                    for j in idx:
+                        x[j] += off
+            return fn, None
+        if kind == "scale":
+            fac = f.factor
+
+            def fn(k, x, st):
+                for j in idx:
+                    x[j] *= fac
+            return fn, None
+        if kind == "stuck":
+            def fn(k, x, st):
+                if not st:
+                    st.append(tuple(x))        # the value at the first active tick
+                h = st[0]
+                for j in idx:
+                    x[j] = h[j]
+            return fn, []
+        if kind == "noise":
+            sig, n = f.sigma, len(idx)
+
+            def fn(k, x, st):               # st = [generator, block, position]
+                buf, pos = st[1], st[2]
+                if pos >= len(buf):           # normals drawn 256 samples at a time
+                    buf = st[1] = (st[0].standard_normal((256, n)) * sig).tolist()
+                    pos = 0
+                st[2] = pos + 1
+                for j, v in zip(idx, buf[pos]):
+                    x[j] += v
+            return fn, [rng, [], 0]
+        if kind == "delay":
+            back = int(f.ticks)
+
+            def fn(k, x, st):               # st = [the channel's history]
+                dq = st[0]
+                old = dq[max(0, len(dq) - 1 - back)]
+                for j in idx:
+                    x[j] = old[j]
+            return fn, [hist[ch]]
+
+        def fn(k, x, st):                   # nan
+            for j in idx:
+                x[j] = _NAN
+        return fn, None
+
+    def apply(self, k: int, vals: list) -> tuple:
+        for ch, dq in self.hist:            # the nominal outputs, for delay faults
+            dq.append(vals[ch])
+        if self._built is None or k in self.sched.change_ticks:
+            self._build(k)
+        for ch, fns in self._act:
+            x = list(vals[ch])
+            for fn, st in fns:
+                fn(k, x, st)
+            if ch == _TENSION:
+                x[3] = math.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+            vals[ch] = tuple(x)
+        return self._missing
+
+
+KIND_PARAMS = {"bias": {"value": 0.0}, "drift": {"rate": 0.0}, "scale": {"factor": 1.0}, "stuck": {},
+               "noise": {"sigma": 0.0}, "dropout": {}, "delay": {"ticks": 1}, "nan": {}}
+
+
+def _random_faults(rng, n):
+    out = []
+    for i in range(n):
+        target = sorted(SENSOR_TARGETS)[rng.integers(len(SENSOR_TARGETS))]
+        kind = sorted(KIND_PARAMS)[rng.integers(len(KIND_PARAMS))]
+        p = dict(KIND_PARAMS[kind])
+        for key in p:
+            p[key] = (int(rng.integers(1, 6)) if key == "ticks" else
+                      float(rng.choice([0.0, -0.0, 1.0, rng.normal(), 10 ** rng.uniform(-6, 2)])))
+        p = {k: (abs(v) if k == "sigma" else v) for k, v in p.items()}
+        axes = SENSOR_TARGETS[target][1]
+        if kind != "dropout" and rng.random() < 0.6:
+            p["axis"] = axes[rng.integers(len(axes))]
+        start = int(rng.integers(0, 40)) / 100.0
+        end = None if rng.random() < 0.3 else start + int(rng.integers(1, 40)) / 100.0
+        f = FaultConfig(id=f"f{i}", target=target, kind=kind, start_s=start, end_s=end, **p)
+        f.validate()
+        out.append(f)
+    return out
+
+
+def _bits(vals):
+    return [struct.pack(f"<{len(t)}d", *t) for t in vals]
+
+
+@pytest.mark.parametrize("case", range(40))
+def test_compiled_stage_equals_the_per_fault_reference(case):
+    rng = np.random.default_rng(case)
+    faults = _random_faults(rng, int(rng.integers(1, 12)))
+    new, ref = SensorFaults(faults, 100.0, case), ReferenceSensorFaults(faults, 100.0, case)
+    cp = None
+    for k in range(100):
+        vals = [tuple(rng.normal(size=n).tolist()) for n in (3, 3, 2, 3, 2)]
+        T = vals[3]
+        vals[3] = (*T, math.sqrt(T[0] * T[0] + T[1] * T[1] + T[2] * T[2]))
+        if k % 17 == 3:
+            j = int(rng.integers(5))
+            vals[j] = tuple(0.0 for _ in vals[j])            # a zero force: |F| = 0, no direction
+            T = vals[3]
+            vals[3] = (*T[:3], math.sqrt(T[0] * T[0] + T[1] * T[1] + T[2] * T[2]))
+        a, b = list(vals), list(vals)
+        ma, mb = new.apply(k, a), ref.apply(k, b)
+        assert ma == mb, (k, [f.id for f in faults])
+        assert _bits(a) == _bits(b), (k, new.fn.source)
+        if k == 50:
+            cp = copy.deepcopy(new), copy.deepcopy(ref)
+    # a copy taken mid-run goes on like the original from there
+    rng2 = np.random.default_rng(1000 + case)
+    for k in range(51, 80):
+        vals = [tuple(rng2.normal(size=n).tolist()) for n in (3, 3, 2, 4, 2)]
+        a, b = list(vals), list(vals)
+        assert cp[0].apply(k, a) == cp[1].apply(k, b)
+        assert _bits(a) == _bits(b)
+
+
+def test_every_kind_is_covered_by_the_random_schedules():
+    seen = set()
+    for case in range(40):
+        rng = np.random.default_rng(case)
+        seen |= {(f.target, f.kind) for f in _random_faults(rng, int(rng.integers(1, 12)))}
+    assert {k for _t, k in seen} == set(KIND_PARAMS)
+    assert {t for t, k in seen if k == "bias"} >= {"sensors.tension"}
+
+
+def test_recorded_fault_statuses_are_the_encoder_bytes():
+    """Recorder.faults encodes the statuses once per distinct set and prefixes the stamp: the
+    same bytes as fastcdr.diagnostic_array_cdr at every stamp."""
+    from tow_msgs_py import fastcdr as X
+    from tow_msgs_py import topics as TP
+    from tow_sim.recording import Recorder
+
+    faults = _random_faults(np.random.default_rng(7), 6)
+    sched = FaultSchedule(faults, 100.0)
+    rec = Recorder.__new__(Recorder)
+    Recorder.__init__(rec, type("W", (), {"write_raw_many": None})())
+    got = []
+    rec._write = lambda items, t_ns: got.extend(items)
+    for k in (0, 1, 5, 40, 41, 99, 100, 12345678, 2 ** 31 * 100 - 1):
+        t_ns = k * 10_000_000 + (k % 7)
+        st = sched.statuses(min(k, 99))
+        rec.faults(st, t_ns)
+        assert got[-1] == (TP.FAULTS, X.diagnostic_array_cdr(t_ns, st))
+    assert 1 < len(rec._fault_bodies) < 9
+
+
+def test_faulted_surface_command_equals_the_array_reference():
+    """PlantFaults.command on Python floats gives the values of the per-element float64
+    reference (bias clipped to the limit, hardover, stuck at a position)."""
+    from tow_sim.closedloop import ClosedLoop
+    from tow_sim.core.config import load_scenario
+    fl = ["id=a,target=actuators.aileron,kind=bias,value=0.03,start_s=0.0",
+          "id=e,target=actuators.elevator,kind=hardover,direction=-1,start_s=0.0",
+          "id=r,target=actuators.rudder,kind=stuck,position_rad=0.01,start_s=0.0",
+          "id=r2,target=actuators.rudder,kind=bias,value=-0.002,start_s=0.0"]
+    loop = ClosedLoop(load_scenario("config/scenarios/case1_lateral_maneuver.yaml", ["sim.duration_s=0.1"], fl))
+    pf = loop.plant_faults
+    loop.observe()
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        cmd = rng.normal(scale=0.05, size=3)
+        ref = np.array(cmd, dtype=float)
+        for _i, f, s, hold in [it for it in pf.act if it[1].kind != "effectiveness"]:
+            if f.kind == "bias":
+                ref[s] = max(-pf.lims[s], min(pf.lims[s], float(ref[s]) + f.value))
+            elif f.kind == "hardover":
+                ref[s] = f.direction * pf.lims[s]
+            else:
+                ref[s] = hold
+        got = pf.command(0, cmd)
+        assert got.dtype == np.float64 and got.tobytes() == ref.tobytes()
