@@ -564,7 +564,15 @@ class BagWriter:
 
 
 def _yaml_list(qos_yaml: str):
-    """The parsed offered_qos_profiles sequence (metadata v9 stores it as a YAML sequence)."""
+    """The parsed offered_qos_profiles sequence (metadata v9 stores it as a YAML sequence).
+    Parsed once per distinct text (a copy each call): PyYAML takes ~1.5 ms per topic, ~20 ms
+    of every bag's close, which a campaign worker writing hundreds of bags pays each time."""
+    import copy
+    return copy.deepcopy(_yaml_list_parsed(qos_yaml))
+
+
+@lru_cache(maxsize=256)
+def _yaml_list_parsed(qos_yaml: str):
     import yaml
     return yaml.safe_load(qos_yaml) or []
 

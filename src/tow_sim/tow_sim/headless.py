@@ -27,9 +27,11 @@ class _Every:
 
 def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = True,
                  scenario_path: str | None = None, overrides: list[str] | None = None,
-                 wall_limit_s: float | None = None) -> dict:
+                 wall_limit_s: float | None = None, recorded: dict | None = None) -> dict:
     """Run ``cfg`` to DIR/run.mcap + DIR/summary.json.  ``wall_limit_s``: stop the run (error
-    'TimeoutError: ...', the bag kept readable) once it has taken that long on the wall clock."""
+    'TimeoutError: ...', the bag kept readable) once it has taken that long on the wall clock.
+    ``recorded``: a dict that gets ``recorded["run"]``, the analysed topics' messages as written
+    to the bag, for ``analysis.run.load_run(DIR, recorded=...)`` (a campaign worker)."""
     os.makedirs(out_dir, exist_ok=True)
     t_wall0 = time.perf_counter()
     deadline = t_wall0 + wall_limit_s if wall_limit_s is not None else None
@@ -49,9 +51,13 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
     stats = RunStats(loop.plant)
     last_print = 0.0
     error = None
-    writer = BagWriter(tmp_path, custom_data={"scenario": cfg.name, "mode": "headless",
-                                              "seed": str(loop.seed)})
-    rec = Recorder(writer)
+    custom = {"scenario": cfg.name, "mode": "headless", "seed": str(loop.seed)}
+    writer = BagWriter(tmp_path, custom_data=custom)
+    if recorded is not None:
+        from .analysis.run import analysed_topics
+        rec = Recorder(writer, keep=analysed_topics())
+    else:
+        rec = Recorder(writer)
     every_status = _Every(10.0, rate)      # /tow/autopilot/status: 10 Hz (contract)
     try:
         def record_truth(k, out, t_ns):
@@ -131,4 +137,8 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
     }
     with open(os.path.join(out_dir, "summary.json"), "w") as fh:
         json.dump(summary, fh, indent=2)
+    if recorded is not None:
+        from types import SimpleNamespace
+        recorded["run"] = SimpleNamespace(kept=rec.kept, counts=rec.counts,
+                                          custom_data={str(k): str(v) for k, v in custom.items()})
     return summary

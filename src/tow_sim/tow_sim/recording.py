@@ -48,9 +48,17 @@ class Recorder:
 
     BLOCK_TICKS = 50
 
-    def __init__(self, bag_writer):
+    def __init__(self, bag_writer, keep=None):
+        """``keep``: topics whose messages are also kept in memory, in file order, as (topic,
+        log_ns, CDR bytes) in ``kept`` (``tow_sim.analysis.run.load_run(..., recorded=)``
+        reads them instead of the MCAP: a campaign worker evaluating the run it just wrote)."""
         self.writer = bag_writer
         self._put = bag_writer.write_raw_many
+        self.keep = frozenset(keep or ())
+        self.kept: list = []
+        self._topic_of: dict = {}                # channel id -> topic (of the channels this recorder used)
+        if self.keep:
+            self._put = self._put_kept
         self._groups: dict[tuple, int] = {}     # topics of one write -> times written
         self._enc = None                         # fastcdr_block.TickEncoder, on first tick()
         self._imap = None
@@ -61,6 +69,16 @@ class Recorder:
         self._no_meas = np.zeros(len(B.MEAS))
         self._fault_bodies: dict = {}            # /tow/faults: status set -> CDR after the stamp
 
+    def _cid(self, topic: str) -> int:
+        cid = self.writer.channel_id(topic)
+        self._topic_of[cid] = topic
+        return cid
+
+    def _put_kept(self, items, t_ns) -> None:
+        self.writer.write_raw_many(items, t_ns)
+        keep, t = self.keep, int(t_ns)
+        self.kept += [(topic, t, bytes(data)) for topic, data in items if topic in keep]
+
     def _write(self, items, t_ns: int) -> None:
         enc = self._enc
         if enc is None:
@@ -70,7 +88,7 @@ class Recorder:
             if t < 0:
                 raise ValueError("log time must be >= 0 ns")
             for topic, data in items:
-                cid = self.writer.channel_id(topic)
+                cid = self._cid(topic)
                 if not enc.room(len(data)):
                     self.flush()
                     if not enc.room(len(data)):          # larger than the whole buffer
@@ -190,7 +208,7 @@ class Recorder:
             self._imap_n = n
         enc = self._enc
         if enc is None:
-            enc = self._enc = B.TickEncoder(self.writer.channel_id, n)
+            enc = self._enc = B.TickEncoder(self._cid, n)
         key = (bool(clock), bool(state), bool(cable), meas is not None,
                () if meas is None else meas.missing)
         combo = self._combos.get(key)
@@ -239,7 +257,18 @@ class Recorder:
             for cid in {c for c, _t, _o in raw}:      # file order within each channel's index
                 index[cid].sort(key=lambda r: r[1])
             count += len(raw)
-        self.writer.write_block(enc.take(), index, count, min(times), max(times))
+        block = enc.take()
+        if self.keep:
+            # the kept topics' records of this block in file (offset) order: MCAP Message
+            # record = opcode (1), length (8) = 22 + data, channel (2), sequence (4), log and
+            # publish time (8 + 8), data
+            topic_of = self._topic_of
+            recs = sorted((o, t, topic_of[cid]) for cid, rs in index.items() if topic_of[cid] in self.keep
+                          for t, o in rs)
+            for o, t, topic in recs:
+                n = int.from_bytes(block[o + 1:o + 9], "little") - 22
+                self.kept.append((topic, t, bytes(block[o + 31:o + 31 + n])))
+        self.writer.write_block(block, index, count, min(times), max(times))
 
     def close(self) -> None:
         """flush(), then close the BagWriter."""

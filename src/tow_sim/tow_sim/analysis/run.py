@@ -13,6 +13,7 @@ absent from the bag.
 """
 from __future__ import annotations
 
+import copy
 import json
 import math
 import os
@@ -279,6 +280,25 @@ def load_schedule(summary: dict | None, bag: str) -> dict:
     else:
         return {}
     try:
+        st = os.stat(p)
+    except OSError:
+        return {}
+    # the same file (path, size, mtime) gives the same schedule: loaded once per process (a
+    # campaign worker evaluates many runs of one scenario; loading it costs ~20 ms)
+    key = (os.path.abspath(p), st.st_size, st.st_mtime_ns)
+    hit = _SCHEDULES.get(key)
+    if hit is None:
+        hit = _SCHEDULES[key] = _schedule_of_file(p)
+        while len(_SCHEDULES) > 64:
+            _SCHEDULES.pop(next(iter(_SCHEDULES)))
+    return copy.deepcopy(hit)
+
+
+_SCHEDULES: dict = {}
+
+
+def _schedule_of_file(p: str) -> dict:
+    try:
         from tow_sim.core.config import load_scenario
         cfg = load_scenario(p)
     except Exception:  # noqa: BLE001 - a file that no longer loads gives no schedule
@@ -310,12 +330,39 @@ def _stack(rows: list, keys: tuple) -> Series | None:
     return out
 
 
-def load_run(path: str, summary_path: str | None = None, label: str | None = None,
-             topics=None) -> Run:
-    """Read one run (see module doc).  ``summary_path`` defaults to ``summary.json`` next to the bag.
-    ``topics``: decode only these (every topic is still counted); default all the analysed ones."""
-    from tow_msgs_py import convert as C
+def _parsers() -> dict:
+    """topic -> parser of the topics :func:`load_run` decodes.  The direct CDR parsers of
+    tow_msgs_py.fastcdr_decode: the dicts of convert.parse_*(deserialize_message(...)) bit for
+    bit (tests/test_fastcdr_decode.py), 5-10x faster."""
     from tow_msgs_py import fastcdr_decode as D
+    from tow_msgs_py import topics as TP
+    return {TP.TARGET_ODOM: D.parse_odometry, TP.TUG_ODOM: D.parse_odometry, TP.TARGET_ACCEL: D.parse_accel,
+            TP.CABLE_TENSION: D.parse_wrench, TP.SENSOR_TENSION: D.parse_wrench,
+            TP.REEL_STATE: D.parse_reel_state, TP.TARGET_SURFACES: D.parse_surfaces,
+            TP.SURFACE_CMD: D.parse_surface_cmd, TP.SENSOR_IMU: D.parse_imu,
+            TP.SENSOR_VERTICAL_GYRO: D.parse_vertical_gyro, TP.SENSOR_CABLE_ANGLE: D.parse_cable_angle,
+            TP.CABLE_POINTS: D.parse_cable_points, TP.AUTOPILOT_STATUS: D.parse_diagnostic_array,
+            TP.AUTOPILOT_COMMAND: D.parse_autopilot_command, TP.DIAGNOSTICS: D.parse_diagnostic_array,
+            **{t: D.parse_wrench for t in VEHICLE_TENSION_TOPICS}}
+
+
+def analysed_topics() -> set:
+    """The topics :func:`load_run` decodes (the others are only counted)."""
+    return set(_parsers())
+
+
+def load_run(path: str, summary_path: str | None = None, label: str | None = None,
+             topics=None, recorded=None) -> Run:
+    """Read one run (see module doc).  ``summary_path`` defaults to ``summary.json`` next to the bag.
+    ``topics``: decode only these (every topic is still counted); default all the analysed ones.
+
+    ``recorded``: the messages of the bag as its writer kept them in memory (a
+    ``tow_sim.recording.Recorder`` made with ``keep=analysed_topics()``: ``kept`` (topic,
+    log_ns, CDR bytes) of the analysed topics in file order, ``counts`` of every topic, the
+    bag's ``custom_data``), used instead of reading the MCAP: the same bytes through the same
+    parsers, so the same Run (tests/test_campaign_eval.py); it saves the MCAP read (pure Python,
+    ~1/3 of load_run) in a campaign worker that has just written the bag."""
+    from tow_msgs_py import convert as C
     from tow_msgs_py import topics as TP
     from tow_msgs_py.bag import read_raw
 
@@ -327,7 +374,7 @@ def load_run(path: str, summary_path: str | None = None, label: str | None = Non
     if summary_path:
         with open(summary_path, encoding="utf-8") as fh:
             summary = json.load(fh)
-    custom = read_bag_custom_data(bag)
+    custom = read_bag_custom_data(bag) if recorded is None else dict(recorded.custom_data)
     schedule = load_schedule(summary, bag)
 
     rows: dict[str, list] = {}
@@ -343,21 +390,20 @@ def load_run(path: str, summary_path: str | None = None, label: str | None = Non
     def add(name, d):
         rows.setdefault(name, []).append(d)
 
-    # the direct CDR parsers of tow_msgs_py.fastcdr_decode: the dicts of convert.parse_*(
-    # deserialize_message(...)) bit for bit (tests/test_fastcdr_decode.py), 5-10x faster
-    parsers = {TP.TARGET_ODOM: D.parse_odometry, TP.TUG_ODOM: D.parse_odometry, TP.TARGET_ACCEL: D.parse_accel,
-               TP.CABLE_TENSION: D.parse_wrench, TP.SENSOR_TENSION: D.parse_wrench,
-               TP.REEL_STATE: D.parse_reel_state, TP.TARGET_SURFACES: D.parse_surfaces,
-               TP.SURFACE_CMD: D.parse_surface_cmd, TP.SENSOR_IMU: D.parse_imu,
-               TP.SENSOR_VERTICAL_GYRO: D.parse_vertical_gyro, TP.SENSOR_CABLE_ANGLE: D.parse_cable_angle,
-               TP.CABLE_POINTS: D.parse_cable_points, TP.AUTOPILOT_STATUS: D.parse_diagnostic_array,
-               TP.AUTOPILOT_COMMAND: D.parse_autopilot_command, TP.DIAGNOSTICS: D.parse_diagnostic_array,
-               **{t: D.parse_wrench for t in VEHICLE_TENSION_TOPICS}}
+    parsers = _parsers()
+
+    if recorded is not None:
+        counts.update(recorded.counts)
+        bag_info.update(complete=True, error=None)
+        source = ((topic, None, log_ns, None, data) for topic, log_ns, data in recorded.kept)
+    else:
+        source = read_raw(bag, info=bag_info)
 
     def messages():
         """One pass: count every topic, parse only the ones analysed (not /tow/scene...)."""
-        for topic, _tstr, log_ns, _pub, data in read_raw(bag, info=bag_info):
-            counts[topic] = counts.get(topic, 0) + 1
+        for topic, _tstr, log_ns, _pub, data in source:
+            if recorded is None:
+                counts[topic] = counts.get(topic, 0) + 1
             p = parsers.get(topic)
             if p is None or (topics is not None and topic not in topics):
                 continue

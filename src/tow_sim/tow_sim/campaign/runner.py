@@ -57,14 +57,16 @@ def _numeric(v):
     return None
 
 
-def evaluate(bag_dir: str, metrics: list | None, cfg, overrides) -> tuple[dict, dict, object]:
+def evaluate(bag_dir: str, metrics: list | None, cfg, overrides, recorded=None) -> tuple[dict, dict, object]:
     """(metric columns, criterion columns, Verdict or None) of the run in ``bag_dir``: the run
     metrics of ``tow-sil report`` and the verdict of ``tow-sil run``/``check`` on the scenario's
-    criteria (``cfg.expect``: the scenario's and the campaign's), from one read of the bag."""
+    criteria (``cfg.expect``: the scenario's and the campaign's), from one read of the bag, or of
+    the messages the run kept in memory while writing it (``recorded``: ``run_headless``'s; the
+    same bytes, the same values: tests/test_campaign_eval.py)."""
     from tow_sim.analysis.run import classify, load_run
     from tow_sim.analysis.runmetrics import run_metrics
 
-    run = load_run(bag_dir)
+    run = load_run(bag_dir, recorded=recorded)
     if run.read_error:
         raise RuntimeError(f"bag read stopped: {run.read_error}")
     ms = run_metrics(run, classify(run))
@@ -125,8 +127,9 @@ def run_one(task: dict) -> dict:
         if keep == "all" and os.path.isdir(work):
             shutil.rmtree(work)
         t1 = time.perf_counter()
+        mem: dict = {}
         s = run_headless(cfg, work, seed=task["seed"], progress=False, scenario_path=task["base"],
-                         overrides=list(task["overrides"]), wall_limit_s=task["timeout_s"])
+                         overrides=list(task["overrides"]), wall_limit_s=task["timeout_s"], recorded=mem)
         row["run_wall_s"] = time.perf_counter() - t1
         row["sim_time_s"] = s["sim_time_s"]
         if not s["ok"]:
@@ -135,7 +138,7 @@ def run_one(task: dict) -> dict:
             row["error"] = err
         t2 = time.perf_counter()
         try:
-            cols, crit, verdict = evaluate(work, task.get("metrics"), cfg, task["overrides"])
+            cols, crit, verdict = evaluate(work, task.get("metrics"), cfg, task["overrides"], mem.get("run"))
             row.update(cols)
             row.update(crit)
             if row["error"] is None:
