@@ -39,7 +39,8 @@ PACKAGES = ("tow_autopilot", "tow_sim", "tow_msgs_py")
 AUTOPILOT_TESTS = ["test_autopilot_config.py", "test_autopilot_discrete.py", "test_autopilot_margins.py",
                    "test_autopilot_modes.py", "test_autopilot_pitch_fig7.py", "test_autopilot_roll_fig5.py",
                    "test_ska_tension_integral.py", "test_ska_flutter_limits.py", "test_autopilot_core_units.py",
-                   "test_trimtable.py", "test_autopilot_config_checks.py", "test_design.py"]
+                   "test_trimtable.py", "test_autopilot_config_checks.py", "test_design.py",
+                   "test_autopilot_contract.py"]
 TESTS = {
     "tow_autopilot/core/*": AUTOPILOT_TESTS,
     "tow_msgs_py/frames.py": ["test_msgs_frames.py", "test_msgs_convert.py", "test_frames_algebra.py"],
