@@ -31,10 +31,10 @@ def sample(k):
 
 
 def table():
-    sp, ph, th = [100.0], [-0.2, 0.0, 0.2], [0.3, 0.5, 0.7]
+    sp, ph, th = [90.0, 110.0], [-0.2, 0.0, 0.2], [0.3, 0.5, 0.7]     # trim_speed_mps = 100 interpolates
 
     def f(k):
-        return [[[k * (0.01 + 0.02 * p + 0.03 * t) for t in th] for p in ph]]
+        return [[[k * (0.01 + 0.02 * p + 0.03 * t + 1e-4 * (V - 100.0)) for t in th] for p in ph] for V in sp]
     fields = {"aileron_rad": f(1.0), "elevator_rad": f(-2.0), "rudder_rad": f(0.5), "tension_tug_N": f(9e4)}
     return TrimTable({"speeds_mps": sp, "phi_t_rad": ph, "theta_t_rad": th, "fields": fields})
 
@@ -211,3 +211,7 @@ def test_trim_sources_and_targets_without_a_trim():
     out = ap.step(0.05, m)
     assert ap.roll.e == 0.0 and ap.pitch.u == 0.0 and ap.yaw.u == 0.0
     np.testing.assert_allclose([out.aileron, out.elevator, out.rudder], ap.delta_c2, rtol=0, atol=0)
+    assert ap.status().mode == "off" and ap.status().values["scas_roll"] == "on"
+    # a command without a reason is logged as "command"
+    ap.command(0.06, AutopilotCommand(mode="scas"), m)
+    assert ap.transitions[-1] == {"t": 0.06, "what": "mode", "from": "off", "to": "scas", "reason": "command"}
