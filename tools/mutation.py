@@ -44,7 +44,8 @@ AUTOPILOT_TESTS = ["test_autopilot_config.py", "test_autopilot_discrete.py", "te
 TESTS = {
     "tow_autopilot/core/*": AUTOPILOT_TESTS,
     "tow_msgs_py/frames.py": ["test_msgs_frames.py", "test_msgs_convert.py", "test_frames_algebra.py"],
-    "tow_msgs_py/convert.py": ["test_msgs_convert.py", "test_msgs_frames.py", "test_bad_commands.py"],
+    "tow_msgs_py/convert.py": ["test_msgs_convert.py", "test_msgs_frames.py", "test_bad_commands.py",
+                               "test_convert_contract.py"],
     "tow_sim/core/atmosphere.py": ["test_core_units.py", "test_plant_components.py"],
     # njit modules run as Python (NUMBA_DISABLE_JIT=1): only tests that do not integrate the plant
     "tow_sim/core/reel.py": ["test_core_units.py"],
