@@ -17,6 +17,7 @@ from tow_msgs_py.topics import MAP, SURFACE_NAMES, TARGET_BASE, TARGET_IMU
 
 @pytest.mark.parametrize("rate", [3.0, 7.0, 30.0, 100.0, 2000.0, 0.5, 64.0])
 def test_tick_stamps_are_the_nearest_integer_ns(rate):
+    C._TICK_CACHE.pop(rate, None)       # the period is cached per rate: compute it here
     for k in (0, 1, 2, 5, 99, 12345):
         assert C.tick_ns(k, rate) == round(Fraction(k) * 10 ** 9 / Fraction(rate)), (k, rate)
         assert C.tick_ns(k, rate) == C.tick_ns(k, rate)          # the cached period gives the same
@@ -85,12 +86,13 @@ def test_operator_command_defaults_and_accepted_values():
 def test_optional_fields_covariances_efforts_torque_and_rates():
     cov = np.arange(36, dtype=float) / 7.0
     m = C.odometry_msg(5, [1.0, 2.0, 3.0], [10.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0],
-                       pose_cov=cov.reshape(6, 6), twist_cov=2 * cov)
+                       pose_cov=cov.reshape(6, 6), twist_cov=2 * cov.reshape(6, 6))
     np.testing.assert_array_equal(m.pose.covariance, cov)
     np.testing.assert_array_equal(m.twist.covariance, 2 * cov)
     with pytest.raises(ValueError):
         C.odometry_msg(5, [1.0, 2.0, 3.0], [10.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0], pose_cov=np.zeros(37))
-    js = C.joint_state_msg(7, ["a", "b", "c", "d"], [[1, 2], [3, 4]], [0.5, 0.25, 0.0, -1.0], [[9.0], [8.0], [7.0], [6.0]])
+    js = C.joint_state_msg(7, ["a", "b", "c", "d"], [[1, 2], [3, 4]], [[0.5, 0.25], [0.0, -1.0]],
+                           [[9.0], [8.0], [7.0], [6.0]])
     assert js.header.frame_id == "" and list(js.position) == [1.0, 2.0, 3.0, 4.0]
     d = C.parse_joint_state(js)
     np.testing.assert_array_equal(d["effort"], [9.0, 8.0, 7.0, 6.0])
@@ -182,5 +184,9 @@ def test_joint_state_and_cable_point_errors():
     only_p = C.cable_points_msg(1, [1.0, 2.0, 3.0], np.zeros((0, 3)), None)
     d = C.parse_cable_points(only_p)
     assert d["veh_quat_ned_frd"] is None and d["node_pos_ned"].shape == (0, 3)
+    one = C.parse_cable_points(C.cable_points_msg(1, [1.0, 2.0, 3.0], [[1.0, 2.0, 13.0]], [1.0, 0.0, 0.0, 0.0]))
+    np.testing.assert_allclose(one["veh_quat_ned_frd"], [1.0, 0.0, 0.0, 0.0], atol=1e-15)
+    # a column or row 3-vector is a 3-vector
+    np.testing.assert_array_equal(C.parse_surface_cmd(C.surface_cmd_msg(1, [[0.1], [0.2], [0.3]]))["defl_cmd"], [0.1, 0.2, 0.3])
     with pytest.raises(ValueError, match=r"^expected a 3-vector, got shape \(2,\)$"):
         C.surface_cmd_msg(1, [0.1, 0.2])
