@@ -5,6 +5,7 @@ values (each one against the quantity it reports) and the transition log of comm
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -215,3 +216,84 @@ def test_trim_sources_and_targets_without_a_trim():
     # a command without a reason is logged as "command"
     ap.command(0.06, AutopilotCommand(mode="scas"), m)
     assert ap.transitions[-1] == {"t": 0.06, "what": "mode", "from": "off", "to": "scas", "reason": "command"}
+
+
+LIMITS = (0.05, 0.1, 0.15)
+
+
+@pytest.mark.parametrize("trim,out,sat", [
+    ((0.2, -0.3, 0.4), (0.05, -0.1, 0.15), (1.0, -1.0, 1.0)),
+    ((-0.2, 0.3, -0.4), (-0.05, 0.1, -0.15), (-1.0, 1.0, -1.0)),
+    ((0.05, -0.1, 0.15), (0.05, -0.1, 0.15), (0.0, 0.0, 0.0)),       # exactly at the limit: not saturated
+    ((-0.05, 0.1, -0.15), (-0.05, 0.1, -0.15), (0.0, 0.0, 0.0)),
+    ((0.01, 0.02, -0.03), (0.01, 0.02, -0.03), (0.0, 0.0, 0.0))])
+def test_each_axis_is_clamped_to_its_own_limit_and_the_saturation_sign_reported(trim, out, sat):
+    from tow_autopilot.core.config import LimitsConfig
+    cfg = AutopilotConfig(initial_mode="off", limits=LimitsConfig(*LIMITS))
+    ap = Autopilot(cfg, initial_trim_rad=trim)          # off: the command is the held trim part
+    c = ap.step(0.0, Measurements(**sample(0)))
+    assert (c.aileron, c.elevator, c.rudder) == out
+    v = ap.status().values
+    assert tuple(v[f"saturated_{ax}"] for ax in ("roll", "pitch", "yaw")) == sat
+
+
+def test_first_step_integrators_are_not_frozen_and_the_discretisation_reaches_every_block():
+    from tow_autopilot.core.scas import AxisScas
+    cfg = AutopilotConfig()
+    ap = Autopilot(cfg)
+    m = Measurements(**dict(sample(3), fz=-12.0, fy=3.0))   # accelerations away from the (zero) commands
+    ap.step(0.0, m)
+    for ax, rate, acc in (("pitch", m.q, m.fz), ("yaw", m.r, m.fy)):
+        ref = AxisScas(getattr(cfg, ax), 1.0 / cfg.rate_hz, cfg.washout_tau_s, cfg.discretization)
+        ref.step(rate, acc, 0.0, 1.0, 0)
+        assert getattr(ap, ax).u == ref.u != 0.0
+    outs = {}
+    for method in ("tustin", "zoh"):
+        a = Autopilot(dataclasses.replace(cfg, discretization=method))
+        outs[method] = [a.step(0.01 * k, Measurements(**sample(k))) for k in range(5)]
+    for k in range(1, 5):
+        for f in ("aileron", "elevator", "rudder"):
+            assert getattr(outs["tustin"][k], f) != getattr(outs["zoh"][k], f), (k, f)
+
+
+def test_phase_factor_and_washout_per_mode_and_back_to_scas():
+    tt = table()
+    cfg = AutopilotConfig(phase_in_s=0.05, mission=(
+        MissionItemConfig(t_s=0.02, mode="maneuver", phi_t_deg=-5.0, theta_t_deg=25.0, maneuver_time_s=0.05),
+        MissionItemConfig(t_s=0.2, mode="scas", scas_roll=False),
+        MissionItemConfig(t_s=0.25, mode="stationkeep", phi_t_deg=5.0, theta_t_deg=30.0)))
+    ap = Autopilot(cfg, trim_table=tt)
+    for k in range(40):
+        ap.step(0.01 * k, Measurements(**sample(k)))
+        v = ap.status().values
+        if ap.mode == "maneuver":
+            assert v["phase_in_factor"] == 0.0                 # acceleration errors phased out
+        elif ap.mode == "scas":
+            assert v["phase_in_factor"] == 1.0 and v["pitch_washout"] == "off" and v["yaw_washout"] == "off"
+            if k >= 20:
+                assert v["scas_roll"] == "off" and "ma_t1_s" not in v and ap.blend is None
+        else:
+            assert 0.0 <= v["phase_in_factor"] <= 1.0 and v["pitch_washout"] == "on"
+    log = [(e["what"], e["from"], e["to"], e["reason"]) for e in ap.transitions]
+    # the integrators are reset on leaving scas only (scas -> maneuver, scas -> stationkeep)
+    assert [e for e in log if e[0] == "scas_integrators"] == [
+        ("scas_integrators", "held", "reset", "entering maneuver"),
+        ("scas_integrators", "held", "reset", "entering stationkeep")]
+    # one phase-in completion per stationkeep entry, from a factor below 1
+    ph = [e for e in log if e[0] == "phase_in"]
+    assert len(ph) == 2 and all(float(e[1]) < 1.0 and e[2:] == ("1.000", "gains phased in") for e in ph)
+    assert ("scas_roll", "on", "off", "mission[1]") in log
+
+
+def test_trim_table_path_of_the_config_is_loaded(tmp_path):
+    p = tmp_path / "t.json"
+    tt = table()
+    p.write_text(json.dumps({"speeds_mps": [90.0, 110.0], "phi_t_rad": [-0.2, 0.0, 0.2], "theta_t_rad": [0.3, 0.5, 0.7],
+                             "fields": {k: v.tolist() for k, v in tt.fields.items()}}))
+    ap = Autopilot(AutopilotConfig(trim_table=str(p)))
+    m = Measurements(**sample(0))
+    ap.step(0.0, m)
+    np.testing.assert_allclose(ap.delta_c2, tt.deflections(100.0, m.phi_t, m.theta_t), rtol=1e-15)
+    # a table passed in wins over the configured path
+    other = Autopilot(AutopilotConfig(trim_table=str(tmp_path / "missing.json")), trim_table=tt)
+    assert other.table is tt
