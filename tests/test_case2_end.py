@@ -22,8 +22,11 @@ from tow_sim.stability import reduced_jacobian
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SCEN = os.path.join(ROOT, "config", "scenarios")
 CASE2 = os.path.join(SCEN, "case2_retrieval.yaml")
-ALPHA_50M_DEG = 0.6139459703958724          # the 50 m trim of case2_retrieval.yaml (Theta_T = 45 deg)
-STUDY = ["cable.drag_lumping=midpoint",
+ALPHA_50M_DEG = 0.6139459703958724          # the 50 m trim of the study (cable 45 deg below the horizon)
+# The study's trim point is the one it was made at: the cable 45 deg below the horizon, which the
+# heading-only cable axes of the time called Theta_T = 45 deg; in the tug-fixed axes (issue 16 item
+# 5, the tug pitched up by its 3 deg angle of attack) that is Theta_T = 42 deg.
+STUDY = ["cable.drag_lumping=midpoint", "trim.theta_t_deg=42.0",
          "autopilot.trim_table=" + os.path.join(ROOT, "config", "trim_tables", "paper_vehicle_50m_midpoint.json"),
          "actuator.aileron_max_deflection_rad=0.349", "autopilot.limits.aileron_max_rad=0.35"]
 
@@ -61,9 +64,10 @@ def test_short_cable_equilibrium_of_the_held_deflections():
     first 5 m segment, lumped at the vehicle: one 5 m segment gives 45 deg again."""
     plant06, r06 = build_plant(load_scenario(CASE2, SHORT + ["cable.length_m=0.6"]))
     # REGRESSION VALUES (this model's snapshot, docs/physics.md; regenerate with a physics
-    # change such as the cable drag lumping): 1.1579 deg, 61.18 deg, 189.6 N
+    # change such as the cable drag lumping): 1.1579 deg, 58.18 deg, 189.6 N (Theta_T in the tug-fixed
+    # axes: 61.18 deg in the heading-only axes of the time, the 3 deg of the tug's pitch apart)
     assert math.degrees(r06.deflections[1]) == pytest.approx(1.1579, abs=1e-3)
-    assert math.degrees(r06.theta_t) == pytest.approx(61.18, abs=0.05)
+    assert math.degrees(r06.theta_t) == pytest.approx(58.18, abs=0.05)
     assert r06.tension_vehicle_N == pytest.approx(189.6, abs=0.5)
     # physical checks behind them: the same alpha as the 50 m trim means the same deflections
     # (the trim solver held them), and the state is an equilibrium of the equations of motion
@@ -75,7 +79,7 @@ def test_short_cable_equilibrium_of_the_held_deflections():
     assert math.degrees(r50.alpha) == pytest.approx(ALPHA_50M_DEG, abs=1e-9)
     assert r06.deflections[1] == pytest.approx(r50.deflections[1], rel=1e-6)
     r5 = build_plant(load_scenario(CASE2, SHORT + ["cable.length_m=5.0"]))[1]
-    assert math.degrees(r5.theta_t) == pytest.approx(45.0, abs=0.05)
+    assert math.degrees(r5.theta_t) == pytest.approx(42.0, abs=0.05)   # the study's 50 m trim point
 
 
 def test_short_cable_equilibrium_linear_modes_surfaces_held():
@@ -107,7 +111,7 @@ def test_scas_holds_the_short_cable_equilibrium():
     s = trace(CASE2, *SHORT, "cable.length_m=0.6", "sim.duration_s=20", "perturbation.body_rates_radps=[0.0,0.05,0.1]")
     late = s["t"] >= 10.0
     assert np.abs(s["phi"][late]).max() < 0.1
-    assert np.all(np.abs(s["theta"][late] - 61.1) < 0.5)
+    assert np.all(np.abs(s["theta"][late] - 58.1) < 0.5)    # 61.1 deg in heading-only axes
     assert np.abs(s["phi"][(s["t"] > 1) & (s["t"] < 5)]).max() > 1.0      # it was perturbed
 
 
@@ -124,7 +128,8 @@ def test_case2_loops_over_the_tow_point(case2):
     assert t[comp].min() > 9.5                           # reel stopped at 8.5 s
     assert np.all(case2["rel"][comp, 2] < 0.0)            # vehicle above P
     late = t >= 11.5
-    assert 120.0 < th[late].max() < 150.0 and 10.0 < th[late].min() < 40.0
+    # (the windows of the heading-axes reading, 120-150 and 10-40 deg, less the tug's 3 deg pitch)
+    assert 117.0 < th[late].max() < 147.0 and 7.0 < th[late].min() < 37.0
 
 
 def test_case2_end_is_not_numerics(case2):
@@ -136,12 +141,13 @@ def test_case2_end_is_not_numerics(case2):
 
 def test_slow_retrieval_arrives_at_the_equilibrium():
     """The same profile at a quarter of the speed (case2_retrieval_slow.yaml): no loop, no
-    compression, tension < 400 N, the vehicle swings by ~5 deg about the 61 deg equilibrium."""
+    compression, tension < 400 N, the vehicle swings by ~5 deg about the 58 deg equilibrium
+    (61 deg in the heading-only axes of the time)."""
     s = trace(os.path.join(SCEN, "case2_retrieval_slow.yaml"))
     t = s["t"]
     assert s["L"][-1] == pytest.approx(0.6, abs=1e-9)
     assert s["Tv"].min() > 150.0 and s["Tt"].max() < 400.0
     assert s["theta"].max() < 85.0
     late = t >= 35.5
-    assert 55.0 < s["theta"][late].min() and s["theta"][late].max() < 70.0
+    assert 52.0 < s["theta"][late].min() and s["theta"][late].max() < 67.0     # 55-70 deg in heading-only axes
     assert np.abs(s["phi"][late]).max() < 1.0

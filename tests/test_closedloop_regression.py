@@ -55,9 +55,10 @@ NOISY = [
 RUNS = {
     "case1": ("case1_lateral_maneuver.yaml", [], 3.0),
     "case2": ("case2_retrieval.yaml", [], 3.0),
-    # the elevator limit below the paper-lumping trim elevator (0.36 deg = 0.0062 rad), so that pitch
-    # saturates as it did with the midpoint trim (1.16 deg); case1n_midpoint keeps NOISY as it was
-    "case1n": ("case1_lateral_maneuver.yaml", NOISY + ["autopilot.limits.elevator_max_rad=0.005"], 3.0),
+    # the elevator limit below the trim elevator (paper lumping, Theta_T = 45 deg in tug-fixed axes:
+    # 0.0086 deg = 0.00015 rad; 0.0062 rad in the heading axes before), so that pitch saturates as it
+    # did with the midpoint trim (1.16 deg); case1n_midpoint keeps NOISY as it was
+    "case1n": ("case1_lateral_maneuver.yaml", NOISY + ["autopilot.limits.elevator_max_rad=0.0001"], 3.0),
 }
 # The settings before issue 16 (midpoint drag lumping, its trim table, the 20 deg aileron): with
 # them the runs reproduce the references recorded before the paper's lumping became the default,

@@ -222,8 +222,8 @@ def _table_T_star(name, phi_deg=0.0, theta_deg=45.0):
 
 def test_deployment_holds_theta_t_at_the_target(runs):
     """Bilateral (the paper's cable model): after deployment the SKA brings Theta_T within 2 deg
-    of 45 deg by t = 24 s and holds it, with the tension at the trim table's T* (288.9 N with the
-    paper's drag lumping: the plant's own trim at Theta_T = 45 deg on 50 m): the scenario's
+    of 45 deg by t = 24 s and holds it, with the tension at the trim table's T* (321.5 N with the
+    paper's drag lumping, Theta_T = 45 deg in the tug-fixed axes: the plant's own trim at Theta_T = 45 deg on 50 m): the scenario's
     criteria (their T* window is checked against the shipped table here).  The paper's
     proportional tension law alone (K_T_i = 0) leaves a steady tension excess there and the
     vehicle settles far above 45 deg: it fails the same criteria, so that they are known to
@@ -248,12 +248,10 @@ def test_deployment_holds_theta_t_at_the_target(runs):
 
 def test_deployment_with_the_slack_cable_goes_slack_and_stays_bounded(runs):
     """deployment_slack.yaml (unilateral cable): the pay-out goes slack (no compression, slack
-    ticks and snaps counted) and, with the SKA's flutter limits, the tension stays bounded (the
-    scenario's criterion).  The nominal run also settled here (inside 45 +- 2 deg from 24.6 s,
-    |Phi_T| < 1 deg from 27.2 s; 44.42 / -0.10 deg at 45 s, peak 1.96 kN after 10 s), but that is
-    not asserted on one run: the flutter after the slack pay-out is chaotic, and the last bits of
-    another CPU's libm could decide it; the eight-variant test below asserts the settling
-    statistically."""
+    ticks and snaps counted) and the tension stays bounded (the scenario's criterion), with the
+    paper's SKA (the scenario no longer sets the flutter limits, issue 16).  Settling is not
+    asserted on one run (a slack arrival can be decided by the last bits of another CPU's libm);
+    the eight-variant test below asserts it over engagement times."""
     out, s = runs("deployment_slack")
     assert s["tension_model"] == "unilateral" and s["slack_ticks"] > 10 and s["compression_ticks"] == 0
     assert s["snap_steps"] > 0 and s["lcp_not_converged"] == 0
@@ -313,7 +311,9 @@ def test_tug_turn_stationkept(runs):
     # outwards = to the left of the tug's track in this right turn (centrifugal, 0.36 g at
     # 100 m/s and 2 deg/s); measured from the positions (the vehicle's c.g. minus the tow point
     # P = tug c.g. + R(q) (-5, 0, 1) m) in the tug's horizontal heading frame, so that no cable
-    # angle convention enters: peak -1.16 m during the transition (4-9 s), never > +0.2 m
+    # angle convention enters.  The SKA holds Phi_T = 0 in the banked tug's axes (interfaces.md 3),
+    # so the vehicle hangs in the tug's banked plane of symmetry, about 35 m * sin(19.6 deg) = 12 m
+    # out of the turn; never to the inside (> +0.2 m)
     tv, veh = series(out, "/tow/target/odom", lambda m: C.parse_odometry(m)["pos_ned"])
     odo = [C.parse_odometry(m) for _tp, _tn, m in read_messages(os.path.join(out, "run.mcap"), topics=["/tug/odom"])]
     from tow_msgs_py import frames as F

@@ -165,11 +165,9 @@ def test_plant_outputs_fields_match_the_state_and_the_python_formulas():
     np.testing.assert_array_equal(vals["veh_euler"], quat_to_euler(p.quat))
     R = quat_to_matrix(p.quat)
     np.testing.assert_array_equal(vals["specific_force_body"], specific_force(R, vals["veh_acc_ned"], p.g))
-    d = vals["attach_pos_ned"] - p.X[1]
-    d = d / _m.sqrt(float(d @ d))
-    psi = ts.euler[2]
-    c, s = _m.cos(psi), _m.sin(psi)
-    phi_t, theta_t = cable_angles_from_direction([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
+    # the cable angles: the attachment-point direction in the tug-fixed axes (the full attitude R_tug)
+    d = quat_to_matrix(ts.quat).T @ (vals["attach_pos_ned"] - p.X[1])
+    phi_t, theta_t = cable_angles_from_direction(d / _m.sqrt(float(d @ d)))
     assert abs(vals["cable_phi_t"] - phi_t) < 1e-14 and abs(vals["cable_theta_t"] - theta_t) < 1e-14
     L = p.reel(p.t)[0]
     assert vals["reel_length"] == L

@@ -106,22 +106,24 @@ def test_growth_ratio_and_amplitude():
 
 
 # ----------------------------------------------------------------------------- geometry
-def test_cable_angles_from_points_in_heading_axes():
+def test_cable_angles_from_points_in_tug_fixed_axes():
+    from tow_sim.core.plant import euler_to_quat, quat_to_matrix
     rng = np.random.default_rng(7)
     for _ in range(50):
         phi_t, theta_t = rng.uniform(-math.pi, math.pi), rng.uniform(0.05, math.pi - 0.05)
-        psi = rng.uniform(-math.pi, math.pi)
-        d_h = direction_from_cable_angles(phi_t, theta_t)
-        c, s = math.cos(psi), math.sin(psi)
-        d_ned = np.array([c * d_h[0] - s * d_h[1], s * d_h[0] + c * d_h[1], d_h[2]])
+        # a banked, pitched tug at any heading: the angles are in its own axes
+        q = euler_to_quat(rng.uniform(-0.6, 0.6), rng.uniform(-0.3, 0.3), rng.uniform(-math.pi, math.pi))
+        d_t = direction_from_cable_angles(phi_t, theta_t)
+        d_ned = quat_to_matrix(q) @ d_t
         P = rng.normal(size=3) * 100
         pts = np.vstack([P, P + 10 * rng.normal(size=3), P + 20 * rng.normal(size=3)])
         pts[-1] = pts[-2] + 7.0 * d_ned
-        ph, th = G.cable_angles_from_points(pts, psi)
+        ph, th = G.cable_angles_from_points(pts, q)
         assert math.remainder(ph - phi_t, 2 * math.pi) == pytest.approx(0, abs=1e-9)
         assert th == pytest.approx(theta_t, abs=1e-9)
-        rel = G.cable_in_tug_axes(pts, psi)
-        assert np.allclose(rel[0], 0) and np.allclose(rel[-1] - rel[-2], 7.0 * d_h)
+        rel = G.cable_in_tug_axes(pts, q)
+        assert np.allclose(rel[0], 0) and np.allclose(rel[-1] - rel[-2], 7.0 * d_t)
+        assert np.allclose(G.to_tug_axes(pts[-1] - pts[-2], q)[0], 7.0 * d_t)
 
 
 def test_alpha_beta_and_specific_force():

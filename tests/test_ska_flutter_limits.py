@@ -112,7 +112,14 @@ def test_config_labels_and_validates_the_limits():
     base = os.path.join(ROOT, "config", "scenarios", "deployment.yaml")
     sk = load_scenario(base).autopilot.stationkeeping            # off in autopilot_paper.yaml
     assert (sk.tension_error_limit_below_N, sk.tension_error_limit_above_N, sk.derivative_limit_rad) == (0.0, 0.0, 0.0)
-    sk = load_scenario(os.path.join(ROOT, "config", "scenarios", "deployment_slack.yaml")).autopilot.stationkeeping
+    # deployment_slack.yaml no longer sets them (not needed with the paper's lumping, issue 16);
+    # a scenario that wants them sets them in its stationkeeping section
+    slack = os.path.join(ROOT, "config", "scenarios", "deployment_slack.yaml")
+    sk = load_scenario(slack).autopilot.stationkeeping
+    assert (sk.tension_error_limit_below_N, sk.tension_error_limit_above_N, sk.derivative_limit_rad) == (0.0, 0.0, 0.0)
+    sk = load_scenario(slack, ["autopilot.stationkeeping.tension_error_limit_below_N=150.0",
+                               "autopilot.stationkeeping.tension_error_limit_above_N=80.0",
+                               "autopilot.stationkeeping.derivative_limit_rad=0.02"]).autopilot.stationkeeping
     assert (sk.tension_error_limit_below_N, sk.tension_error_limit_above_N, sk.derivative_limit_rad) == (150.0, 80.0, 0.02)
     for ov, text in (("autopilot.stationkeeping.tension_error_limit_below_N=-1", ">= 0"),
                      ("autopilot.stationkeeping.tension_error_limit_above_N=.nan", "finite"),

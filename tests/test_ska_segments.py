@@ -49,15 +49,21 @@ def test_deployment_on_1_25_m_segments_is_held_with_the_papers_lumping(table40):
     lo, hi, ph, peak, warn = _deploy(["cable.drag_lumping=paper", f"autopilot.trim_table={table40}"])
     assert 43.0 < lo and hi < 47.0 and ph < 1.0, (lo, hi, ph, peak)       # measured 45.02-45.12, 0.001
     assert warn == []
-    # the same run with the midpoint lumping and its own n = 40 table diverges (measured: Theta_T
-    # 0.5-68 deg, |Phi_T| to 155 deg, 7.2 kN): the lumping, not the table, decides
+    # the same run with the midpoint lumping and its own n = 40 table diverges at the station the
+    # measurement was made at, the cable 45 deg below the horizon (Theta_T = 42 deg in the tug-fixed
+    # axes of issue 16; measured: Theta_T 2.4-41 deg after 35 s, |Phi_T| to 179 deg, 11.1 kN), where
+    # the paper's lumping holds (42.18-42.28 deg, 0.002 deg): the lumping, not the table, decides.
+    # (At Theta_T = 45 deg in tug axes, 48 deg below the horizon, the midpoint run holds too:
+    # 44.81-44.89 deg, 1.28 kN.)
     mid = build_table(os.path.join(SCEN, "towed_trim.yaml"), ["cable.n_segments=40", "cable.drag_lumping=midpoint"],
                       [-15, 0, 15], [40, 45, 50], None, progress=False)
     p = table40.replace("trim_n40", "trim_n40_mid")
     with open(p, "w") as fh:
         json.dump(mid, fh)
-    lo, hi, ph, peak, _ = _deploy(["cable.drag_lumping=midpoint", f"autopilot.trim_table={p}"])
-    assert not (43.0 < lo and hi < 47.0 and ph < 1.0), (lo, hi, ph, peak)
+    at42 = ["trim.theta_t_deg=42.0", "autopilot.mission=[{t_s: 0.0, mode: scas, nz_cmd_mps2: -9.80665}, "
+            "{t_s: 10.0, mode: stationkeep, phi_t_deg: 0.0, theta_t_deg: 42.0}]"]
+    lo, hi, ph, peak, _ = _deploy(["cable.drag_lumping=midpoint", f"autopilot.trim_table={p}", *at42])
+    assert not (40.0 < lo and hi < 44.0 and ph < 1.0), (lo, hi, ph, peak)
 
 
 def test_a_trim_table_for_another_cable_is_a_warning(table40):

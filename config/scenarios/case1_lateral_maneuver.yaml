@@ -4,8 +4,8 @@ description: >
   (Phi_T = 0) to the position 45 deg clockwise as seen from behind the tug (Phi_T = 45 deg):
   4 s maneuver (MA, Eq. 21), 2 s settling, 4 s stationkeeping (SKA), then 8 s more.
   Sec. IV runs: pitch and yaw SCAS of Sec. III, roll SCAS with G_c1 = 1, linear aerodynamics.
-atmosphere: {altitude_m: 0.0}
-tug: {include: ../tugs/generic_tug.yaml, initial_altitude_m: 1000.0}
+atmosphere: {temperature_offset_K: 0.0}   # ISA standard day at the tug's altitude (docs/physics.md "Air")
+tug: {include: ../tugs/generic_tug.yaml, initial_altitude_m: 0.0}   # the paper's sea level (Table 1), for the tug and the air
 flow: {model: uniform, wind_ned_mps: [0.0, 0.0, 0.0]}
 cable: {include: ../cables/paper.yaml}
 vehicle: {include: ../vehicles/table1.yaml}

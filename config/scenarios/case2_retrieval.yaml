@@ -5,8 +5,8 @@ description: >
   Sec. IV profile (cosine ramp-up 0-2 s, constant to 7 s, cosine ramp-down ending at 8 s; peak
   7.6 m/s, NOTES.md), then 7 s more at 0.6 m. The SCAS off variant: case2_retrieval_scas_off.yaml
   or --set controls.mode=trim (surfaces held at the trim deflections).
-atmosphere: {altitude_m: 0.0}
-tug: {include: ../tugs/generic_tug.yaml, initial_altitude_m: 1000.0}
+atmosphere: {temperature_offset_K: 0.0}   # ISA standard day at the tug's altitude (docs/physics.md "Air")
+tug: {include: ../tugs/generic_tug.yaml, initial_altitude_m: 0.0}   # the paper's sea level (Table 1), for the tug and the air
 flow: {model: uniform, wind_ned_mps: [0.0, 0.0, 0.0]}
 cable: {include: ../cables/paper.yaml}
 vehicle: {include: ../vehicles/table1.yaml}

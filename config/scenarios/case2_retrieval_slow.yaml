@@ -7,8 +7,8 @@ description: >
   (Case 2)"). At 7.6 m/s the vehicle, trimmed 11.9 m below P and slow to climb, is pulled
   forward under P and loops over it (peak tension 18 kN); at 1.9 m/s it arrives near the 0.6 m
   equilibrium of the held deflections (Theta_T 61.2 deg) and swings by about +-5 deg about it.
-atmosphere: {altitude_m: 0.0}
-tug: {include: ../tugs/generic_tug.yaml, initial_altitude_m: 1000.0}
+atmosphere: {temperature_offset_K: 0.0}   # ISA standard day at the tug's altitude (docs/physics.md "Air")
+tug: {include: ../tugs/generic_tug.yaml, initial_altitude_m: 0.0}   # the paper's sea level (Table 1), for the tug and the air
 flow: {model: uniform, wind_ned_mps: [0.0, 0.0, 0.0]}
 cable: {include: ../cables/paper.yaml}
 vehicle: {include: ../vehicles/table1.yaml}

@@ -3,8 +3,8 @@ description: >
   Deployment, the reverse of Case 2: from 0.6 m to 50 m with the Sec. IV ramp profile
   (peak +7.6 m/s, 8 s), SCAS on during the deployment, then stationkeeping at the trim point
   below/behind P (Phi_T = 0, Theta_T = 45 deg) on the full cable.
-atmosphere: {altitude_m: 0.0}
-tug: {include: ../tugs/generic_tug.yaml, initial_altitude_m: 1000.0}
+atmosphere: {temperature_offset_K: 0.0}   # ISA standard day at the tug's altitude (docs/physics.md "Air")
+tug: {include: ../tugs/generic_tug.yaml, initial_altitude_m: 0.0}   # the paper's sea level (Table 1), for the tug and the air
 flow: {model: uniform, wind_ned_mps: [0.0, 0.0, 0.0]}
 cable: {include: ../cables/paper.yaml, length_m: 0.6, n_segments: 1, deploy_segment_length_m: 5.0}
 vehicle: {include: ../vehicles/table1.yaml}
@@ -38,4 +38,4 @@ expect:
   - {id: ends_at_50m, signal: reel_length_m, final: [49.999999, 50.000001]}
   - {id: phi_t_stationkept, signal: phi_t_sensed_deg, from_s: 10.0, within: [-1.0, 1.0]}
   - {id: theta_t_45_from_24s, signal: theta_t_sensed_deg, from_s: 24.0, within: [43.0, 47.0], note: "SKA: Theta_T within 2 deg of 45 from 24 s"}
-  - {id: tension_at_t_star, signal: tension_sensed_N, from_s: 24.0, within: [274.4, 303.3], note: "T* +- 5 % of the trim table (288.9 N at Phi_T = 0, Theta_T = 45 deg; the paper's drag lumping)"}
+  - {id: tension_at_t_star, signal: tension_sensed_N, from_s: 24.0, within: [305.4, 337.5], note: "T* +- 5 % of the trim table (321.5 N at Phi_T = 0, Theta_T = 45 deg in the tug-fixed axes; the paper's drag lumping)"}

@@ -2,8 +2,8 @@
 # SCAS of Sec. III was synthesised for. Included by the Fig. 5 and Fig. 7 scenarios.
 name: free_flight_base
 description: Free vehicle, level flight, SCAS only.
-atmosphere: {altitude_m: 0.0}
-tug: {include: ../tugs/generic_tug.yaml, initial_altitude_m: 1000.0}   # only sets the airspeed (100 m/s) and start point
+atmosphere: {temperature_offset_K: 0.0}   # ISA standard day at the tug's altitude (docs/physics.md "Air")
+tug: {include: ../tugs/generic_tug.yaml, initial_altitude_m: 0.0}   # the paper's sea level (Table 1), for the tug and the air; sets the airspeed (100 m/s) and start point
 flow: {model: uniform, wind_ned_mps: [0.0, 0.0, 0.0]}
 cable: {include: ../cables/paper.yaml, attached: false, n_segments: 1, length_m: 1.0}
 vehicle: {include: ../vehicles/table1.yaml, thrust_N: 79.38}   # ASSUMPTION thrust = CD0 q S: level flight at constant speed

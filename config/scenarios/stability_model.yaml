@@ -9,11 +9,11 @@
 # `tow-sil trim` and `tow-sil run` use too.  See docs/stability.md.
 name: stability_model
 description: Tethered wind-tunnel model of Sec. V, surfaces fixed at zero, tether held (n = 5).
-atmosphere: {altitude_m: 0.0}        # ASSUMPTION a sea-level tunnel, ISA standard day
+atmosphere: {temperature_offset_K: 0.0}   # ASSUMPTION a sea-level tunnel, ISA standard day (the air is at the tug's altitude)
 tug:
   include: ../tugs/generic_tug.yaml  # tug mass/span only feed the wake model, unused (uniform flow)
   speed_mps: 15.0                    # example case; set per case by stability-boundary
-  initial_altitude_m: 100.0          # irrelevant: the density comes from `atmosphere`, the flow is uniform
+  initial_altitude_m: 0.0            # sea level: sets the air (docs/physics.md "Air"); the flow is uniform
   tow_point_body_m: [0.0, 0.0, 0.0]  # the tunnel's fixed tether point; in steady straight flight only P matters
   angle_of_attack_deg: 0.0           # irrelevant for a fixed tow point
 flow: {model: uniform, wind_ned_mps: [0.0, 0.0, 0.0]}

@@ -1,6 +1,6 @@
 name: towed_trim
 description: Straight and level tow at 100 m/s, 50 m cable, vehicle trimmed at alpha = 1 deg, controls held at trim.
-atmosphere: {altitude_m: 0.0}
+atmosphere: {temperature_offset_K: 0.0}   # ISA standard day at the tug's altitude (docs/physics.md "Air")
 tug: {include: ../tugs/generic_tug.yaml, initial_altitude_m: 0.0}
 flow: {model: uniform, wind_ned_mps: [0.0, 0.0, 0.0]}
 cable: {include: ../cables/paper.yaml}

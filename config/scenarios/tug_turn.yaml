@@ -3,10 +3,10 @@ description: >
   Tug maneuver: straight and level at 100 m/s, then a 3 s transition into a level coordinated
   turn to the right at 2 deg/s (bank ~19.6 deg); the vehicle stationkeeps at Phi_T = 0,
   Theta_T = 45 deg (cable angles in the tug's heading axes) on 50 m of cable.
-atmosphere: {altitude_m: 0.0}
+atmosphere: {temperature_offset_K: 0.0}   # ISA standard day at the tug's altitude (docs/physics.md "Air")
 tug:
   include: ../tugs/generic_tug.yaml
-  initial_altitude_m: 1000.0
+  initial_altitude_m: 0.0            # the paper's sea level (Table 1), for the tug and the air
   maneuvers:
     - {t_start_s: 2.0, kind: turn, turn_rate_dps: 2.0, transition_s: 3.0}
 flow: {model: uniform, wind_ned_mps: [0.0, 0.0, 0.0]}

@@ -4,8 +4,8 @@ description: >
   cable, the vehicle trimmed at Phi_T = 90 deg, Theta_T = 35 deg, i.e. out to the left of the
   tow point, about 2 m from the left wing-tip vortex where the wake induces about 4 m/s (a
   vehicle closer to the core, e.g. Phi_T = 100, Theta_T = 45 deg, is not stable on fixed trim). The trim tables are made in the same wake (tow-sil trim-table on this file).
-atmosphere: {altitude_m: 0.0}
-tug: {include: ../tugs/generic_tug.yaml, initial_altitude_m: 1000.0}
+atmosphere: {temperature_offset_K: 0.0}   # ISA standard day at the tug's altitude (docs/physics.md "Air")
+tug: {include: ../tugs/generic_tug.yaml, initial_altitude_m: 0.0}   # the paper's sea level (Table 1), for the tug and the air
 flow: {model: wake, wind_ned_mps: [0.0, 0.0, 0.0], wake_core_radius_m: 0.5}   # ASSUMPTION core radius ~3 % of span
 cable: {include: ../cables/paper.yaml, length_m: 20.0, n_segments: 8}
 # beyond the paper: the wake sampled at 9 stations across the wing span (docs/physics.md 'Wake across

@@ -39,20 +39,19 @@ def build_plant(cfg) -> tuple[Plant, object]:
 
 def _passive(plant):
     """Equilibrium of a model without controls (Sec. V), as a TrimResult."""
+    from .core.cableangles import to_tug_axes
     from .core.trim import TrimResult
     from .stability import passive_equilibrium
 
     eq = passive_equilibrium(plant)
     out = plant.outputs()
     P = out.tug.p_pos_ned
-    psi = out.tug.euler[2]
-    c, s_ = math.cos(psi), math.sin(psi)
     rel = out.veh_pos_ned - P
     return TrimResult(alpha=eq.alpha, beta=0.0, roll=0.0, deflections=np.zeros(3), commands=np.zeros(3),
                       euler=out.veh_euler, quat=out.veh_quat, positions=out.node_pos_ned, velocities=out.node_vel_ned,
                       tensions=out.tensions, tension_vehicle_N=float(out.tensions[0]),
                       tension_tug_N=float(out.tensions[-1]),
-                      vehicle_rel_P_tug_axes=np.array([c * rel[0] + s_ * rel[1], -s_ * rel[0] + c * rel[1], rel[2]]),
+                      vehicle_rel_P_tug_axes=to_tug_axes(rel, out.tug.quat),
                       phi_t=out.cable_phi_t, theta_t=out.cable_theta_t, iterations=1, residual=eq.residual)
 
 

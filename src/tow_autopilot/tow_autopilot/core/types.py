@@ -32,7 +32,7 @@ class Measurements:
     # tension load cell at the tug's tow point: cable force on the tug, tug body FRD (N)
     tension_body_N: np.ndarray = field(default_factory=lambda: np.zeros(3))
     tension_N: float = 0.0            # its magnitude (N)
-    # cable angle sensor at the vehicle (see tow_sim.core.types.cable_angles_from_direction)
+    # cable angle sensor at the vehicle, tug-fixed axes (definition: tow_sim.core.cableangles)
     phi_t: float = 0.0                # cable azimuth Phi_T (rad)
     theta_t: float = 0.0              # cable elevation Theta_T (rad)
     # sensor topics without a sample this period (dropout): "imu", "vertical_gyro", "tension",

@@ -1,18 +1,17 @@
 """Geometry on core-frame arrays (NED world, FRD body, scalar-first quaternions body->NED).
 
-Vectorised over samples; pure numpy.  The cable angles use the project's definition
-(:func:`tow_sim.core.types.cable_angles_from_direction`), evaluated in tug *heading* axes as
-the plant does (x_A along the tug's heading, y_A right, z_A down; the tug's pitch and roll are
-not applied).
+Vectorised over samples; pure numpy, except the tug axes: the cable angles and the cable
+projections use the project's one definition (:mod:`tow_sim.core.cableangles`), the tug-fixed
+axes x_A y_A z_A of the paper (the tug's heading, pitch and bank applied), as the plant does.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from tow_msgs_py import frames as F
-from tow_sim.core.types import cable_angles_from_direction
+from tow_sim.core.cableangles import cable_angles_ned, ned_to_tug, points_to_tug
 
-__all__ = ["quat_to_rotmats", "euler_321", "heading", "to_heading_axes", "cable_in_tug_axes",
+__all__ = ["quat_to_rotmats", "euler_321", "heading", "to_tug_axes", "cable_in_tug_axes",
            "cable_angles_from_points", "alpha_beta", "specific_force_body"]
 
 
@@ -33,27 +32,29 @@ def heading(q) -> np.ndarray | float:
     return float(e[2]) if e.ndim == 1 else e[:, 2]
 
 
-def to_heading_axes(v_ned, psi: float) -> np.ndarray:
-    """Rotate NED vector(s) (..., 3) into heading axes of heading psi (rotation about z only)."""
-    v = np.asarray(v_ned, dtype=float)
-    c, s = np.cos(psi), np.sin(psi)
+def to_tug_axes(v_ned, tug_quat) -> np.ndarray:
+    """NED vector(s) (N, 3) into tug axes; ``tug_quat`` (4,) for all rows or (N, 4), one per row
+    (the tug's body->NED quaternion at each sample)."""
+    v = np.atleast_2d(np.asarray(v_ned, dtype=float))
+    q = np.asarray(tug_quat, dtype=float)
+    q = np.broadcast_to(q, (v.shape[0], 4)) if q.ndim == 1 else q
     out = np.empty_like(v)
-    out[..., 0] = c * v[..., 0] + s * v[..., 1]
-    out[..., 1] = -s * v[..., 0] + c * v[..., 1]
-    out[..., 2] = v[..., 2]
+    for k in range(v.shape[0]):
+        out[k] = ned_to_tug(v[k, 0], v[k, 1], v[k, 2], q[k, 0], q[k, 1], q[k, 2], q[k, 3])
     return out
 
 
-def cable_in_tug_axes(points_ned, psi: float) -> np.ndarray:
-    """Cable points (P first, then down to the vehicle) as (K, 3) positions relative to P in tug
-    heading axes (x_A forward, y_A right, z_A down), metres."""
-    p = np.asarray(points_ned, dtype=float).reshape(-1, 3)
-    return to_heading_axes(p - p[0], psi)
+def cable_in_tug_axes(points_ned, tug_quat) -> np.ndarray:
+    """Cable points (P first, then down to the vehicle) as (K, 3) positions relative to P in the
+    tug-fixed axes (x_A forward, y_A right, z_A down) of the tug attitude ``tug_quat``, metres."""
+    p = np.ascontiguousarray(np.asarray(points_ned, dtype=float).reshape(-1, 3))
+    return points_to_tug(p, np.asarray(tug_quat, dtype=float), p[0].copy())
 
 
-def cable_angles_from_points(points_ned, psi: float) -> tuple[float, float]:
+def cable_angles_from_points(points_ned, tug_quat) -> tuple[float, float]:
     """(Phi_T, Theta_T) (rad) at the vehicle from the cable points (P first, vehicle last): the
-    direction from the next point up the cable down to the vehicle, in tug heading axes.
+    direction from the next point up the cable down to the vehicle, in the tug-fixed axes of
+    ``tug_quat`` (core.cableangles, the plant's function).
 
     Equals the plant's cable angles when the cable is attached at the vehicle c.g. (the points
     carry the c.g., not an offset attachment point)."""
@@ -61,10 +62,9 @@ def cable_angles_from_points(points_ned, psi: float) -> tuple[float, float]:
     if p.shape[0] < 2:
         raise ValueError("need P and the vehicle at least")
     d = p[-1] - p[-2]
-    n = np.linalg.norm(d)
-    if n == 0:
+    if not np.any(d):
         raise ValueError("the last two cable points coincide")
-    return cable_angles_from_direction(to_heading_axes(d / n, psi))
+    return cable_angles_ned(d, tug_quat)
 
 
 def alpha_beta(vel_frd) -> tuple[np.ndarray, np.ndarray]:

@@ -6,7 +6,7 @@ its manifest entry (file, title, paper figure number, pixel boxes of the axes an
 drawn in them), which the report and the tests use.
 
 Conventions: time in s; angles and rates in deg and deg/s (the axis says so); positions in m;
-forces in N.  Cable projections are in tug heading axes with the origin at the tow point P
+forces in N.  Cable projections are in the tug-fixed axes (core.cableangles) with the origin at the tow point P
 (x_A forward, y_A right, z_A down; "down" is drawn downwards).
 """
 from __future__ import annotations
@@ -483,13 +483,13 @@ def _snapshot_indices(t: np.ndarray, n: int, t0: float | None = None, t1: float 
 def _cable_projection(run: Run, axes_pairs, names, n_snap, t0=None, t1=None, extra=()):
     """Draw cable snapshots on several axes; ``axes_pairs``: [(ax, i_h, i_v), ...] component indices."""
     idx = _snapshot_indices(run.cable_t, n_snap, t0, t1, extra)
-    psi = run.cable_psi()
+    qt = run.cable_tug_quat()
     from matplotlib import colormaps
     cmap = colormaps["viridis"]
     tt = run.cable_t
     span = max(float(tt[idx[-1]] - tt[idx[0]]), 1e-9) if idx else 1.0
     for j, k in enumerate(idx):
-        xyz = G.cable_in_tug_axes(run.cable_points[k], psi[k])
+        xyz = G.cable_in_tug_axes(run.cable_points[k], qt[k])
         col = cmap(0.92 * (tt[k] - tt[idx[0]]) / span)
         for ax, ih, iv in axes_pairs:
             ax.plot(xyz[:, ih], xyz[:, iv], "-", color=col, lw=1.4, marker=".", ms=3,
@@ -521,7 +521,7 @@ def fig09_cable(run: Run, n_snap: int = 6) -> Figure | None:
                   nrows=1, ncols=2, size=(12, 6), paper_fig="Fig. 9", runs=[run],
                   caption="Cable points (/tow/cable/points) at several times (evenly over the 10 s "
                           "from the maneuver start, plus the first and last samples), relative to the "
-                          "tow point P, in tug heading axes (/tug/odom heading at the same stamp). a) x_A-y_A "
+                          "tow point P, in tug-fixed axes (/tug/odom attitude at the same stamp). a) x_A-y_A "
                           "plane, seen from above, flight direction up; b) y_A-z_A plane, seen from "
                           "behind the tug.")
     with rc_context(STYLE):
@@ -540,7 +540,7 @@ def fig09_cable(run: Run, n_snap: int = 6) -> Figure | None:
 
 
 def _vehicle_path(run: Run, t_from: float) -> np.ndarray:
-    """Vehicle c.g. relative to P in tug heading axes for t >= t_from: /tow/target/odom positions
+    """Vehicle c.g. relative to P in tug-fixed axes for t >= t_from: /tow/target/odom positions
     (full rate) minus P interpolated between the cable snapshots; the cable snapshots' last
     points if there is no odometry."""
     tt = run.cable_t
@@ -549,12 +549,10 @@ def _vehicle_path(run: Run, t_from: float) -> np.ndarray:
         t = run.target.t[sel]
         Pc = np.array([p[0] for p in run.cable_points])
         Pi = np.stack([np.interp(t, tt, Pc[:, i]) for i in range(3)], axis=1)
-        psi = (np.interp(t, run.tug.t, np.unwrap(run.tug.psi)) if run.tug is not None and len(run.tug)
-               else np.zeros(t.size))
-        return G.to_heading_axes(run.target.pos[sel] - Pi, psi)
-    psi = run.cable_psi()
+        return G.to_tug_axes(run.target.pos[sel] - Pi, run.tug_quat_at(t))
+    qt = run.cable_tug_quat()
     sel = np.nonzero(tt >= t_from)[0]
-    return np.array([G.cable_in_tug_axes(run.cable_points[k], psi[k])[-1] for k in sel]).reshape(-1, 3)
+    return np.array([G.cable_in_tug_axes(run.cable_points[k], qt[k])[-1] for k in sel]).reshape(-1, 3)
 
 
 def fig12_cable(run: Run, n_snap: int = 8) -> Figure | None:
@@ -569,7 +567,7 @@ def fig12_cable(run: Run, n_snap: int = 8) -> Figure | None:
                   width_ratios=[2.2, 1] if after else None,
                   caption="Cable points (/tow/cable/points) at several times, x_A-z_A projection (side "
                           "view, flight direction to the right, down drawn downwards), origin at the "
-                          "tow point P, tug heading axes. a) while reeling in; b) after the reel "
+                          "tow point P, tug-fixed axes. a) while reeling in; b) after the reel "
                           "stopped (zoom on P, with the vehicle's path).")
     with rc_context(STYLE):
         ax = axs[0, 0]

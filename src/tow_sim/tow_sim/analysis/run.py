@@ -100,15 +100,24 @@ class Run:
             return 0.0
         return float(max(x[-1] for x in ts) - min(x[0] for x in ts))
 
-    def cable_psi(self) -> np.ndarray:
-        """Tug heading at each cable snapshot: the /tug/odom sample with the same stamp, else
-        interpolated (unwrapped), else 0 (no /tug/odom)."""
-        if self.cable_t is None:
-            return np.zeros(0)
+    def tug_quat_at(self, t) -> np.ndarray:
+        """The tug's attitude quaternion (body->NED) at times ``t``: the /tug/odom sample with the
+        same stamp (the truth topics share stamps), else the nearest one; identity without /tug/odom."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
         if self.tug is None or not len(self.tug):
-            return np.zeros(len(self.cable_t))
-        psi = np.unwrap(self.tug.psi)
-        return np.interp(self.cable_t, self.tug.t, psi)
+            return np.tile([1.0, 0.0, 0.0, 0.0], (t.size, 1))
+        tt = self.tug.t
+        k = np.clip(np.searchsorted(tt, t), 1, len(tt) - 1) if len(tt) > 1 else np.zeros(t.size, int)
+        if len(tt) > 1:
+            k = np.where(np.abs(tt[k - 1] - t) <= np.abs(tt[k] - t), k - 1, k)
+        return np.asarray(self.tug.quat, dtype=float)[k]
+
+    def cable_tug_quat(self) -> np.ndarray:
+        """Tug attitude at each cable snapshot (:meth:`tug_quat_at`): the axes of Phi_T, Theta_T and
+        of the cable projections."""
+        if self.cable_t is None:
+            return np.zeros((0, 4))
+        return self.tug_quat_at(self.cable_t)
 
     def cable_angles(self) -> Series | None:
         """Phi_T, Theta_T: the sensor topic if present, else computed from the cable points."""
@@ -120,8 +129,8 @@ class Run:
     def cable_angles_from_points(self) -> Series | None:
         if self.cable_t is None or not len(self.cable_t):
             return None
-        psi = self.cable_psi()
-        ang = np.array([G.cable_angles_from_points(p, s) for p, s in zip(self.cable_points, psi)])
+        qt = self.cable_tug_quat()
+        ang = np.array([G.cable_angles_from_points(p, q) for p, q in zip(self.cable_points, qt)])
         return Series(t=self.cable_t, phi_t=ang[:, 0], theta_t=ang[:, 1],
                       source="/tow/cable/points")
 

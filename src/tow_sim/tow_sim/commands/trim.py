@@ -31,7 +31,7 @@ def run(args) -> int:
     print(f"  deflections  aileron {math.degrees(d['aileron']):8.4f}  elevator {math.degrees(d['elevator']):8.4f}"
           f"  rudder {math.degrees(d['rudder']):8.4f} deg")
     print(f"  tension  at vehicle {j['tension_vehicle_N']:9.3f} N   at tug {j['tension_tug_N']:9.3f} N")
-    print(f"  vehicle rel. P (tug heading axes x fwd, y right, z down): "
+    print(f"  vehicle rel. P (tug-fixed axes x_A fwd, y_A right, z_A down): "
           f"({pos[0]:.3f}, {pos[1]:.3f}, {pos[2]:.3f}) m")
     print(f"  cable at vehicle: Phi_T {j['phi_t_deg']:8.4f} deg   Theta_T {j['theta_t_deg']:8.4f} deg")
     print(f"  dynamic residual {j['force_residual_N']:.3g} m/s^2")

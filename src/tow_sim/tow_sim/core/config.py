@@ -22,7 +22,8 @@ Vec3 = tuple[float, ...]
 
 @dataclass(frozen=True, kw_only=True)
 class AtmosphereConfig:
-    altitude_m: float = spec(ge=-500.0, le=11000.0, doc="geometric altitude of the ISA troposphere evaluation (m); the paper's case is sea level")
+    altitude_m: Optional[float] = spec(None, ge=-500.0, le=11000.0, doc="optional cross-check only: the air is the ISA at the tug's altitude "
+                                       "tug.initial_altitude_m (ASSUMPTION, docs/physics.md \"Air\"); if given it must equal it (m)")
     temperature_offset_K: float = spec(0.0, ge=-60.0, le=60.0, doc="ISA temperature offset (K); 0 = standard day")
 
 
@@ -287,7 +288,19 @@ class ScenarioConfig:
     network: Any = spec(None, doc="tow_sim.network config (node rates, lockstep timeout, failsafe)")
     expect: Any = spec(default_factory=tuple, doc="pass/fail criteria of the run: tow_sim.verdict.criteria.Criterion entries (docs/verdict.md), built by load_scenario")
 
+    @property
+    def air_altitude_m(self) -> float:
+        """The one altitude of the ISA air every mass sees (m): the tug's initial altitude.
+        ASSUMPTION (docs/physics.md "Air"): uniform air as in the paper's Eq. (10) (one rho), at the
+        tug's altitude; the vehicle 35 m below the tug and a climbing tug see the same air."""
+        return self.tug.initial_altitude_m
+
     def validate(self):
+        alt = self.atmosphere.altitude_m
+        if alt is not None and alt != self.tug.initial_altitude_m:
+            raise ValueError(f"atmosphere.altitude_m: the air is the ISA at the tug's altitude tug.initial_altitude_m = "
+                             f"{self.tug.initial_altitude_m:g} m (one altitude for the tug, the cable and the vehicle, "
+                             f"docs/physics.md \"Air\"); drop the key or make the two equal ({alt:g})")
         if not self.cable.attached:
             if self.cable.n_segments != 1:
                 raise ValueError(f"cable.n_segments: free flight (cable.attached=false) needs n_segments=1 ({self.cable.n_segments})")

@@ -49,6 +49,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .cableangles import cable_angles
 from .reel import reel_eval
 from .tug import tug_kinematics
 
@@ -1350,7 +1351,7 @@ O_TUG = 0          # 31  tug_kinematics output (pos, vel, acc, euler, omega, ...
 O_AUX = 31         # AUX_FIXED  deriv's diagnostics (X_* offsets)
 O_SF = 71          # 3   specific force at the c.g., body FRD: R^T (a - g)
 O_EUL = 74         # 3   vehicle Euler angles (phi, theta, psi)
-O_PHIT = 77        # cable azimuth Phi_T at the vehicle
+O_PHIT = 77        # cable azimuth Phi_T at the vehicle, tug-fixed axes (cableangles)
 O_THT = 78         # cable elevation Theta_T
 O_L = 79           # reel length L(t)
 O_LD = 80          # reel rate dL/dt
@@ -1368,8 +1369,9 @@ def outputs(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, c
             extm, cmd, ob):
     """Everything Plant.outputs reports at (t, y), into the flat buffer ``ob`` (layout O_*).
 
-    Arithmetic written out in a fixed order (the pure-Python twins are
-    ``types.cable_angles_from_direction`` and ``types.specific_force``): sequential sums, libm
+    Arithmetic written out in a fixed order (the cable angles: ``cableangles.cable_angles``, the
+    same compiled function the Python side calls; the pure-Python twin of the specific force is
+    ``types.specific_force``): sequential sums, libm
     atan2/asin/sqrt, no BLAS."""
     m = y.shape[0]
     dy = np.empty(m)
@@ -1395,25 +1397,14 @@ def outputs(t, y, n, seglen, tugpieces, tugscal, glx, glw, reelp, flowp, vehp, c
     ob[O_SF] = (R00 * a0 + R10 * a1) + R20 * a2
     ob[O_SF + 1] = (R01 * a0 + R11 * a1) + R21 * a2
     ob[O_SF + 2] = (R02 * a0 + R12 * a1) + R22 * a2
-    # cable direction at the vehicle (next mass up -> attachment point), in tug heading axes
+    # cable direction at the vehicle (next mass up -> attachment point), in tug-fixed axes
+    # x_A y_A z_A (heading, pitch and bank: cableangles.cable_angles, the one definition)
     if n > 1:
         ux, uy, uz = y[3], y[4], y[5]
     else:
         ux, uy, uz = ob[O_TUG + 18], ob[O_TUG + 19], ob[O_TUG + 20]
-    d0 = aux[X_ATT] - ux
-    d1 = aux[X_ATT + 1] - uy
-    d2 = aux[X_ATT + 2] - uz
-    dn = math.sqrt((d0 * d0 + d1 * d1) + d2 * d2)
-    d0 /= dn
-    d1 /= dn
-    d2 /= dn
-    psi = ob[O_TUG + 11]
-    c = math.cos(psi)
-    s = math.sin(psi)
-    dhx = c * d0 + s * d1
-    dhy = -s * d0 + c * d1
-    ob[O_PHIT] = math.atan2(-dhy, d2)
-    ob[O_THT] = math.atan2(math.sqrt(dhy * dhy + d2 * d2), -dhx)
+    ob[O_PHIT], ob[O_THT] = cable_angles(aux[X_ATT] - ux, aux[X_ATT + 1] - uy, aux[X_ATT + 2] - uz,
+                                         ob[O_TUG + 27], ob[O_TUG + 28], ob[O_TUG + 29], ob[O_TUG + 30])
     L, Ld, Ldd = reel_eval(reelp, t)
     if cablep[C_BROKEN] != 0.0:
         # broken cable: the length of the cable trailing from the vehicle (fixed), not the reel's

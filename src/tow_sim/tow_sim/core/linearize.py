@@ -93,12 +93,12 @@ def linear_model(vehicle_cfg, speed_mps: float = 100.0, altitude_m: float = 0.0,
 def free_vehicle_tfs(cfg, speed_mps: float | None = None) -> dict:
     """{name: (num, den)} for q/de, alpha/de, nz/de, r/dr, beta/dr, ny/dr, p/da, phi/da.
 
-    ``cfg`` is a ScenarioConfig (uses vehicle, atmosphere and tug speed) or a VehicleConfig.
+    ``cfg`` is a ScenarioConfig (uses vehicle, the air at the tug's altitude and the tug speed) or a VehicleConfig.
     """
     import control
 
     if hasattr(cfg, "vehicle"):
-        veh, alt = cfg.vehicle, cfg.atmosphere.altitude_m
+        veh, alt = cfg.vehicle, cfg.air_altitude_m
         V = speed_mps or cfg.tug.speed_mps
     else:
         veh, alt, V = cfg, 0.0, speed_mps or 100.0

@@ -186,7 +186,8 @@ class Plant:
 
     def __init__(self, cfg, g: float = G0):
         self.cfg = cfg
-        rho, _p, _T, a = isa(cfg.atmosphere.altitude_m, cfg.atmosphere.temperature_offset_K)
+        # ASSUMPTION (docs/physics.md "Air"): one ISA air for every mass, at the tug's altitude
+        rho, _p, _T, a = isa(cfg.air_altitude_m, cfg.atmosphere.temperature_offset_K)
         self.rho, self.sound_speed, self.g = rho, a, g
         self.envp = np.array([rho, a, g])
         self.tug = Tug(cfg.tug, g)

@@ -24,7 +24,7 @@ import numpy as np
 
 from . import dynamics as dyn
 from .plant import Plant, euler_to_quat, quat_to_matrix
-from .types import cable_angles_from_direction
+from .cableangles import cable_angles_ned, to_tug_axes
 
 
 class TrimError(RuntimeError):
@@ -131,6 +131,7 @@ class TrimSolver:
         self.P = ts[18:21].copy()
         self.vP = ts[21:24].copy()
         self.psi_tug = ts[11]
+        self.q_tug = ts[27:31].copy()      # tug attitude: the cable angles' axes
         n = plant.n
         self.r = plant.seglen.copy()
         self.r[n - 1] = plant.r_top(t)
@@ -303,13 +304,9 @@ class TrimSolver:
         acc = dy[3 * n:6 * n].reshape(n, 3)
         resid = float(np.max(np.abs(acc))) if n else 0.0
         Ttug = self.p.tensions()
-        # cable angles at the vehicle in tug heading axes
-        d = -E[0]
-        c, s = math.cos(self.psi_tug), math.sin(self.psi_tug)
-        d_h = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
-        phi_t, theta_t = cable_angles_from_direction(d_h)
-        rel = pos[0] - self.P
-        rel_h = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1], rel[2]])
+        # cable angles at the vehicle in tug-fixed axes (core.cableangles)
+        phi_t, theta_t = cable_angles_ned(-E[0], self.q_tug)
+        rel_h = to_tug_axes(pos[0] - self.P, self.q_tug)
         return TrimResult(alpha=alpha, beta=beta, roll=roll, deflections=defl, commands=cmds, euler=eul, quat=q,
                           positions=pos, velocities=vel, tensions=T, tension_vehicle_N=float(T[0]),
                           tension_tug_N=float(T[-1]), vehicle_rel_P_tug_axes=rel_h, phi_t=phi_t,
@@ -338,9 +335,7 @@ def trim_for_cable_angles(plant: Plant, phi_t: float, theta_t: float, roll: floa
         gvec = np.array([0.0, 0.0, plant.g])
         Tv = _balance(A + solver.m[0] * gvec, lambda e: solver._lower_share(e, solver.P, solver.r[0]),
                       -(A + solver.m[0] * gvec))
-        d = -Tv / np.linalg.norm(Tv)
-        c, s = math.cos(solver.psi_tug), math.sin(solver.psi_tug)
-        return np.array(cable_angles_from_direction(np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])))
+        return np.array(cable_angles_ned(-Tv, solver.q_tug))
 
     target = np.array([phi_t, theta_t])
 

@@ -7,10 +7,11 @@ Conversions to the wire (ENU ``map``, FLU bodies) live only in ``tow_msgs_py``.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from .cableangles import angles_from_tug_direction, cable_angles_ned  # noqa: F401  (re-exported)
 
 
 @dataclass
@@ -61,8 +62,8 @@ class PlantOutputs:
     reel_rate: float                 # dr_n/dt (m/s), + = paying out
     surfaces: np.ndarray             # actual (aileron, elevator, rudder) rad
     surfaces_cmd: np.ndarray         # commanded (aileron, elevator, rudder) rad, as received by the actuators
-    cable_phi_t: float               # cable azimuth at the vehicle (rad), see docs/interfaces.md
-    cable_theta_t: float             # cable elevation at the vehicle (rad)
+    cable_phi_t: float               # cable azimuth at the vehicle (rad), tug-fixed axes (core.cableangles)
+    cable_theta_t: float             # cable elevation at the vehicle (rad), tug-fixed axes
     n_masses: int = 0
     mass_in_air_kg: float = 0.0      # cable mass deployed (kg)
     mass_reeled_kg: float = 0.0      # cable mass reeled in since t=0 (kg, negative when paid out)
@@ -73,22 +74,14 @@ class PlantOutputs:
 
 
 def cable_angles_from_direction(d_tug: np.ndarray) -> tuple[float, float]:
-    """Cable azimuth/elevation (Phi_T, Theta_T) from the down-cable direction.
+    """Cable azimuth/elevation (Phi_T, Theta_T) from the down-cable direction in tug axes.
 
-    ``d_tug`` is the unit vector along the cable at the vehicle pointing *towards the vehicle*
-    (from the next mass up the cable down to the vehicle), expressed in tug axes (x_A forward,
-    y_A right, z_A down).  Theta_T is the angle between the cable and the trailing direction
-    -x_A (0 = trailing straight back, 90 deg = hanging in the plane normal to x_A).  Phi_T is
-    the right-handed rotation about x_A of the plane holding x_A and the cable, 0 with the vehicle
-    straight below-behind P, positive clockwise as seen from behind the tug (towards -y_A).
-
-    Arithmetic as in ``tow_sim.core.dynamics.outputs`` (libm atan2, sqrt of the sum of squares),
-    so that a truth rebuilt from wire messages gives the plant's angles bit for bit.
+    ``d_tug``: the vector along the cable at the vehicle pointing *towards the vehicle* (from the
+    next mass up the cable down to the vehicle), expressed in the tug-fixed axes x_A (forward),
+    y_A (right), z_A (down) of the paper.  The definition (and the NED entry point
+    ``cable_angles_ned``) lives in :mod:`tow_sim.core.cableangles`; this is its tug-axes half.
     """
-    dx, dy, dz = float(d_tug[0]), float(d_tug[1]), float(d_tug[2])
-    phi = math.atan2(-dy, dz)
-    theta = math.atan2(math.sqrt(dy * dy + dz * dz), -dx)
-    return phi, theta
+    return angles_from_tug_direction(float(d_tug[0]), float(d_tug[1]), float(d_tug[2]))
 
 
 def specific_force(R, acc_ned, g: float) -> np.ndarray:
@@ -105,3 +98,10 @@ def direction_from_cable_angles(phi_t: float, theta_t: float) -> np.ndarray:
     """Inverse of :func:`cable_angles_from_direction` (unit vector, tug axes)."""
     s = np.sin(theta_t)
     return np.array([-np.cos(theta_t), -s * np.sin(phi_t), s * np.cos(phi_t)])
+
+
+def direction_ned_from_cable_angles(phi_t: float, theta_t: float, tug_quat) -> np.ndarray:
+    """Inverse of :func:`cable_angles_ned`: the unit down-cable vector in NED for the tug
+    attitude ``tug_quat`` (body->NED, scalar first)."""
+    from .plant import quat_to_matrix
+    return quat_to_matrix(np.asarray(tug_quat, dtype=float)) @ direction_from_cable_angles(phi_t, theta_t)

@@ -8,7 +8,7 @@
 * :class:`WireTruth` / :func:`truth_from_messages`: the truth of one tick rebuilt from the
   plant's truth topics, for the sensor models (inverse of ``tow_sim.wire``: only the exact
   wire-axis maps of tow_msgs_py and the cable-angle geometry of ``Plant.outputs``, with the same
-  core function ``cable_angles_from_direction``);
+  core function ``tow_sim.core.cableangles.cable_angles``);
 * ``*_cdr`` groups: the ``tow_sim.wire`` groups as CDR bytes (``Group.cdr``: the
   ``tow_msgs_py.fastcdr`` encoders, the same values as the wire.py builders, ~30x faster than
   building rclpy messages; publishers take bytes), as ``tow_sim.recording.Recorder`` writes them.
@@ -24,7 +24,7 @@ from tow_autopilot.nodes.autopilot_node import (CTRL_PREFIX, NAMES, Every, Runti
                                                 log, run_main, tick_index)
 
 from .. import wire as W
-from ..core.types import TugState, cable_angles_from_direction
+from ..core.types import TugState, cable_angles_ned
 
 
 def load_cfg(rt: Runtime):
@@ -150,14 +150,9 @@ def truth_from_messages(t: float, tug: TugState, odom: dict, accel: dict, tensio
     P = np.asarray(points["p_pos_ned"], float)
     n = nodes.shape[0]
     att = nodes[0] + R @ np.asarray(attach_body_m, float)
-    # cable direction at the vehicle in tug heading axes: the lines of Plant.outputs
+    # cable direction at the vehicle in tug-fixed axes: Plant.outputs' function (core.cableangles)
     upper = nodes[1] if n > 1 else P
-    d = att - upper
-    d /= np.linalg.norm(d)
-    psi = tug.euler[2]
-    c, s = math.cos(psi), math.sin(psi)
-    d_h = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
-    phi_t, theta_t = cable_angles_from_direction(d_h)
+    phi_t, theta_t = cable_angles_ned(att - upper, tug.quat)
     return WireTruth(
         t=t, tug=tug, veh_pos_ned=np.asarray(odom["pos_ned"], float),
         veh_vel_ned=np.asarray(odom["vel_ned"], float), veh_acc_ned=acc, veh_quat=q,

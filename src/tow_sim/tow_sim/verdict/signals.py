@@ -106,8 +106,8 @@ def _phi_unwrapped(phi):
 
 # ------------------------------------------------------------------ cable angles
 @_sig("phi_t_deg", "deg", "series", "/tow/cable/points + /tug/odom",
-      "Phi_T (interfaces.md 3), truth: the last cable segment (next mass -> vehicle c.g.) in the tug "
-      "heading axes of the /tug/odom sample with the same stamp; unwrapped")
+      "Phi_T (interfaces.md 3), truth: the last cable segment (next mass -> vehicle c.g.) in the tug-"
+      "fixed axes (attitude of the /tug/odom sample with the same stamp); unwrapped")
 def _phi_t(run):
     ca = run.cable_angles_from_points()
     if ca is None:
