@@ -134,7 +134,8 @@ def test_transfer_functions_are_the_subsystems_closed_forms(veh):
 
 
 def test_scenario_supplies_the_tug_speed_and_the_altitude(veh):
-    cfg = load_scenario(BASE, ["tug.speed_mps=90.0", "atmosphere.altitude_m=2000.0"])
+    # the air is the ISA at the tug's altitude (docs/physics.md "Air"): the altitude comes from the tug
+    cfg = load_scenario(BASE, ["tug.speed_mps=90.0", "tug.initial_altitude_m=2000.0"])
     cfg = dataclasses.replace(cfg, vehicle=veh)
     d = dims(veh, 90.0, 2000.0)
     check(free_vehicle_tfs(cfg), {**short_period(d, 90.0), **yaw(d, 90.0), **roll(d)})
