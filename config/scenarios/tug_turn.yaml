@@ -2,7 +2,9 @@ name: tug_turn
 description: >
   Tug maneuver: straight and level at 100 m/s, then a 3 s transition into a level coordinated
   turn to the right at 2 deg/s (bank ~19.6 deg); the vehicle stationkeeps at Phi_T = 0,
-  Theta_T = 45 deg (cable angles in the tug's heading axes) on 50 m of cable.
+  Theta_T = 45 deg on 50 m of cable. The cable angles are in the tug-fixed axes (docs/interfaces.md
+  section 3): in the turn Phi_T = 0 is the tug's banked plane of symmetry, about 12 m out of the
+  turn from the vertical below P (a cable straight down would read Phi_T = -19.6 deg).
 atmosphere: {temperature_offset_K: 0.0}   # ISA standard day at the tug's altitude (docs/physics.md "Air")
 tug:
   include: ../tugs/generic_tug.yaml
