@@ -21,7 +21,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _angles(v):
-    return math.degrees(math.atan2(-v[1], v[2])), math.degrees(math.atan2(math.hypot(v[1], v[2]), -v[0]))
+    """The project's angle formula (core.cableangles) applied to a direction in the given axes."""
+    from tow_sim.core.cableangles import angles_from_tug_direction
+    return tuple(math.degrees(x) for x in angles_from_tug_direction(float(v[0]), float(v[1]), float(v[2])))
 
 
 def main() -> int:
