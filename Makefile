@@ -16,11 +16,11 @@ export NUMBA_CACHE_DIR := $(abspath $(VENV)/numba_cache)
 
 .PHONY: venv demo test lint bench mutation clean browser
 
-$(STAMP): requirements.txt src/tow_sim/setup.py src/tow_autopilot/setup.py src/tow_msgs_py/setup.py
+$(STAMP): requirements.txt src/tow_sim/setup.py src/tow_autopilot/setup.py src/tow_msgs_py/setup.py src/tow_runtime/setup.py
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip==24.3.1
 	$(BIN)/python -m pip install --quiet -r requirements.txt
-	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation --use-pep517 -e src/tow_msgs_py -e src/tow_autopilot -e src/tow_sim
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation --use-pep517 -e src/tow_msgs_py -e src/tow_runtime -e src/tow_autopilot -e src/tow_sim
 	touch $(STAMP)
 
 venv: $(STAMP)

@@ -4,7 +4,7 @@ import os
 import pytest
 
 from tow_autopilot.core.config import AutopilotConfig
-from tow_msgs_py.config import ConfigError, assumptions
+from tow_runtime.config import ConfigError, assumptions
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BASE = os.path.join(ROOT, "config/scenarios/towed_trim.yaml")

@@ -9,7 +9,7 @@ from tow_autopilot.core import design
 from tow_autopilot.core.config import AutopilotConfig
 from tow_autopilot.core.discrete import DiscreteTF, Integrator
 from tow_autopilot.core.linsim import simulate
-from tow_autopilot.core.types import AutopilotCommand
+from tow_runtime.types import AutopilotCommand
 
 DT = 0.01
 

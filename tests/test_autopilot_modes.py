@@ -15,7 +15,7 @@ from tow_autopilot.core.config import AutopilotConfig, StationkeepingConfig
 from tow_autopilot.core.maneuver import CosineBlend, phase_in
 from tow_autopilot.core.stationkeeping import Stationkeeper
 from tow_autopilot.core.trimtable import TrimTable
-from tow_autopilot.core.types import AutopilotCommand, Measurements
+from tow_runtime.types import AutopilotCommand, Measurements
 
 PHI = [-0.2, 0.0, 0.4, 0.8]
 THETA = [0.3, 0.5, 0.7]
@@ -123,7 +123,7 @@ def test_transitions_recorded(table):
 
 
 def test_mission_from_yaml(tmp_path, table):
-    from tow_msgs_py.config import load_config
+    from tow_runtime.config import load_config
     p = tmp_path / "ap.yaml"
     p.write_text("rate_hz: 100\nmission:\n  - {t_s: 0.0, mode: scas}\n"
                  "  - {t_s: 0.2, mode: maneuver, phi_t_deg: 20, theta_t_deg: 30, maneuver_time_s: 0.5}\n")

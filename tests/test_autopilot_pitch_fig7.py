@@ -7,7 +7,7 @@ import pytest
 from tow_autopilot.core import design
 from tow_autopilot.core.config import AutopilotConfig
 from tow_autopilot.core.linsim import simulate
-from tow_autopilot.core.types import AutopilotCommand
+from tow_runtime.types import AutopilotCommand
 
 # Bounds of the Fig. 7 step response derived from Table 3 (the paper gives no figures of Fig. 7:
 # "no requirements were set on the time constant and the bandwidth").  Table 3's outer loop has

@@ -7,7 +7,7 @@ import pytest
 from tow_autopilot.core import design
 from tow_autopilot.core.config import AutopilotConfig
 from tow_autopilot.core.linsim import simulate
-from tow_autopilot.core.types import AutopilotCommand
+from tow_runtime.types import AutopilotCommand
 
 A_PAPER = 498.42
 

@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from tow_msgs_py.config import ConfigError
+from tow_runtime.config import ConfigError
 from tow_sim.campaign import engine as E
 from tow_sim.campaign.spec import load_campaign
 

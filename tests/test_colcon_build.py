@@ -1,4 +1,4 @@
-"""The three packages are ament_python packages that colcon builds (in a temporary folder)."""
+"""The four packages are ament_python packages that colcon builds (in a temporary folder)."""
 import os
 import shutil
 import subprocess
@@ -7,7 +7,7 @@ import sys
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-PKGS = ["tow_msgs_py", "tow_autopilot", "tow_sim"]
+PKGS = ["tow_msgs_py", "tow_runtime", "tow_autopilot", "tow_sim"]
 
 
 @pytest.mark.skipif(shutil.which("colcon", path=os.path.dirname(sys.executable)) is None
@@ -30,7 +30,7 @@ def test_colcon_build(tmp_path):
     assert (inst / "tow_autopilot" / "lib" / "tow_autopilot" / "tow_autopilot_node").exists()
     # the installed tow_sim imports from the install space
     site = [str(next((inst / pkg / "lib").glob("python3*/site-packages"))) for pkg in PKGS]
-    code = "import tow_sim.core.plant, tow_msgs_py.topics, tow_autopilot, sys; print(tow_sim.__file__)"
+    code = "import tow_sim.core.plant, tow_msgs_py.topics, tow_runtime.node, tow_autopilot, sys; print(tow_sim.__file__)"
     q = subprocess.run([sys.executable, "-c", code], env=dict(env, PYTHONPATH=os.pathsep.join(site)),
                        capture_output=True, text=True, cwd=tmp_path)
     assert q.returncode == 0, q.stderr

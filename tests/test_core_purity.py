@@ -8,7 +8,7 @@ import sys
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 CORE_PACKAGES = ["tow_sim.core", "tow_autopilot.core"]
-CORE_MODULES = ["tow_sim.closedloop", "tow_sim.runstats", "tow_msgs_py.frames", "tow_msgs_py.config"]
+CORE_MODULES = ["tow_sim.closedloop", "tow_sim.runstats", "tow_msgs_py.frames", "tow_runtime.config"]
 OPTIONAL_PURE = ["tow_sim.stability", "tow_sim.analysis", "tow_sim.peer", "tow_sim.verdict"]
 
 BLOCKER = r'''

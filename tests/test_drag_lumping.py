@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from tow_sim.core import dynamics as dyn
-from tow_msgs_py.config import ConfigError
+from tow_runtime.config import ConfigError
 from tow_sim.core.config import load_scenario
 from tow_sim.core.plant import Plant, quat_to_matrix
 from tow_sim.core.reference import reference_derivative

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from tow_msgs_py.config import ConfigError
+from tow_runtime.config import ConfigError
 from tow_sim.closedloop import ClosedLoop
 from tow_sim.core.config import load_scenario
 from tow_sim.core.faults import KINDS, SENSOR_TARGETS, FaultSchedule, parse_fault_option

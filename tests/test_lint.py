@@ -2,14 +2,18 @@
 import layers.
 
 Layers (every import statement of every module counts, also the ones inside functions):
-  * cores (tow_sim.core, tow_autopilot.core, and the pure contract modules tow_msgs_py.frames,
-    .config, .topics) import no ROS / rclpy / message / bag package and, of tow_msgs_py, only
-    those pure modules;
+  * cores (tow_sim.core, tow_autopilot.core) and the pure runtime modules (tow_runtime.config,
+    .types, .timing, .protocol: the config engine, the data types the cores share, the timing
+    rules, the launcher protocol) import no ROS / rclpy / message / bag package; of the contract
+    (tow_msgs_py) a core imports only the topic table's names (tow_msgs_py.topics: the fault
+    schedule checks a link fault's topic), of tow_runtime only its pure modules;
   * tow_autopilot (all of it) never imports tow_sim;
   * tow_sim.core never imports tow_sim's or tow_autopilot's node, launcher or CLI code (only cores,
-    the pure contract modules and the pure modules of tests/test_core_purity.py);
-    tow_autopilot.core never imports tow_autopilot.nodes;
-  * tow_msgs_py (the contract) imports neither tow_sim nor tow_autopilot;
+    the pure runtime modules and the pure modules of tests/test_core_purity.py);
+    tow_autopilot.core never imports tow_autopilot.nodes; nothing in tow_sim imports
+    tow_autopilot.nodes (the node runtime is tow_runtime's);
+  * tow_msgs_py (the contract) imports neither tow_sim, tow_autopilot nor tow_runtime;
+    tow_runtime imports neither tow_sim nor tow_autopilot;
   * no module imports another module's private (``_name``) names.
 """
 import ast
@@ -27,7 +31,9 @@ ROS = ("rclpy", "rosidl_runtime_py", "rosidl_parser", "rosidl_pycommon", "rmw", 
        "builtin_interfaces", "std_msgs", "geometry_msgs", "sensor_msgs", "nav_msgs",
        "diagnostic_msgs", "visualization_msgs", "rosgraph_msgs", "trajectory_msgs", "mcap",
        "mcap_ros2", "rosbags", "ament_index_python")
-PURE_CONTRACT = ("tow_msgs_py.frames", "tow_msgs_py.config", "tow_msgs_py.topics")
+PURE_CONTRACT = ("tow_msgs_py.topics",)
+PURE_RUNTIME = ("tow_runtime.config", "tow_runtime.types", "tow_runtime.timing",
+                "tow_runtime.protocol")
 
 
 def _pure_modules() -> tuple:
@@ -73,7 +79,8 @@ def _under(name: str, prefixes) -> bool:
 
 
 def violations(mod: str, imported: list[tuple[int, str]]) -> list[str]:
-    core = _under(mod, ("tow_sim.core", "tow_autopilot.core")) or mod in PURE_CONTRACT
+    core = _under(mod, ("tow_sim.core", "tow_autopilot.core")) or mod in PURE_CONTRACT \
+        or mod in PURE_RUNTIME
     out = []
     for line, name in imported:
         why = None
@@ -82,17 +89,24 @@ def violations(mod: str, imported: list[tuple[int, str]]) -> list[str]:
         elif core and _under(name, ("tow_msgs_py",)) and name != "tow_msgs_py" \
                 and not _under(name, PURE_CONTRACT):
             why = f"a core imports a node-only part of the contract (only {', '.join(PURE_CONTRACT)})"
+        elif core and _under(name, ("tow_runtime",)) and name != "tow_runtime" \
+                and not _under(name, PURE_RUNTIME):
+            why = f"a core imports the node-only runtime (only {', '.join(PURE_RUNTIME)})"
+        elif _under(mod, ("tow_sim",)) and _under(name, ("tow_autopilot.nodes",)):
+            why = "tow_sim imports tow_autopilot.nodes"
+        elif _under(mod, ("tow_runtime",)) and _under(name, ("tow_sim", "tow_autopilot")):
+            why = "the runtime (tow_runtime) imports tow_sim / tow_autopilot"
         elif _under(mod, ("tow_autopilot",)) and _under(name, ("tow_sim",)):
             why = "tow_autopilot imports tow_sim"
         elif _under(mod, ("tow_sim.core",)) and _under(name, ("tow_sim", "tow_autopilot")) \
-                and not _under(name, ("tow_sim.core", "tow_autopilot.core") + PURE_OTHER) \
+                and not _under(name, ("tow_sim.core", "tow_autopilot.core") + PURE_OTHER + PURE_RUNTIME) \
                 and name not in ("tow_sim", "tow_autopilot"):
             why = "tow_sim.core imports non-core code"
         elif _under(mod, ("tow_autopilot.core",)) and _under(name, ("tow_autopilot",)) \
                 and not _under(name, ("tow_autopilot.core",)) and name != "tow_autopilot":
             why = "tow_autopilot.core imports non-core code"
-        elif _under(mod, ("tow_msgs_py",)) and _under(name, ("tow_sim", "tow_autopilot")):
-            why = "the contract (tow_msgs_py) imports tow_sim / tow_autopilot"
+        elif _under(mod, ("tow_msgs_py",)) and _under(name, ("tow_sim", "tow_autopilot", "tow_runtime")):
+            why = "the contract (tow_msgs_py) imports tow_sim / tow_autopilot / tow_runtime"
         if why:
             out.append(f"{mod}:{line}: imports {name}: {why}")
     return out
@@ -133,8 +147,8 @@ def test_no_private_names_imported_across_modules():
             if (mod, name) not in PRIVATE_IMPORT_DEBT:
                 found.append(f"{mod}:{line}: imports the private {name}")
     assert not found, "make these names public (or keep them inside their module):\n" + "\n".join(found)
-    assert private_imports("from tow_msgs_py.config import _build\n", "tow_sim.x", False) == \
-        [(1, "tow_msgs_py.config._build")]
+    assert private_imports("from tow_runtime.config import _build\n", "tow_sim.x", False) == \
+        [(1, "tow_runtime.config._build")]
     assert private_imports("from .fastcdr import qmul as _qmul\n", "tow_msgs_py.y", False) == []
 
 
@@ -149,11 +163,21 @@ def test_import_layers():
     ("tow_sim.core.plant", "from tow_msgs_py.bag import BagWriter\n", "node-only"),
     ("tow_autopilot.core.scas", "from tow_sim.core import plant\n", "tow_autopilot imports tow_sim"),
     ("tow_autopilot.nodes.x", "import tow_sim.launch\n", "tow_autopilot imports tow_sim"),
-    ("tow_sim.core.sensors", "from tow_autopilot.nodes import autopilot_node\n", "non-core"),
+    ("tow_sim.core.sensors", "from tow_autopilot.nodes import autopilot_node\n", "tow_autopilot.nodes"),
     ("tow_sim.core.sensors", "from ..nodes import common\n", "non-core"),
     ("tow_autopilot.core.scas", "from ..nodes.autopilot_node import x\n", "non-core"),
     ("tow_msgs_py.topics", "import std_msgs.msg\n", "ROS"),
     ("tow_msgs_py.fastcdr", "from tow_sim import wire\n", "contract"),
+    ("tow_msgs_py.fastcdr", "from tow_runtime import node\n", "contract"),
+    ("tow_sim.core.plant", "from tow_msgs_py import frames\n", "node-only"),
+    ("tow_sim.core.plant", "from tow_runtime.node import Runtime\n", "node-only runtime"),
+    ("tow_autopilot.core.scas", "from tow_runtime import process\n", "node-only runtime"),
+    ("tow_runtime.config", "import rclpy\n", "ROS"),
+    ("tow_runtime.types", "from tow_msgs_py import convert\n", "node-only"),
+    ("tow_runtime.node", "from tow_sim.core import plant\n", "runtime"),
+    ("tow_sim.nodes.common", "from tow_autopilot.nodes.autopilot_node import Runtime\n",
+     "tow_autopilot.nodes"),
+    ("tow_sim.launch", "import tow_autopilot.nodes.autopilot_node\n", "tow_autopilot.nodes"),
 ])
 def test_the_layer_check_catches(mod, src, rule):
     found = violations(mod, imports_of(src, mod, False))
@@ -161,9 +185,12 @@ def test_the_layer_check_catches(mod, src, rule):
 
 
 def test_the_layer_check_allows_what_the_layers_allow():
-    for mod, src in [("tow_sim.core.faults", "from tow_msgs_py.config import spec\n"),
+    for mod, src in [("tow_sim.core.faults", "from tow_runtime.config import spec\n"),
                      ("tow_sim.core.plant", "from . import dynamics\nfrom .types import TugState\n"),
-                     ("tow_sim.core.sensors", "from tow_autopilot.core.types import Measurements\n"),
+                     ("tow_sim.core.sensors", "from tow_runtime.types import Measurements\n"),
+                     ("tow_autopilot.core.autopilot", "from tow_runtime.config import spec\n"),
+                     ("tow_runtime.node", "import rclpy\nfrom tow_msgs_py import qos\n"),
+                     ("tow_sim.nodes.plant_node", "from tow_runtime.node import Runtime\n"),
                      ("tow_sim.nodes.plant_node", "import rclpy\nfrom tow_msgs_py import convert\n"),
                      ("tow_msgs_py.fastcdr", "from . import frames\nfrom .topics import MAP\n")]:
         assert violations(mod, imports_of(src, mod, False)) == [], (mod, src)

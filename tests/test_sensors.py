@@ -121,7 +121,7 @@ def test_tension_rotated_into_tug_body_axes():
 
 
 def test_config_builds_from_yaml(tmp_path):
-    from tow_msgs_py.config import load_config
+    from tow_runtime.config import load_config
     p = tmp_path / "s.yaml"
     p.write_text("rate_gyro: {noise_std_radps: 0.001}\nvertical_gyro: {offset_rad: 0.01745}\n")
     cfg = load_config(SensorsConfig, str(p))

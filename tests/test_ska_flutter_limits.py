@@ -13,7 +13,7 @@ import pytest
 
 from tow_autopilot.core.config import AutopilotConfig, StationkeepingConfig
 from tow_autopilot.core.stationkeeping import Stationkeeper
-from tow_msgs_py.config import ConfigError, assumptions
+from tow_runtime.config import ConfigError, assumptions
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DT = 0.01

@@ -14,8 +14,8 @@ import pytest
 from tow_autopilot.core.autopilot import Autopilot
 from tow_autopilot.core.config import AutopilotConfig, StationkeepingConfig
 from tow_autopilot.core.stationkeeping import Stationkeeper, wrap_pi
-from tow_autopilot.core.types import AutopilotCommand, Measurements
-from tow_msgs_py.config import ConfigError, assumptions
+from tow_runtime.types import AutopilotCommand, Measurements
+from tow_runtime.config import ConfigError, assumptions
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DT = 0.01

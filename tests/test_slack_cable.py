@@ -12,7 +12,7 @@ import tempfile
 import numpy as np
 import pytest
 
-from tow_msgs_py.config import ConfigError
+from tow_runtime.config import ConfigError
 from tow_sim.closedloop import ClosedLoop
 from tow_sim.core import dynamics as dyn
 from tow_sim.core.config import load_scenario

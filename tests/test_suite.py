@@ -11,7 +11,7 @@ import sys
 import pytest
 import yaml
 
-from tow_msgs_py.config import ConfigError
+from tow_runtime.config import ConfigError
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 XSD = os.path.join(ROOT, "tests", "data", "junit-10.xsd")

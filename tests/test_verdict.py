@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import yaml
 
-from tow_msgs_py.config import ConfigError
+from tow_runtime.config import ConfigError
 from tow_sim.verdict import CATALOGUE, Signals, evaluate, parse_criteria
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

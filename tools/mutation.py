@@ -33,7 +33,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-PACKAGES = ("tow_autopilot", "tow_sim", "tow_msgs_py")
+PACKAGES = ("tow_autopilot", "tow_sim", "tow_msgs_py", "tow_runtime")
 
 # module -> test files that exercise it (fast, pure: no network, no long plant runs)
 AUTOPILOT_TESTS = ["test_autopilot_config.py", "test_autopilot_discrete.py", "test_autopilot_margins.py",

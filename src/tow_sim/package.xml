@@ -7,6 +7,7 @@
   <maintainer email="dev@tow-sil.invalid">tow-sil developers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>tow_msgs_py</exec_depend>
+  <exec_depend>tow_runtime</exec_depend>
   <exec_depend>tow_autopilot</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>

@@ -9,7 +9,7 @@ Two fast paths need internals that their libraries do not publish:
   ``add_message`` (same file, slower).
 * **rclpy** (``_rclpy.WaitSet`` and ``Subscription.handle.take_message``): the node runtime's
   ``waitset`` executor waits once and takes every message of every subscription in one pass
-  (``tow_autopilot.nodes.autopilot_node.Runtime._drain_once``), one wake-up per burst instead of
+  (``tow_runtime.node.Runtime._drain_once``), one wake-up per burst instead of
   one per message.  rclpy 7 (Jazzy) has no public wait set; ``network.executor: events`` is the
   public alternative.
 

@@ -38,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    from tow_msgs_py.config import ConfigError
+    from tow_runtime.config import ConfigError
 
     from tow_sim.commands._out import UsageError
 

@@ -2,27 +2,18 @@
 from __future__ import annotations
 
 import json
-import math
 import os
 import sys
 import time
 
 from tow_msgs_py.bag import BagWriter
 from tow_msgs_py.convert import tick_ns
+from tow_runtime.timing import Every
 
 from .closedloop import ClosedLoop
 from .recording import Recorder
 from .runstats import RunStats
-
-
-class _Every:
-    """True on ticks where a topic of rate r (<= control rate) is due: k % round(f_c / r) == 0."""
-
-    def __init__(self, rate_hz: float, control_rate_hz: float):
-        self.div = max(1, int(round(control_rate_hz / rate_hz)))
-
-    def __call__(self, k: int) -> bool:
-        return k % self.div == 0
+from .runsummary import command_summary, physics_summary
 
 
 def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = True,
@@ -41,9 +32,9 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
     cpu_setup = time.process_time() - t_cpu0
     rate = loop.rate
     rec = cfg.record
-    every_state = _Every(rec.state_rate_hz, rate)
-    every_cable = _Every(rec.cable_rate_hz, rate)
-    every_clock = _Every(rec.clock_rate_hz, rate)
+    every_state = Every(rec.state_rate_hz, rate)
+    every_cable = Every(rec.cable_rate_hz, rate)
+    every_clock = Every(rec.clock_rate_hz, rate)
     bag_path = os.path.join(out_dir, "run.mcap")
     tmp_path = bag_path + ".part"
     stats = RunStats(loop.plant)
@@ -52,7 +43,7 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
     writer = BagWriter(tmp_path, custom_data={"scenario": cfg.name, "mode": "headless",
                                               "seed": str(loop.seed)})
     rec = Recorder(writer)
-    every_status = _Every(10.0, rate)      # /tow/autopilot/status: 10 Hz (contract)
+    every_status = Every(10.0, rate)      # /tow/autopilot/status: 10 Hz (contract)
     try:
         def record_truth(k, out, t_ns):
             rec.truth(out, t_ns, clock=every_clock(k), state=every_state(k), cable=every_cable(k))
@@ -101,31 +92,21 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
     except Exception as exc:  # a state that cannot even be evaluated: report, keep the bag
         error = error or f"{type(exc).__name__}: {exc}"
         o = out
-    fault_rows, warnings = loop.faults.summary() if loop.faults is not None else ([], [])
+    phys = physics_summary(loop, stats, cfg, o, t_setup)
+    fault_rows, warnings = phys.pop("faults", []), phys.pop("fault_warnings", [])
     summary = {
         "scenario": cfg.name, "scenario_file": scenario_path, "overrides": list(overrides or []),
         "mode": "headless", "seed": loop.seed, "controls_mode": cfg.controls.mode,
         "ok": error is None, "error": error,
         **({"wall_limit_s": wall_limit_s} if wall_limit_s is not None else {}),
-        "sim_time_s": loop.t, "wall_time_s": wall, "setup_time_s": t_setup,
+        "wall_time_s": wall,
         "real_time_factor": loop.t / max(wall - t_setup, 1e-9),
         # the same on this process's CPU time: what the code costs when other processes
         # share the cores (wall time then includes waiting for a core)
         "cpu_time_s": cpu, "real_time_factor_cpu": loop.t / max(cpu - cpu_setup, 1e-9),
-        "control_rate_hz": rate, "plant_dt_s": cfg.sim.plant_dt_s, "integrator": cfg.sim.integrator,
-        "n_masses_final": loop.plant.n, "reel_length_final_m": o.reel_length,
-        "events": [{"t": e.t, "kind": e.kind, "n_after": e.n_after, "momentum_change_Ns": e.momentum_change_Ns}
-                   for e in loop.plant.events],
-        "max_projection_residual": loop.plant.max_projection_residual,
-        # cable statistics (tow_sim.runstats: the same keys in the network modes): a negative
-        # tension means the bilateral (paper's) cable carries compression, a real cable would go
-        # slack -- counted; unilateral: tensions >= 0, slack segments and snaps counted
-        **stats.summary(cfg.cable.tension_model),
-        "final_phi_t_deg": math.degrees(o.cable_phi_t), "final_theta_t_deg": math.degrees(o.cable_theta_t),
-        "trim": loop.trim.to_json(), "messages": dict(rec.counts),
-        # no network in a headless run: nothing can time out, be missed or rejected
-        "rejected_commands": 0, "missed_deadlines": 0, "lockstep_timeouts": 0, "failsafe_ticks": 0,
-        "clamped_commands": 0, "late_commands": 0,
+        **phys,       # tow_sim.runsummary: the same keys as a network run's
+        "messages": dict(rec.counts),
+        **command_summary(None),   # no network in a headless run: all zero
         "faults": fault_rows, "warnings": list(loop.warnings) + list(warnings),
         "bag": bag_path,
     }

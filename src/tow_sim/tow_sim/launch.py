@@ -42,7 +42,8 @@ import numpy as np
 from tow_msgs_py import topics as TP
 
 from .network_config import NetworkConfig
-from .nodes.common import CTRL_PREFIX
+from .runsummary import PHYSICS_KEYS, command_summary
+from tow_runtime import protocol as P
 
 ROLES = ("recorder", "plant", "tug", "sensors", "autopilot")
 _EXE = {"recorder": "tow_recorder_node", "plant": "tow_plant_node", "tug": "tow_tug_node",
@@ -214,7 +215,7 @@ class NodeProc:
     def stopped_by_signal(self) -> int | None:
         """The signal that stopped this node before it reported 'done' (its 'done' says so),
         unless the launcher sent it itself; else None."""
-        sig = (self.done or {}).get("signal")
+        sig = self.done.signal if self.done is not None else None
         if sig is None or int(sig) in self.signalled:
             return None
         return int(sig)
@@ -222,14 +223,15 @@ class NodeProc:
     def _read(self):
         for line in self.proc.stdout:
             self._log.write(line)
-            if line.startswith(CTRL_PREFIX):
-                try:
-                    ev = json.loads(line[len(CTRL_PREFIX):])
-                except ValueError:
-                    continue
+            try:
+                ev = P.parse_line(line)
+            except P.ProtocolError as exc:
+                self._log.write(f"tow-sil launcher: bad control line ({exc})\n")
+                continue
+            if ev is not None:
                 self.events.put((self.role, ev))
         self._log.flush()
-        self.events.put((self.role, {"event": "_eof"}))
+        self.events.put((self.role, None))      # end of its output
 
     def send(self, line: str) -> None:
         if self.proc.stdin is None or self.proc.stdin.closed:
@@ -265,8 +267,8 @@ class NodeProc:
         """'stop' and 'exit' on stdin, then SIGINT, then SIGKILL."""
         if self.poll() is not None:
             return self.exit_code
-        self.send("stop")
-        self.send("exit")
+        self.send(P.STOP)
+        self.send(P.EXIT)
         if self.wait(timeout) is not None:
             return self.exit_code
         self.signal(signal.SIGINT)
@@ -441,7 +443,7 @@ def run_network(cfg, args) -> dict:
     external = getattr(args, "autopilot", "internal") == "external"
     sensors = cfg.sensors is not None
     rate = cfg.sim.control_rate_hz
-    from tow_msgs_py.config import ConfigError
+    from tow_runtime.config import ConfigError
     if abs(cfg.record.clock_rate_hz - rate) > 1e-9:
         raise ConfigError(scenario, "record.clock_rate_hz",
                           f"network modes publish /clock every control tick: must equal "
@@ -567,9 +569,9 @@ def run_network(cfg, args) -> dict:
             """A node stopped by a signal (not the launcher's) before the end of the run."""
             if status["error"] is None:
                 status["failed_node"] = role
-                t = (p.done.get("physics") or {}).get("sim_time_s") if role == "plant" else None
+                t = p.done.sim_time_s if role == "plant" else None
                 if t is None:
-                    t = p.done.get("ros_time_s")
+                    t = p.done.ros_time_s
                 at = f" at t = {t:.2f} s" if isinstance(t, (int, float)) else ""
                 status["error"] = (f"node {role} (pid {p.pid}) was stopped by signal {sig} "
                                    f"({_signame(sig)}){at}, before the end of the scenario "
@@ -584,25 +586,24 @@ def run_network(cfg, args) -> dict:
                 role, ev = None, None
             while role is not None:
                 p = procs[role]
-                kind = ev.get("event")
-                if kind == "ready":
+                if isinstance(ev, P.Ready):
                     p.ready = True
-                elif kind == "done":
+                elif isinstance(ev, P.Done):
                     p.done = ev
                     sig = p.stopped_by_signal()
                     if sig is not None and not stop_flag.is_set():
                         node_signalled(role, p, sig)
-                elif kind == "error":
-                    p.error = ev.get("message")
-                elif kind == "fault_kill":
+                elif isinstance(ev, P.Error):
+                    p.error = ev.message
+                elif isinstance(ev, P.FaultKill):
                     p.planned_kill = ev
-                    say(f"fault {ev.get('fault')!r}: node {role} killed as scheduled at "
-                        f"t = {ev.get('t_s', 0.0):.2f} s (tick {ev.get('tick')})")
-                elif kind == "fc_lost":
+                    say(f"fault {ev.fault!r}: node {role} killed as scheduled at "
+                        f"t = {ev.t_s:.2f} s (tick {ev.tick})")
+                elif isinstance(ev, P.FcLost):
                     status["fc_lost"] = ev
-                    print(f"tow-sil: error: {ev.get('message')}", file=sys.stderr, flush=True)
-                elif kind == "progress" and not quiet and sys.stderr.isatty():
-                    print(f"\r{cfg.name}: t = {ev.get('t', 0):7.2f} / {cfg.sim.duration_s:.2f} s",
+                    print(f"tow-sil: error: {ev.message}", file=sys.stderr, flush=True)
+                elif isinstance(ev, P.Progress) and not quiet and sys.stderr.isatty():
+                    print(f"\r{cfg.name}: t = {ev.t:7.2f} / {cfg.sim.duration_s:.2f} s",
                           end="", file=sys.stderr, flush=True)
                 try:
                     role, ev = events.get_nowait()
@@ -614,13 +615,13 @@ def run_network(cfg, args) -> dict:
                     time.sleep(0.05)         # let the reader deliver its last lines
                     while not events.empty():
                         r2, e2 = events.get_nowait()
-                        if e2.get("event") == "done":
+                        if isinstance(e2, P.Done):
                             procs[r2].done = e2
                             sig = procs[r2].stopped_by_signal()
                             if sig is not None and not stop_flag.is_set():
                                 node_signalled(r2, procs[r2], sig)
-                        elif e2.get("event") == "error":
-                            procs[r2].error = e2.get("message")
+                        elif isinstance(e2, P.Error):
+                            procs[r2].error = e2.message
                     if p.done is None and p.planned_kill is None:
                         node_died(role, p)
 
@@ -644,7 +645,7 @@ def run_network(cfg, args) -> dict:
             t_go = time.perf_counter()
             say(f"all nodes matched in {t_go - t_start:.2f} s; running {cfg.sim.duration_s:g} s of simulated time")
             for p in procs.values():
-                p.send("go")
+                p.send(P.GO)
             # ---- run: until the plant is done
             while procs["plant"].done is None:
                 pump(0.1)
@@ -659,12 +660,12 @@ def run_network(cfg, args) -> dict:
             print("", file=sys.stderr)
         # ---- end: every node but the recorder finishes (or is stopped), then the recorder
         others = [r for r in roles if r != "recorder"]
-        pd = procs["plant"].done or {}
-        if status["error"] is not None or pd.get("error") or pd.get("interrupted"):
+        pd = procs["plant"].done or P.Done()
+        if status["error"] is not None or pd.error or pd.interrupted:
             # the plant ended early: the other nodes will not get their last ticks
             for r in others:
                 if procs[r].poll() is None:
-                    procs[r].send("stop")          # ends its loop; it reports 'done', waits for 'exit'
+                    procs[r].send(P.STOP)          # ends its loop; it reports 'done', waits for 'exit'
         end = time.perf_counter() + net.end_timeout_s
         while time.perf_counter() < end and not all(
                 procs[r].done is not None or procs[r].poll() is not None for r in others):
@@ -675,18 +676,18 @@ def run_network(cfg, args) -> dict:
         pump(0.05)
         totals: dict[str, int] = {}
         for r in others:
-            for topic, n in ((procs[r].done or {}).get("sent") or {}).items():
+            for topic, n in (procs[r].done.sent if procs[r].done is not None else {}).items():
                 totals[topic] = totals.get(topic, 0) + int(n)
         rec = procs["recorder"]
         if rec.poll() is None:
-            rec.send("expect " + json.dumps(totals))
+            rec.send(P.expect_line(totals))
             end = time.perf_counter() + net.end_timeout_s + 5.0
             while rec.done is None and rec.poll() is None and time.perf_counter() < end:
                 pump(0.05)
         # every node has reported (and waits for 'exit' so its last samples stay deliverable)
         capture_shm()
         for r in roles:
-            procs[r].send("exit")
+            procs[r].send(P.EXIT)
         for r in roles:
             procs[r].stop(5.0)
         pump(0.05)
@@ -715,24 +716,26 @@ def run_network(cfg, args) -> dict:
 
 def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles, status,
              external, sensors, t0, t_start, t_go, t_end) -> dict:
-    plant = procs["plant"].done or {} if "plant" in procs else {}
-    rec = procs["recorder"].done or {} if "recorder" in procs else {}
-    phys = plant.get("physics") or {}
-    cmds = plant.get("commands") or {}
-    error = status["error"] or plant.get("error")
-    lost = plant.get("flight_computer_lost") or status.get("fc_lost")
+    plant = (procs["plant"].done if "plant" in procs else None) or P.Done()
+    rec = (procs["recorder"].done if "recorder" in procs else None) or P.Done()
+    phys = plant.physics or {}
+    error = status["error"] or plant.error
+    fc_ev = status.get("fc_lost")
+    lost = plant.flight_computer_lost or (
+        {"t": fc_ev.t, "tick": fc_ev.tick, "message": fc_ev.message} if fc_ev is not None else None)
     killed = {r: procs[r].planned_kill for r in roles if procs[r].planned_kill is not None}
     if lost and error is None and "autopilot" not in killed:
         # the run may have gone on (network.on_timeout=continue), but without its controller
         error = (f"flight computer lost at t = {lost.get('t_s', lost.get('t', 0.0)):.2f} s (no "
                  f"writer of {TP.SURFACE_CMD}); the rest of the run flew on the failsafe")
     warnings = []
-    if rec and not rec.get("complete", False) and error is None:
+    if "recorder" in procs and procs["recorder"].done is not None and not rec.complete \
+            and error is None:
         if mode == "lockstep":
-            error = f"recorder incomplete: {rec.get('missing')}"
+            error = f"recorder incomplete: {rec.missing}"
         else:   # real time never waits for the recorder: losses are reported, not a failure
             warnings.append(f"recorder incomplete (real-time mode does not wait for it): "
-                            f"{rec.get('missing')}")
+                            f"{rec.missing}")
             print(f"tow-sil: warning: {warnings[-1]}", file=sys.stderr)
     failed = status["failed_node"]
     # A node that reported 'done' (its counts and results are in, the recorder's bag closed)
@@ -757,14 +760,14 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
     nodes = {}
     for r in roles:
         p = procs[r]
+        d = p.done or P.Done()
         nodes[r] = {"pid": p.pid, "exit_code": p.exit_code, "log": p.log_path,
                     "ready": p.ready, "done": p.done is not None,
-                    "sent": (p.done or {}).get("sent"), "cpu_s": (p.done or {}).get("cpu_s"),
-                    "ros_time_s": (p.done or {}).get("ros_time_s"),
-                    "cpu_run_s": (p.done or {}).get("cpu_run_s"),
+                    "sent": d.sent if p.done else None, "cpu_s": d.cpu_s,
+                    "ros_time_s": d.ros_time_s, "cpu_run_s": d.cpu_run_s,
                     "error": p.error}
-        if (p.done or {}).get("profile"):
-            nodes[r]["profile"] = p.done["profile"]     # TOW_SIL_NODE_PROFILE=1
+        if d.profile:
+            nodes[r]["profile"] = d.profile     # TOW_SIL_NODE_PROFILE=1
         if r == failed:
             nodes[r]["last_log_lines"] = p.tail()
     if failed:
@@ -783,8 +786,8 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         except (BagError, OSError):
             bag_final = False
     if sim_time is None:
-        if rec.get("last_clock_ns") is not None:
-            sim_time, sim_src = rec["last_clock_ns"] / 1e9, "recorder"
+        if rec.last_clock_ns is not None:
+            sim_time, sim_src = rec.last_clock_ns / 1e9, "recorder"
         elif os.path.exists(bag):
             last = None
             try:
@@ -802,7 +805,6 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         print(f"tow-sil: warning: {warnings[-1]}", file=sys.stderr)
     wall = time.perf_counter() - t0
     loop_wall = phys.get("loop_wall_time_s")
-    rejected = {k: int(v) for k, v in (cmds.get("rejected") or {}).items()}
     summary = {
         "scenario": cfg.name, "scenario_file": scenario,
         "overrides": list(getattr(args, "set", None) or []), "controls_mode": cfg.controls.mode,
@@ -816,21 +818,14 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "startup_time_s": (t_go - t_start) if (t_go and t_start) else None,
         "loop_wall_time_s": loop_wall,
         "real_time_factor": phys.get("real_time_factor"),
-        "missed_deadlines": int(cmds.get("missing", 0)),
-        "rejected_commands": int(cmds.get("rejected_total", 0)),
-        "rejected_by_reason": rejected,
-        "clamped_commands": int(cmds.get("out_of_range", 0)),
-        "late_commands": int(cmds.get("late", 0)),
-        "lockstep_timeouts": int(cmds.get("lockstep_timeouts", 0)),
-        "failsafe_ticks": int(cmds.get("failsafe_ticks", 0)),
-        "held_command_ticks": int(cmds.get("held_ticks", 0)),
-        "flight_computer_lost": plant.get("flight_computer_lost"),
-        "tug_trajectory": plant.get("tug_trajectory"),
-        "timing": plant.get("timing"),
-        "messages": rec.get("received"), "recorder_complete": rec.get("complete"),
+        **command_summary(plant.commands),     # tow_sim.runsummary: the headless keys
+        "flight_computer_lost": plant.flight_computer_lost,
+        "tug_trajectory": plant.tug_trajectory,
+        "timing": plant.timing,
+        "messages": rec.received, "recorder_complete": rec.complete,
         "faults": phys.get("faults", []),
-        "node_kills": [{"fault": ev.get("fault"), "node": r, "pid": procs[r].pid, "tick": ev.get("tick"),
-                        "t_s": ev.get("t_s"), "exit_code": procs[r].exit_code, "sent": ev.get("sent")}
+        "node_kills": [{"fault": ev.fault, "node": r, "pid": procs[r].pid, "tick": ev.tick,
+                        "t_s": ev.t_s, "exit_code": procs[r].exit_code, "sent": ev.sent}
                        for r, ev in killed.items()],
         "warnings": warnings + list(phys.get("fault_warnings") or []),
         "notes": list(status.get("notes") or []),
@@ -839,12 +834,7 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "published_rates_hz": published_rates(cfg, sensors),
         "nodes": nodes, "bag": bag, "logs": os.path.join(out_dir, "logs"),
     }
-    for k in ("control_rate_hz", "plant_dt_s", "integrator", "n_masses_final", "reel_length_final_m",
-              "events", "max_projection_residual", "peak_tension_tug_N", "alpha_range_deg",
-              "beta_range_deg", "final_phi_t_deg", "final_theta_t_deg", "final_vehicle_pos_ned_m",
-              "trim", "setup_time_s", "tension_model", "min_segment_tension_N",
-              "compression_ticks", "slack_ticks", "max_slack_segments", "snap_steps",
-              "max_snap_impulse_Ns", "lcp_not_converged"):
+    for k in PHYSICS_KEYS:       # tow_sim.runsummary: the keys of a headless summary
         if k in phys:
             summary[k] = phys[k]
     # link faults: what each publishing node did (seen, dropped, delayed, duplicated,
@@ -853,16 +843,16 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         if str(row.get("target", "")).startswith("link."):
             tot: dict = {}
             for r in roles:
-                c = ((procs[r].done or {}).get("link_faults") or {}).get(row["id"])
+                c = ((procs[r].done.link_faults if procs[r].done else None) or {}).get(row["id"])
                 for key, v in (c or {}).items():
                     tot[key] = tot.get(key, 0) + int(v)
             row["link"] = tot or None
         if str(row.get("target", "")).startswith("node."):
             ev = killed.get(row["target"][len("node."):])
-            row["killed_at_s"] = None if ev is None else ev.get("t_s")
+            row["killed_at_s"] = None if ev is None else ev.t_s
             if ev is not None and row.get("activated_s") is None:
                 # killed at the tick the plant then never completed (on_timeout=stop): it acted
-                row["activated_s"], row["active_ticks"] = ev.get("t_s"), 1
+                row["activated_s"], row["active_ticks"] = ev.t_s, 1
                 summary["warnings"] = [w for w in summary["warnings"]
                                        if not w.startswith(f"fault {row['id']!r} ")]
     with open(os.path.join(out_dir, "summary.json"), "w") as fh:

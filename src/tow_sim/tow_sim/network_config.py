@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
-from tow_msgs_py.config import spec
+from tow_runtime.config import spec
 
 
 @dataclass(frozen=True, kw_only=True)

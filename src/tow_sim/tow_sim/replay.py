@@ -36,6 +36,7 @@ import time
 
 import numpy as np
 
+from tow_runtime import protocol as P
 from tow_msgs_py import topics as TP
 
 RECORDED_TOPIC = "/tow/replay/recorded_surface_cmd"
@@ -236,7 +237,7 @@ def replay(bag: str, out_dir: str, autopilot: str = "internal", fc_cmd: str | No
             try:
                 while True:
                     _role, ev = events.get_nowait()
-                    if ev.get("event") == "ready":
+                    if isinstance(ev, P.Ready):
                         ready["ok"] = True
             except queue.Empty:
                 pass
@@ -246,7 +247,7 @@ def replay(bag: str, out_dir: str, autopilot: str = "internal", fc_cmd: str | No
             raise RuntimeError(f"{who} did not match the replayer within {startup_timeout_s} s "
                                f"(ROS_DOMAIN_ID={lease.domain_id}); see {os.path.join(out_dir, 'logs')}")
         if node_proc is not None:
-            node_proc.send("go")
+            node_proc.send(P.GO)
         spin_until(lambda: False, 0.05)          # let the last discovery traffic settle
 
         # ---- lockstep feeding

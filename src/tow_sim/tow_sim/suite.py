@@ -44,7 +44,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
-from tow_msgs_py.config import ConfigError, load_config, spec
+from tow_runtime.config import ConfigError, load_config, spec
 
 from .verdict.criteria import Criterion, check_criteria, criterion_dict
 

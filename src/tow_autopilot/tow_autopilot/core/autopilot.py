@@ -26,7 +26,7 @@ from .maneuver import CosineBlend, phase_in
 from .scas import AxisScas, RollScas
 from .stationkeeping import Stationkeeper
 from .trimtable import TrimTable
-from .types import AutopilotCommand, AutopilotStatus, Measurements, SurfaceCommand
+from tow_runtime.types import AutopilotCommand, AutopilotStatus, Measurements, SurfaceCommand
 
 AXES = ("roll", "pitch", "yaw")
 

@@ -1,7 +1,7 @@
 """Autopilot configuration (the scenario's ``autopilot:`` section).
 
 Values from the paper cite their source (Table 2: roll, Table 3: pitch/yaw, Eqs.); everything
-else carries an ``assumption`` text (``tow_msgs_py.config.assumptions(AutopilotConfig)`` lists
+else carries an ``assumption`` text (``tow_runtime.config.assumptions(AutopilotConfig)`` lists
 them).  Units are in the names.  The loop-gain bookkeeping is explained in docs/autopilot.md.
 """
 from __future__ import annotations
@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal, Optional
 
-from tow_msgs_py.config import spec
+from tow_runtime.config import spec
 
 DEG = math.pi / 180.0
 
@@ -150,7 +150,7 @@ class MissionItemConfig:
             raise ValueError(f"phi_t_deg: mode {self.mode} needs phi_t_deg and theta_t_deg ({self.phi_t_deg})")
 
     def to_command(self):
-        from .types import AutopilotCommand
+        from tow_runtime.types import AutopilotCommand
         return AutopilotCommand(
             mode=self.mode,
             phi_t_rad=None if self.phi_t_deg is None else self.phi_t_deg * DEG,

@@ -13,7 +13,7 @@ import numpy as np
 
 from . import design
 from .config import AutopilotConfig
-from .types import Measurements
+from tow_runtime.types import Measurements
 
 
 def _stack(blocks):

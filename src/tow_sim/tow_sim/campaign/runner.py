@@ -113,7 +113,7 @@ def run_one(task: dict) -> dict:
     work = final_dir if keep == "all" else tempfile.mkdtemp(prefix=f"tow-campaign-{i}-")
     kept = False
     try:
-        from tow_msgs_py.config import ConfigError
+        from tow_runtime.config import ConfigError
         from tow_sim.core.config import load_scenario
         from tow_sim.headless import run_headless
 

@@ -46,7 +46,7 @@ from typing import Any, Literal, Optional
 import numpy as np
 import yaml
 
-from tow_msgs_py.config import ConfigError, build_section, build, load_yaml_tree, spec, split_key
+from tow_runtime.config import ConfigError, build_section, build, load_yaml_tree, spec, split_key
 
 __all__ = ["Distribution", "CampaignConfig", "Campaign", "RunParams", "load_campaign", "format_value",
            "shell_command"]
@@ -314,7 +314,7 @@ def load_campaign(path: str) -> Campaign:
 
     # a list element of a key the scenario leaves at its default (e.g. a sensor bias vector):
     # the whole default list is set first, so that name[i] has a list to go into
-    from tow_msgs_py.config import apply_overrides
+    from tow_runtime.config import apply_overrides
 
     tree_b = apply_overrides(load_yaml_tree(base), list(set_ov))
     for k in list(sweep) + list(disp):

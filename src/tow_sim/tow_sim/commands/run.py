@@ -45,7 +45,7 @@ def run(args) -> int:
     # before any simulation: an output that holds a run, or cannot be written, is refused
     out_dir(args.out, bool(getattr(args, "overwrite", False)), RUN_FILES, "run")
     if args.mode == "headless":
-        from tow_msgs_py.config import ConfigError
+        from tow_runtime.config import ConfigError
         from tow_sim.core.faults import SIL_ONLY_GROUPS, group_of
         for i, f in enumerate(cfg.faults):
             if group_of(f.target) in SIL_ONLY_GROUPS:

@@ -2,17 +2,17 @@
 
 Every field without a default is physical data that must be given in the YAML.  Fields with
 a default are numerical or output options.  Values the paper does not give carry an
-``assumption`` text (see ``tow_msgs_py.config.assumptions``) and are labelled in the shipped
+``assumption`` text (see ``tow_runtime.config.assumptions``) and are labelled in the shipped
 YAML files too.
 """
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from typing import Any, Literal, Optional
 
-from tow_msgs_py.config import ConfigError, spec, load_yaml_tree, apply_overrides, build, build_section
+from tow_runtime.config import (ConfigError, apply_overrides, build, build_section, load_yaml_tree,
+                                 resolve_path, spec)
 
 from .faults import FaultConfig, check_schedule, parse_fault_option
 from .turbulence import TurbulenceConfig
@@ -382,12 +382,8 @@ def load_scenario(path: str, overrides: list[str] | None = None,
         repl[key] = build_section(klass, raw, tree, key)
         if key == "autopilot" and getattr(repl[key], "trim_table", None):
             # a relative trim-table path is relative to the file that names it (cwd for --set)
-            p = repl[key].trim_table
-            origin = tree.origin("autopilot.trim_table")
-            if not os.path.isabs(p) and origin != "--set":
-                p = os.path.normpath(os.path.join(os.path.dirname(origin), p))
-            if not os.path.exists(p):
-                raise ConfigError(origin, "autopilot.trim_table", "file not found (make it with tow-sil trim-table)", p)
+            p = resolve_path(tree, "autopilot.trim_table", repl[key].trim_table,
+                             hint="make it with tow-sil trim-table")
             repl[key] = dataclasses.replace(repl[key], trim_table=p)
     if repl:
         cfg = dataclasses.replace(cfg, **repl)

@@ -27,7 +27,7 @@ from typing import Optional
 
 import numpy as np
 
-from tow_msgs_py.config import spec
+from tow_runtime.config import spec
 
 # ----------------------------------------------------------------------------- the table
 #: sensor targets -> (Sensors channel, axis names, sensor topic key)

@@ -29,7 +29,7 @@ from typing import Optional
 
 import numpy as np
 
-from tow_msgs_py.config import spec
+from tow_runtime.config import spec
 
 Vec3 = tuple[float, ...]
 
@@ -266,10 +266,10 @@ class Sensors:
         n = rng.normal(0.0, std, 2).tolist() if std > 0 else (0.0, 0.0)
         return (k * float(out.cable_phi_t) + b[0] + n[0], k * float(out.cable_theta_t) + b[1] + n[1])
 
-    def sample(self, out) -> "Measurements":  # noqa: F821 - tow_autopilot.core.types, imported lazily
+    def sample(self, out) -> "Measurements":  # noqa: F821 - tow_runtime.types, imported lazily
         global _Measurements
         if _Measurements is None:
-            from tow_autopilot.core.types import Measurements as _M
+            from tow_runtime.types import Measurements as _M
             _Measurements = _M
         # dynamics run every control period, whatever the sensor's sample rate
         acc = self._accel_lag3(_floats(out.specific_force_body))

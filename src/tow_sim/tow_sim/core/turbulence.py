@@ -30,7 +30,7 @@ from typing import Literal, Optional
 
 import numpy as np
 
-from tow_msgs_py.config import spec
+from tow_runtime.config import spec
 
 FT = 0.3048
 KT = 0.514444

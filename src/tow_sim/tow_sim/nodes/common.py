@@ -1,7 +1,7 @@
 """Shared pieces of the tow_sim nodes (no physics here).
 
-* the node runtime (parameters, executor, control lines, matching, flushing) is
-  ``tow_autopilot.nodes.autopilot_node``'s, re-exported (tow_autopilot cannot import tow_sim);
+* the node runtime (parameters, executor, control lines, matching, flushing) is tow_runtime's
+  (imported from there by every node: ``tow_runtime.node``, ``.process``, ``.timing``);
 * :func:`load_cfg` loads the scenario named by the node's parameters with ``load_scenario``;
 * :func:`stage_times` lists the plant's integration stage times of one control period (the tug
   node publishes the tow point at them; the plant cross-checks with the same function);
@@ -20,15 +20,15 @@ import math
 
 import numpy as np
 
-from tow_autopilot.nodes.autopilot_node import (CTRL_PREFIX, NAMES, Every, Runtime, emit, fail,  # noqa: F401
-                                                log, run_main, tick_index)
+from tow_runtime.node import Runtime
+from tow_runtime.process import fail
 
 from .. import wire as W
 from ..core.types import TugState, cable_angles_from_direction
 
 
 def load_cfg(rt: Runtime):
-    from tow_msgs_py.config import ConfigError
+    from tow_runtime.config import ConfigError
 
     from ..core.config import load_scenario
     try:

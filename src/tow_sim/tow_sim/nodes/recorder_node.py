@@ -20,12 +20,21 @@ Run alone:  tow_recorder_node --ros-args --params-file DIR/params/recorder.yaml
 """
 from __future__ import annotations
 
+import json
 import os
 import struct
 import sys
 import time
 
-from .common import Runtime, fail, load_cfg, run_main
+from rclpy.task import Future
+
+from tow_msgs_py import fastcdr as X
+from tow_msgs_py import topics as TP
+from tow_msgs_py.bag import BagWriter
+from tow_runtime.node import TowNode
+from tow_runtime.process import fail
+
+from .common import load_cfg
 
 _NS = 1_000_000_000
 #: a chunk is handed to the kernel after this much wall time (or 256 KiB): what a SIGKILL loses
@@ -60,118 +69,133 @@ def stamp_reader(type_str: str):
     return at(4)      # builtin_interfaces/Time first: Clock, and every type with a header
 
 
-def main(argv=None) -> int:
-    return run_main(lambda: _main(argv))
+class RecorderNode(TowNode):
+    ROLE = "recorder"
+    PARAMS = {"end_timeout_s": 20.0, "bag_name": "run.mcap", "canonical_topics_json": "[]"}
 
+    def configure(self) -> None:
+        rt = self.rt
+        cfg = load_cfg(rt)
+        out_dir = rt.p["out_dir"]
+        if not out_dir:
+            fail("parameter out_dir: required (the run directory)")
+        os.makedirs(out_dir, exist_ok=True)
+        self.path = os.path.join(out_dir, rt.p["bag_name"])
+        self.writer = BagWriter(self.path, max_chunk_interval_s=CHUNK_INTERVAL_S,
+                                custom_data={"scenario": cfg.name, "mode": rt.p["mode"],
+                                             "seed": str(cfg.seed), "recorder": "tow_recorder_node"})
+        self.counts = {t: 0 for t in TP.CONTRACT_TOPICS}
+        self.clock_ns = 0
+        self.last_write = time.monotonic()
+        self.dirty = False
+        self.complete, self.missing = True, {}
+        rt.publisher(TP.DIAGNOSTICS)
+        # topics whose every publisher encodes canonical CDR (tow_msgs_py.fastcdr: zero padding,
+        # nothing after the last field) are appended as they are; the others (rclpy-built, e.g.
+        # an external flight computer's) go through BagWriter.write, which drops Fast CDR's
+        # stray words
+        self.canonical = set(json.loads(rt.p["canonical_topics_json"]))
+        for row in TP.TOPICS:
+            rt.subscription(row.name, self.on_message(row.name, row.type), raw=True)
+        self.events = rt.p["executor"] in ("waitset", "events")
+        self.never = Future()
 
-def _main(argv) -> int:
-    rt = Runtime("recorder", argv, extra_params={"end_timeout_s": 20.0, "bag_name": "run.mcap",
-                                                 "canonical_topics_json": "[]"})
-    from tow_msgs_py import topics as TP
-    from tow_msgs_py.bag import BagWriter
+    def start(self) -> None:
+        # always rclpy's EventsExecutor here (one take per message as it arrives), whatever the
+        # network.executor: with the 'waitset' drain (or a timer-driven drain), runs where a
+        # node was SIGKILLed sometimes lost the last ~1-70 ticks of the other writers' samples
+        # in the recorder (tests/test_network_faults.py; not seen with the EventsExecutor)
+        if self.rt.p["executor"] == "waitset":
+            self.rt.executor.add_node(self.rt.node)
+        else:
+            self.rt.start()
 
-    cfg = load_cfg(rt)
-    out_dir = rt.p["out_dir"]
-    if not out_dir:
-        fail("parameter out_dir: required (the run directory)")
-    os.makedirs(out_dir, exist_ok=True)
-    path = os.path.join(out_dir, rt.p["bag_name"])
-    writer = BagWriter(path, max_chunk_interval_s=CHUNK_INTERVAL_S, custom_data={"scenario": cfg.name, "mode": rt.p["mode"],
-                                          "seed": str(cfg.seed), "recorder": "tow_recorder_node"})
-    counts = {t: 0 for t in TP.CONTRACT_TOPICS}
-    clock = {"ns": 0}
-    state = {"last_write": time.monotonic(), "dirty": False}
-
-    from tow_msgs_py import fastcdr as X
-    rt.publisher(TP.DIAGNOSTICS)
-
-    import json
-    # topics whose every publisher encodes canonical CDR (tow_msgs_py.fastcdr: zero padding,
-    # nothing after the last field) are appended as they are; the others (rclpy-built, e.g. an
-    # external flight computer's) go through BagWriter.write, which drops Fast CDR's stray words
-    canonical = set(json.loads(rt.p["canonical_topics_json"]))
-
-    def make_cb(topic: str, type_str: str):
+    def on_message(self, topic: str, type_str: str):
         read = stamp_reader(type_str)
         is_clock = topic == TP.CLOCK
-        put = writer.write_raw if topic in canonical else writer.write
+        put = self.writer.write_raw if topic in self.canonical else self.writer.write
+        counts = self.counts
+        rt = self.rt
 
         def cb(data: bytes):
             t = read(data)
             if t is None or t < 0:
-                t = clock["ns"]
+                t = self.clock_ns
             elif is_clock:
-                clock["ns"] = max(clock["ns"], t)
+                self.clock_ns = max(self.clock_ns, t)
             put(topic, data, t)
             counts[topic] += 1
-            state["dirty"] = True
-            state["last_write"] = time.monotonic()
+            self.dirty = True
+            self.last_write = time.monotonic()
             if is_clock and counts[topic] % PROGRESS_EVERY == 0:
                 rt.publish(TP.DIAGNOSTICS, X.diagnostic_array_cdr(t, [
                     {"name": "tow_recorder", "level": "OK", "message": "recording",
                      "values": {"recorded_clock": counts[topic]}}]))
         return cb
 
-    for row in TP.TOPICS:
-        rt.subscription(row.name, make_cb(row.name, row.type), raw=True)
-    # always rclpy's EventsExecutor here (one take per message as it arrives), whatever the
-    # network.executor: with the 'waitset' drain (or a timer-driven drain), runs where a node
-    # was SIGKILLed sometimes lost the last ~1-70 ticks of the other writers' samples in the
-    # recorder (tests/test_network_faults.py; not seen with the EventsExecutor)
-    if rt.p["executor"] == "waitset":
-        rt.executor.add_node(rt.node)
-    else:
-        rt.start()
-    events = rt.p["executor"] in ("waitset", "events")
-    from rclpy.task import Future
-    never = Future()
-
-    def spin_for(seconds: float) -> None:
+    def spin_for(self, seconds: float) -> None:
         """Serve messages for ``seconds``: with the EventsExecutor its own C++ loop (no Python
         round trip per message, as with spin_once), else spin_once."""
-        if not events:
+        rt = self.rt
+        if not self.events:
             rt.executor.spin_once(timeout_sec=seconds)
             return
         prof = rt.prof
         if prof is None:
-            rt.executor.spin_until_future_complete(never, timeout_sec=seconds)
+            rt.executor.spin_until_future_complete(self.never, timeout_sec=seconds)
             return
         n0, t0 = prof["cb_n"], time.thread_time()
-        rt.executor.spin_until_future_complete(never, timeout_sec=seconds)
+        rt.executor.spin_until_future_complete(self.never, timeout_sec=seconds)
         prof["spin_s"] += time.thread_time() - t0
         prof["spin_n"] += 1
         prof["spin_active_n"] += prof["cb_n"] - n0     # the EventsExecutor: a wake-up per message
 
-    def idle_flush():
-        if state["dirty"] and time.monotonic() - state["last_write"] > CHUNK_INTERVAL_S:
-            writer.flush()
-            state["dirty"] = False
-        return rt.control.expect_evt.is_set()
+    def idle_flush(self) -> None:
+        if self.dirty and time.monotonic() - self.last_write > CHUNK_INTERVAL_S:
+            self.writer.flush()
+            self.dirty = False
 
-    try:
-        if rt.wait_ready():
-            # record until stopped, or until the launcher says what to expect
-            while not rt.stopping and not rt.control.expect_evt.is_set():
-                spin_for(0.02)
-                idle_flush()
-        complete, missing = True, {}
-        if rt.control.expect_evt.is_set():
-            want = {k: int(v) for k, v in (rt.control.expect or {}).items()}
+    def run(self) -> None:
+        """Record until stopped, or until the launcher says what to expect."""
+        rt = self.rt
+        while not rt.stopping and not rt.control.expect_evt.is_set():
+            self.spin_for(0.02)
+            self.idle_flush()
+        self.wait_expected()
 
-            def have_all():
-                return all(counts.get(t, 0) >= n for t, n in want.items())
-            end = time.monotonic() + float(rt.p["end_timeout_s"])
-            while not have_all() and time.monotonic() < end and not rt.stop.is_set():
-                spin_for(0.01)
-            # anything still in flight (e.g. a last diagnostic)
-            spin_for(0.2)
-            missing = {t: f"{counts.get(t, 0)}/{n}" for t, n in want.items() if counts.get(t, 0) < n}
-            complete = not missing
-    finally:
-        writer.close()
-    return rt.finish(0, received=counts, complete=complete, missing=missing, bag=path,
-                     last_clock_ns=clock["ns"],
-                     messages=writer.message_count)
+    def wait_expected(self) -> None:
+        rt = self.rt
+        if not rt.control.expect_evt.is_set():
+            return
+        want = {k: int(v) for k, v in (rt.control.expect or {}).items()}
+        counts = self.counts
+
+        def have_all():
+            return all(counts.get(t, 0) >= n for t, n in want.items())
+        end = time.monotonic() + float(rt.p["end_timeout_s"])
+        while not have_all() and time.monotonic() < end and not rt.stop.is_set():
+            self.spin_for(0.01)
+        # anything still in flight (e.g. a last diagnostic)
+        self.spin_for(0.2)
+        self.missing = {t: f"{counts.get(t, 0)}/{n}" for t, n in want.items() if counts.get(t, 0) < n}
+        self.complete = not self.missing
+
+    def close(self) -> None:
+        if not hasattr(self, "writer"):
+            return
+        try:
+            if self.ran is False:
+                self.wait_expected()    # stopped before 'go': an 'expect' that came is honoured
+        finally:
+            self.writer.close()
+
+    def summary(self, ran: bool) -> dict:
+        return {"received": self.counts, "complete": self.complete, "missing": self.missing,
+                "bag": self.path, "last_clock_ns": self.clock_ns,
+                "messages": self.writer.message_count}
+
+
+main = RecorderNode.main
 
 
 if __name__ == "__main__":

@@ -14,120 +14,123 @@ Run alone:  tow_sensors_node --ros-args --params-file DIR/params/sensors.yaml
 """
 from __future__ import annotations
 
+import copy
 import math
 import sys
-from types import SimpleNamespace
 
-from .common import (Every, Runtime, fail, load_cfg, n_ticks, network_cfg, plant_time, run_main,
-                     sensor_cdr, tick_index, truth_from_messages)
+import numpy as np
 
+from tow_msgs_py import fastcdr_decode as D
+from tow_msgs_py import topics as TP
+from tow_runtime.node import TowNode
+from tow_runtime.process import fail, log
+from tow_runtime.timing import Every, tick_index
 
-def _warm_up(sensors, tug, cfg, attach, g, sensor_cdr) -> None:
-    """First calls (lazy imports, numba cache loads: ~70 ms) made on a copy of the sensor models
-    with a made-up truth, before 'go': the real models (and their noise sequence) are untouched."""
-    import copy
+from ..core.atmosphere import G0
+from ..core.faults import SENSOR_TOPIC_KEYS
+from ..core.sensors import Sensors
+from ..core.tug import Tug
+from .common import load_cfg, n_ticks, network_cfg, plant_time, sensor_cdr, truth_from_messages
 
-    import numpy as np
-    z = np.zeros(3)
-    try:
-        truth = truth_from_messages(
-            0.0, tug.state(0.0), {"quat_ned_frd": np.array([1.0, 0.0, 0.0, 0.0]), "pos_ned": z,
-                                  "vel_ned": np.array([30.0, 0.0, 0.0]), "omega_frd": z},
-            {"acc_ned": z, "omega_dot_frd": z}, {"force": np.array([100.0, 0.0, 50.0])},
-            {"node_pos_ned": np.array([[0.0, 0.0, 0.0], [-10.0, 0.0, -10.0]]),
-             "p_pos_ned": np.array([-20.0, 0.0, -20.0])}, {"length_m": 30.0, "rate_mps": 0.0},
-            {"defl": z}, attach, g)
-        sensor_cdr(copy.deepcopy(sensors).sample(truth), 0)
-    except Exception as exc:  # noqa: BLE001 - only a warm-up
-        from .common import log
-        log(f"sensors: warm-up skipped ({type(exc).__name__}: {exc})")
+_NAN3 = (math.nan, math.nan, math.nan)
+_UNSENSED_REEL = {"length_m": math.nan, "rate_mps": math.nan}
+_UNSENSED_SURF = {"defl": _NAN3}
 
 
-def main(argv=None) -> int:
-    return run_main(lambda: _main(argv))
+class SensorsNode(TowNode):
+    ROLE = "sensors"
 
+    def configure(self) -> None:
+        rt = self.rt
+        self.cfg = cfg = load_cfg(rt)
+        net = network_cfg(cfg)
+        if cfg.sensors is None:
+            fail("the scenario has no sensors section: nothing for the sensors node to do")
+        self.rate = cfg.sim.control_rate_hz
+        self.last = n_ticks(cfg)
+        self.sensors = Sensors(cfg.sensors, self.rate, cfg.seed, faults=cfg.faults)
+        self.topic_key = dict(zip(TP.SENSOR_TOPICS, SENSOR_TOPIC_KEYS))
+        self.tug = Tug(cfg.tug, G0)
+        self.attach = cfg.vehicle.attach_point_body_m
+        self.every_diag = Every(net.diagnostics_rate_hz, self.rate)
+        self.next_k = 0
+        self.buf: dict = {}
+        self.dropped = 0
+        for t in TP.published_by("sensors"):
+            rt.publisher(t)
+        # the four truth topics the sensor models read (attitude, rates, acceleration, tension at
+        # P, the cable direction at the vehicle); the reel state and surface positions are not sensed
+        self.parsers = {TP.TARGET_ODOM: D.parse_odometry, TP.TARGET_ACCEL: D.parse_accel,
+                        TP.CABLE_TENSION: D.parse_wrench, TP.CABLE_POINTS: D.parse_cable_points}
+        assert tuple(self.parsers) == TP.SENSED_TRUTH_TOPICS
+        for t in self.parsers:
+            rt.subscription(t, self.on_truth(t), raw=True)
 
-def _main(argv) -> int:
-    rt = Runtime("sensors", argv)
-    from tow_msgs_py import fastcdr_decode as D
-    from tow_msgs_py import topics as TP
+    def warm_up(self) -> None:
+        """The tug core's numba kernels load from the cache on their first call (~0.3 s): now, not
+        at tick 0 (tug.state is a pure function of t).  The sensor models' first calls (lazy
+        imports, numba cache loads: ~70 ms) on a copy with a made-up truth: the real models (and
+        their noise sequence, which must start at tick 0) are untouched."""
+        self.tug.state(plant_time(self.cfg, 0))
+        z = np.zeros(3)
+        try:
+            truth = truth_from_messages(
+                0.0, self.tug.state(0.0), {"quat_ned_frd": np.array([1.0, 0.0, 0.0, 0.0]), "pos_ned": z,
+                                           "vel_ned": np.array([30.0, 0.0, 0.0]), "omega_frd": z},
+                {"acc_ned": z, "omega_dot_frd": z}, {"force": np.array([100.0, 0.0, 50.0])},
+                {"node_pos_ned": np.array([[0.0, 0.0, 0.0], [-10.0, 0.0, -10.0]]),
+                 "p_pos_ned": np.array([-20.0, 0.0, -20.0])}, {"length_m": 30.0, "rate_mps": 0.0},
+                {"defl": z}, self.attach, G0)
+            sensor_cdr(copy.deepcopy(self.sensors).sample(truth), 0)
+        except Exception as exc:  # noqa: BLE001 - only a warm-up
+            log(f"sensors: warm-up skipped ({type(exc).__name__}: {exc})")
 
-    from ..core.atmosphere import G0
-    from ..core.tug import Tug
-
-    cfg = load_cfg(rt)
-    net = network_cfg(cfg)
-    if cfg.sensors is None:
-        fail("the scenario has no sensors section: nothing for the sensors node to do")
-    from ..core.sensors import Sensors
-    rate = cfg.sim.control_rate_hz
-    last = n_ticks(cfg)
-    sensors = Sensors(cfg.sensors, rate, cfg.seed, faults=cfg.faults)
-    from ..core.faults import SENSOR_TOPIC_KEYS
-    topic_key = dict(zip(TP.SENSOR_TOPICS, SENSOR_TOPIC_KEYS))
-    tug = Tug(cfg.tug, G0)
-    attach = cfg.vehicle.attach_point_body_m
-    every_diag = Every(net.diagnostics_rate_hz, rate)
-    for t in TP.published_by("sensors"):
-        rt.publisher(t)
-    # the four truth topics the sensor models read (attitude, rates, acceleration, tension at P,
-    # the cable direction at the vehicle); the reel state and surface positions are not sensed
-    parsers = {TP.TARGET_ODOM: D.parse_odometry, TP.TARGET_ACCEL: D.parse_accel,
-               TP.CABLE_TENSION: D.parse_wrench, TP.CABLE_POINTS: D.parse_cable_points}
-    assert tuple(parsers) == TP.SENSED_TRUTH_TOPICS
-    nan3 = (math.nan, math.nan, math.nan)
-    unsensed_reel = {"length_m": math.nan, "rate_mps": math.nan}
-    unsensed_surf = {"defl": nan3}
-    st = SimpleNamespace(next_k=0, buf={}, done=False, dropped=0)
-
-    def process(k: int, t_ns: int, slot: dict) -> None:
-        rt.sim_ns = t_ns
-        t = plant_time(cfg, k)
-        truth = truth_from_messages(t, tug.state(t), slot[TP.TARGET_ODOM], slot[TP.TARGET_ACCEL],
-                                    slot[TP.CABLE_TENSION], slot[TP.CABLE_POINTS],
-                                    unsensed_reel, unsensed_surf, attach, G0)
-        meas = sensors.sample(truth)
-        missing = meas.missing          # dropout faults: the topic is not published this tick
-        for topic, data in sensor_cdr(meas, t_ns):
-            if not missing or topic_key[topic] not in missing:
-                rt.publish(topic, data)
-        if every_diag(k):
-            rt.diag("OK", "running", {"tick": k, "dropped_ticks": st.dropped})
-        st.next_k = k + 1
-        if st.next_k >= last:
-            st.done = True
-
-    def on_truth(topic):
-        parse = parsers[topic]
+    def on_truth(self, topic):
+        parse = self.parsers[topic]
+        n_topics = len(self.parsers)
 
         def cb(msg):
             d = parse(msg)
             t_ns = d["t_ns"]
-            k = tick_index(t_ns, rate)
-            if k < st.next_k or k >= last:
+            k = tick_index(t_ns, self.rate)
+            if k < self.next_k or k >= self.last:
                 return
-            slot = st.buf.setdefault(t_ns, {})
+            buf = self.buf
+            slot = buf.setdefault(t_ns, {})
             slot[topic] = d
-            if len(slot) == len(parsers):
-                for old in [s for s in st.buf if s < t_ns]:
-                    del st.buf[old]
-                    st.dropped += 1
-                del st.buf[t_ns]
-                process(k, t_ns, slot)
+            if len(slot) == n_topics:
+                for old in [s for s in buf if s < t_ns]:
+                    del buf[old]
+                    self.dropped += 1
+                del buf[t_ns]
+                self.on_tick(k, t_ns, slot)
         return cb
 
-    for t in parsers:
-        rt.subscription(t, on_truth(t), raw=True)
-    # the tug core's numba kernels load from the cache on their first call (~0.3 s): now, in
-    # the start-up, not at tick 0 (tug.state is a pure function of t; the sensor models are
-    # not called: their noise sequence must start at tick 0)
-    tug.state(plant_time(cfg, 0))
-    _warm_up(sensors, tug, cfg, attach, G0, sensor_cdr)
-    rt.start()
-    if not rt.wait_ready():
-        return rt.finish(0, interrupted=True)
-    rt.spin_until(lambda: st.done, None)
-    return rt.finish(0, ticks=st.next_k, dropped_ticks=st.dropped, interrupted=not st.done)
+    def on_tick(self, k: int, t_ns: int, slot: dict) -> None:
+        rt = self.rt
+        rt.sim_ns = t_ns
+        t = plant_time(self.cfg, k)
+        truth = truth_from_messages(t, self.tug.state(t), slot[TP.TARGET_ODOM], slot[TP.TARGET_ACCEL],
+                                    slot[TP.CABLE_TENSION], slot[TP.CABLE_POINTS],
+                                    _UNSENSED_REEL, _UNSENSED_SURF, self.attach, G0)
+        meas = self.sensors.sample(truth)
+        missing = meas.missing          # dropout faults: the topic is not published this tick
+        for topic, data in sensor_cdr(meas, t_ns):
+            if not missing or self.topic_key[topic] not in missing:
+                rt.publish(topic, data)
+        if self.every_diag(k):
+            rt.diag("OK", "running", {"tick": k, "dropped_ticks": self.dropped})
+        self.next_k = k + 1
+        if self.next_k >= self.last:
+            self.finished = True
+
+    def summary(self, ran: bool) -> dict:
+        if not ran:
+            return {}
+        return {"ticks": self.next_k, "dropped_ticks": self.dropped, "interrupted": not self.finished}
+
+
+main = SensorsNode.main
 
 
 if __name__ == "__main__":

@@ -16,65 +16,71 @@ Run alone:  tow_tug_node --ros-args --params-file DIR/params/tug.yaml
 from __future__ import annotations
 
 import sys
-from types import SimpleNamespace
 
-from .common import (Every, Runtime, load_cfg, n_ticks, plant_time, run_main, tick_index, tug_cdr,
-                     tug_samples)
+from tow_msgs_py import fastcdr as X
+from tow_msgs_py import fastcdr_decode as D
+from tow_msgs_py import topics as TP
+from tow_runtime.node import TowNode
+from tow_runtime.timing import Every, tick_index
+
+from ..core.atmosphere import G0
+from ..core.tug import Tug
+from .common import load_cfg, n_ticks, network_cfg, plant_time, tug_cdr, tug_samples
 
 
-def main(argv=None) -> int:
-    return run_main(lambda: _main(argv))
+class TugNode(TowNode):
+    ROLE = "tug"
 
+    def configure(self) -> None:
+        rt = self.rt
+        self.cfg = cfg = load_cfg(rt)
+        net = network_cfg(cfg)
+        self.rate = cfg.sim.control_rate_hz
+        self.last = n_ticks(cfg)
+        self.tug = Tug(cfg.tug, G0)
+        self.every_state = Every(cfg.record.state_rate_hz, self.rate)
+        self.every_diag = Every(net.diagnostics_rate_hz, self.rate)
+        self.next_k = 0
+        self.skipped = 0
+        for t in TP.published_by("tug"):
+            rt.publisher(t)
+        rt.subscription(TP.CLOCK, self.on_clock, raw=True)
 
-def _main(argv) -> int:
-    rt = Runtime("tug", argv)
-    from tow_msgs_py import fastcdr as X
-    from tow_msgs_py import fastcdr_decode as D
-    from tow_msgs_py import topics as TP
+    def warm_up(self) -> None:
+        # the tug core's numba kernels are loaded from the cache on their first call (~0.3 s):
+        # during start-up, not at tick 0 (the plant would wait for it); pure functions of t
+        X.tow_point_trajectory_cdr(0, tug_samples(self.tug, self.cfg, 0))
+        tug_cdr(self.tug.state(plant_time(self.cfg, 0)), 0)
 
-    from ..core.atmosphere import G0
-    from ..core.tug import Tug
-    from .common import network_cfg
-
-    cfg = load_cfg(rt)
-    net = network_cfg(cfg)
-    rate = cfg.sim.control_rate_hz
-    last = n_ticks(cfg)
-    tug = Tug(cfg.tug, G0)
-    every_state = Every(cfg.record.state_rate_hz, rate)
-    every_diag = Every(net.diagnostics_rate_hz, rate)
-    for t in TP.published_by("tug"):
-        rt.publisher(t)
-    st = SimpleNamespace(next_k=0, done=False, skipped=0)
-
-    def on_clock(msg):
+    def on_clock(self, msg) -> None:
         t_ns = D.decode_header_stamp_ns(msg)
-        k = tick_index(t_ns, rate)
-        if k < st.next_k or k > last:
+        k = tick_index(t_ns, self.rate)
+        if k < self.next_k or k > self.last:
             return
-        st.skipped += k - st.next_k
-        rt.sim_ns = t_ns
-        if every_state(k):
-            for topic, data in tug_cdr(tug.state(plant_time(cfg, k)), t_ns):
-                rt.publish(topic, data)
-        if k < last:
-            rt.publish(TP.TUG_TRAJECTORY, X.tow_point_trajectory_cdr(t_ns, tug_samples(tug, cfg, k)))
-        if every_diag(k):
-            rt.diag("OK", "running", {"tick": k, "skipped_ticks": st.skipped})
-        st.next_k = k + 1
-        if k >= last:
-            st.done = True
+        self.on_tick(k, t_ns)
 
-    rt.subscription(TP.CLOCK, on_clock, raw=True)
-    # the tug core's numba kernels are loaded from the cache on their first call (~0.3 s):
-    # during start-up, not at tick 0 (the plant would wait for it); pure functions of t
-    X.tow_point_trajectory_cdr(0, tug_samples(tug, cfg, 0))
-    tug_cdr(tug.state(plant_time(cfg, 0)), 0)
-    rt.start()
-    if not rt.wait_ready():
-        return rt.finish(0, interrupted=True)
-    rt.spin_until(lambda: st.done, None)
-    return rt.finish(0, ticks=st.next_k, skipped_ticks=st.skipped, interrupted=not st.done)
+    def on_tick(self, k: int, t_ns: int) -> None:
+        rt, cfg = self.rt, self.cfg
+        self.skipped += k - self.next_k
+        rt.sim_ns = t_ns
+        if self.every_state(k):
+            for topic, data in tug_cdr(self.tug.state(plant_time(cfg, k)), t_ns):
+                rt.publish(topic, data)
+        if k < self.last:
+            rt.publish(TP.TUG_TRAJECTORY, X.tow_point_trajectory_cdr(t_ns, tug_samples(self.tug, cfg, k)))
+        if self.every_diag(k):
+            rt.diag("OK", "running", {"tick": k, "skipped_ticks": self.skipped})
+        self.next_k = k + 1
+        if k >= self.last:
+            self.finished = True
+
+    def summary(self, ran: bool) -> dict:
+        if not ran:
+            return {}
+        return {"ticks": self.next_k, "skipped_ticks": self.skipped, "interrupted": not self.finished}
+
+
+main = TugNode.main
 
 
 if __name__ == "__main__":

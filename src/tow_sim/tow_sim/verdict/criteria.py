@@ -27,7 +27,7 @@ window; crossings are interpolated (:mod:`tow_sim.analysis.metrics`).  Counters
 ``within``.
 
 Bad input is refused before anything runs, naming file, entry, key and value (the config
-machinery of :mod:`tow_msgs_py.config`): unknown signal, not exactly one test, lo > hi,
+machinery of :mod:`tow_runtime.config`): unknown signal, not exactly one test, lo > hi,
 from_s >= to_s, a window or by_s beyond ``sim.duration_s``, a duplicate id.  At evaluation, a
 window without samples, a window outside the signal's time span, a signal that ends before the
 run's end (a truncated bag) or a signal whose topic is absent is an *error* of that criterion
@@ -55,7 +55,7 @@ from typing import Optional
 
 import numpy as np
 
-from tow_msgs_py.config import ConfigError, Tree, build, spec
+from tow_runtime.config import ConfigError, Tree, build, spec
 
 from . import signals as S
 
@@ -184,7 +184,7 @@ class ExpectFile:
 def criterion_dict(c: Criterion) -> dict:
     """A criterion as the plain mapping of its YAML entry (unset keys left out): what
     ``--set expect=[...]`` takes back (tow-sil test, campaigns)."""
-    from tow_msgs_py.config import to_dict
+    from tow_runtime.config import to_dict
     return {k: v for k, v in to_dict(c).items() if v is not None and not (k == "note" and v == "")}
 
 
@@ -203,7 +203,7 @@ def parse_criteria(items, origin: str = "<criteria>", duration_s: float | None =
 
 
 def load_expect_file(path: str, duration_s: float | None = None) -> tuple:
-    from tow_msgs_py.config import load_config
+    from tow_runtime.config import load_config
     crit = load_config(ExpectFile, path).expect
     if duration_s is not None:
         try:

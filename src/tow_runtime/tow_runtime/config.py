@@ -1,4 +1,9 @@
-"""Typed, validated YAML configuration shared by every tow-sil package.
+"""Typed, validated YAML configuration shared by every tow-sil package (the config engine).
+
+Pure (no ROS): the cores of tow_sim and tow_autopilot build their sections with it.  Public API:
+:class:`ConfigError`, :func:`spec` (field metadata), :func:`load_yaml_tree` -> :class:`Tree`,
+:func:`apply_overrides`, :func:`split_key`, :func:`build_section`, :func:`build`,
+:func:`load_config`, :func:`resolve_path`, :func:`to_dict`, :func:`assumptions`.
 
 Rules (developers' guide, "Config"):
   * every section is a frozen dataclass whose field names carry the unit (``length_m``,
@@ -70,7 +75,7 @@ def spec(default: Any = MISSING, *, doc: str = "", gt: float | None = None,
 
 
 # --------------------------------------------------------------------------- loading
-class _Tree:
+class Tree:
     """A merged mapping plus the file each dotted key came from."""
 
     def __init__(self, data: dict, origins: dict[str, str], root_file: str):
@@ -86,10 +91,6 @@ class _Tree:
                 return self.origins[k]
             parts.pop()
         return self.root_file
-
-
-#: the type of load_yaml_tree's result (a YAML tree with the file each key came from)
-Tree = _Tree
 
 
 def _read_yaml(path: str, key_prefix: str, origins: dict, stack: tuple) -> Any:
@@ -172,12 +173,12 @@ def _join(prefix: str, key: str) -> str:
     return f"{prefix}.{key}" if prefix else key
 
 
-def load_yaml_tree(path: str) -> _Tree:
+def load_yaml_tree(path: str) -> Tree:
     origins: dict[str, str] = {}
     data = _read_yaml(os.path.normpath(path), "", origins, ())
     if not isinstance(data, dict):
         raise ConfigError(path, "<root>", "top level must be a mapping")
-    return _Tree(data, origins, path)
+    return Tree(data, origins, path)
 
 
 _PART = re.compile(r"^([^\[\]]+)((?:\[\d+\])*)$")
@@ -195,7 +196,7 @@ def split_key(key: str) -> list:
     return out
 
 
-def apply_overrides(tree: _Tree, overrides: list[str] | None) -> _Tree:
+def apply_overrides(tree: Tree, overrides: list[str] | None) -> Tree:
     """Apply ``dotted.key=value`` strings (value parsed as YAML) to the tree.
 
     A list element is addressed as ``name[i]`` (``flow.wind_ned_mps[1]=3.0``,
@@ -268,7 +269,7 @@ def _check_range(val: float, f_md: dict, file: str, key: str) -> None:
         raise ConfigError(file, key, f"must be <= {f_md['le']}", val)
 
 
-def _convert(tp: Any, value: Any, md: dict, tree: _Tree, key: str) -> Any:
+def _convert(tp: Any, value: Any, md: dict, tree: Tree, key: str) -> Any:
     file = tree.origin(key)
     origin = get_origin(tp)
     args = get_args(tp)
@@ -336,7 +337,7 @@ def _convert(tp: Any, value: Any, md: dict, tree: _Tree, key: str) -> Any:
     raise ConfigError(file, key, f"unsupported type {_type_name(tp)}")
 
 
-def build_section(cls: type, data: Any, tree: _Tree, prefix: str) -> Any:
+def build_section(cls: type, data: Any, tree: Tree, prefix: str) -> Any:
     """The dataclass ``cls`` from the mapping ``data`` found at dotted key ``prefix`` of
     ``tree`` (checked and converted like :func:`build`; errors name the file and the key)."""
     file = tree.origin(prefix) if prefix else tree.root_file
@@ -374,7 +375,7 @@ def build_section(cls: type, data: Any, tree: _Tree, prefix: str) -> Any:
     return obj
 
 
-def build(cls: type, tree: _Tree) -> Any:
+def build(cls: type, tree: Tree) -> Any:
     return build_section(cls, tree.data, tree, "")
 
 
@@ -408,3 +409,17 @@ def assumptions(cls_or_obj: Any, prefix: str = "") -> list[tuple[str, str]]:
             if is_dataclass(cand):
                 out.extend(assumptions(cand, key))
     return out
+
+
+def resolve_path(tree: Tree, key: str, path: str, must_exist: bool = True, hint: str = "") -> str:
+    """``path`` (the value of the dotted ``key``) made absolute: a relative path is relative to
+    the file that names it (the working directory for a ``--set`` override).  ``must_exist``: a
+    missing file raises :class:`ConfigError` naming that file, the key and the path (``hint``
+    says how to make it)."""
+    origin = tree.origin(key)
+    p = path
+    if not os.path.isabs(p) and origin != "--set":
+        p = os.path.normpath(os.path.join(os.path.dirname(origin), p))
+    if must_exist and not os.path.exists(p):
+        raise ConfigError(origin, key, "file not found" + (f" ({hint})" if hint else ""), p)
+    return p

@@ -1,0 +1,442 @@
+"""The rclpy side of a tow-sil node: :class:`Runtime` (context, node, parameters, executor, stop
+flag, publishers and subscriptions with the contract's QoS, matching, flushing, the end of a
+node's life).  Every tow-sil node uses it (tow_sim's nodes and the autopilot's).
+"""
+from __future__ import annotations
+
+import gc
+import json
+import os
+import signal
+import sys
+import threading
+import time
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from tow_msgs_py import fastcdr as X
+from tow_msgs_py import qos as Q
+from tow_msgs_py import topics as TP
+from tow_msgs_py.external import type_mismatches
+from tow_msgs_py.internals import SubscriptionWaitSet
+from tow_msgs_py.linkfaults import LinkFaults
+
+from . import process as PR
+from .process import (SIGNAL_EXIT_S, Control, StopFlag, arm_exit_backstop, emit, fail,
+                      hard_deadline, leave, log, run_main)
+from .protocol import NAMES
+
+
+class Runtime:
+    """rclpy context, node, parameters, executor, stop flag and helpers for one tow-sil node.
+
+    Common parameters (all nodes; the launcher writes them into DIR/params/<node>.yaml):
+      scenario (str), overrides_json (JSON list of --set strings), seed (int, -1 = scenario),
+      mode (lockstep|realtime), control (none|stdio), expect_json ({"pub": {topic: n},
+      "sub": {topic: n}}: matches to wait for before starting), executor, out_dir,
+      lockstep_timeout_s, startup_timeout_s, diagnostics_rate_hz, use_sim_time, faults_json
+      (JSON list of ``tow-sil run --fault`` strings), link_faults_json (the link faults of the
+      run in ticks, ``tow_msgs_py.linkfaults``; applied by :meth:`publish`).
+    """
+
+    link = None          # tow_msgs_py.linkfaults.LinkFaults of the run's link faults, if any
+
+    def __init__(self, role: str, argv=None, extra_params: dict | None = None):
+        self.rclpy = rclpy
+        self.role = role
+        argv = sys.argv if argv is None else argv
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+        # no parameter services / rosout: fewer entities in every wait set (parameters come
+        # from the params file only)
+        self.node = Node(NAMES.get(role, role), start_parameter_services=False,
+                         enable_rosout=False)
+        PR.DEFAULT_NODE[0] = self.node.get_name()
+        base = {"scenario": "", "overrides_json": "[]", "seed": -1, "mode": "lockstep",
+                "control": "none", "expect_json": "{}", "executor": "waitset",
+                "out_dir": "", "lockstep_timeout_s": 2.0, "startup_timeout_s": 60.0,
+                "diagnostics_rate_hz": 1.0, "faults_json": "[]", "link_faults_json": "{}"}
+        base.update(extra_params or {})
+        self.p = {}
+        for k, v in base.items():
+            self.p[k] = self.node.declare_parameter(k, v).value
+        # use_sim_time: rclpy declares it and, when true (the launcher's default,
+        # network.use_sim_time), its TimeSource subscribes to /clock so the node's ROS clock is
+        # the simulation time.  The protocol itself uses message stamps only.
+        if self.p["mode"] not in ("lockstep", "realtime"):
+            fail(f"parameter mode: must be lockstep or realtime (got {self.p['mode']!r})")
+        try:
+            self.overrides = list(json.loads(self.p["overrides_json"]))
+            self.expect = json.loads(self.p["expect_json"]) or {}
+            self.fault_options = list(json.loads(self.p["faults_json"]))    # tow-sil run --fault
+        except ValueError as exc:
+            fail(f"parameter overrides_json/expect_json/faults_json: not JSON ({exc})")
+        try:
+            self.link = LinkFaults.from_json(self.p["link_faults_json"])
+        except (ValueError, KeyError, TypeError) as exc:
+            fail(f"parameter link_faults_json: {exc}")
+        if not self.p["scenario"]:
+            fail("parameter scenario: required (the scenario YAML file)")
+        self.lockstep = self.p["mode"] == "lockstep"
+        self.stop = StopFlag()
+        #: the first SIGINT/SIGTERM received (reported in 'done': a node stopped by a signal
+        #: before the end of the scenario fails the run), and how many came
+        self.signal_num = None
+        self.signal_count = 0
+        signal.signal(signal.SIGALRM, signal.SIG_DFL)     # the backstop (hard_deadline)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._on_signal)
+        self.control = Control(self.p["control"] == "stdio")
+        self._ws = None
+        if self.p["executor"] not in ("waitset", "events", "single_threaded"):
+            fail(f"parameter executor: waitset, events or single_threaded (got {self.p['executor']!r})")
+        if self.p["executor"] in ("waitset", "events"):
+            # waitset: the subscriptions are served by spin_until's own wait set (the executor
+            # stays empty; see _drain_once); events: rclpy's EventsExecutor
+            self.executor = EventsExecutor()
+        else:
+            self.executor = SingleThreadedExecutor()
+        self.pubs: dict[str, object] = {}
+        self.subs: dict[str, object] = {}
+        self.sent: dict[str, int] = {}
+        self._diag_pub = None
+        self.sim_ns = 0
+        self.cpu_at_go = time.process_time()
+        # TOW_SIL_NODE_PROFILE=1: CPU-time accounting of the main thread (publish, callbacks,
+        # executor) reported in 'done' (bench/bench_network.py --breakdown); off by default
+        # (it costs ~4 clock reads per message)
+        self.prof = None
+        if os.environ.get("TOW_SIL_NODE_PROFILE") == "1":
+            self.prof = {"pub_s": 0.0, "pub_n": 0, "cb_s": 0.0, "cb_n": 0, "pub_in_cb_s": 0.0,
+                         "spin_s": 0.0, "spin_n": 0, "spin_active_n": 0}
+            self._in_cb = False
+
+    def _on_signal(self, signum, _frame):
+        """Re-entrant safe: plain attribute writes and a setitimer, no lock."""
+        self.signal_count += 1
+        if self.signal_num is None:
+            self.signal_num = signum
+        self.stop.set()
+        hard_deadline(SIGNAL_EXIT_S if self.signal_count == 1 else 1.0)
+
+    @property
+    def stopping(self) -> bool:
+        return self.stop.is_set() or self.control.stop.is_set()
+
+    # -- entities
+    def publisher(self, topic: str):
+        row = TP.topic(topic)
+        pub = self.node.create_publisher(row.msg_class, topic, Q.profile(row.qos))
+        self.pubs[topic] = pub
+        self.sent.setdefault(topic, 0)
+        return pub
+
+    def subscription(self, topic: str, callback, raw: bool = False):
+        row = TP.topic(topic)
+        if self._ws is not None:
+            raise RuntimeError("executor 'waitset': create every subscription before start()")
+        if self.prof is not None:
+            callback = self._profiled(callback)
+        sub = self.node.create_subscription(row.msg_class, topic, callback, Q.profile(row.qos),
+                                            raw=raw)
+        self.subs[topic] = sub
+        return sub
+
+    def publish(self, topic: str, msg) -> None:
+        """``msg``: a message or its CDR bytes (tow_msgs_py.fastcdr).  With link faults
+        (``self.link``) the message of a faulted topic may be dropped, held or sent twice, and
+        held messages that are due at this tick go out first."""
+        link = self.link
+        if link is not None:
+            k = link.tick(self.sim_ns)
+            for tp, m in link.due(k):
+                self._publish(tp, m)
+            if topic in link.topics:
+                for m in link.outgoing(topic, k, msg):
+                    self._publish(topic, m)
+                return
+        self._publish(topic, msg)
+
+    def _publish(self, topic: str, msg) -> None:
+        if self.prof is not None:
+            t0 = time.thread_time()
+            self.pubs[topic].publish(msg)
+            dt = time.thread_time() - t0
+            self.prof["pub_s"] += dt
+            self.prof["pub_n"] += 1
+            if self._in_cb:
+                self.prof["pub_in_cb_s"] += dt
+        else:
+            self.pubs[topic].publish(msg)
+        self.sent[topic] += 1
+
+    def _profiled(self, callback):
+        prof = self.prof
+
+        def cb(msg):
+            t0 = time.thread_time()
+            self._in_cb = True
+            try:
+                callback(msg)
+            finally:
+                self._in_cb = False
+                prof["cb_s"] += time.thread_time() - t0
+                prof["cb_n"] += 1
+        return cb
+
+    def _spin_once(self, timeout_s: float) -> None:
+        prof = self.prof
+        if prof is None:
+            if self._ws is not None:
+                self._drain_once(timeout_s)
+            else:
+                self.executor.spin_once(timeout_sec=timeout_s)
+            return
+        n0 = prof["cb_n"]
+        t0 = time.thread_time()
+        if self._ws is not None:
+            self._drain_once(timeout_s)
+        else:
+            self.executor.spin_once(timeout_sec=timeout_s)
+        prof["spin_s"] += time.thread_time() - t0
+        prof["spin_n"] += 1
+        prof["spin_active_n"] += prof["cb_n"] > n0
+
+    def diag(self, level: str, message: str, values: dict | None = None,
+             name: str | None = None) -> None:
+        """One DiagnosticArray on /diagnostics stamped with the current simulation time."""
+        if TP.DIAGNOSTICS not in self.pubs:
+            return
+        self.publish(TP.DIAGNOSTICS, X.diagnostic_array_cdr(self.sim_ns, [
+            {"name": name or self.node.get_name(), "level": level, "message": message,
+             "values": values or {}}]))
+
+    # -- spinning
+    def start(self) -> None:
+        if self.p["executor"] != "waitset":
+            self.executor.add_node(self.node)
+            return
+        # every subscription of the node: ours and rclpy's own (the TimeSource's /clock reader
+        # with use_sim_time), so the node's ROS clock follows /clock here too.  rclpy's private
+        # wait set API: isolated, version-checked, in tow_msgs_py.internals
+        self._ws = SubscriptionWaitSet(self.node)
+
+    def _drain_once(self, timeout_s: float) -> int:
+        """executor 'waitset': wait (<= timeout_s) until a subscription has data, then take
+        everything every subscription holds, subscription by subscription in creation order,
+        message by message in arrival order, calling each callback.  One wake-up serves a
+        burst of messages (the EventsExecutor wakes and dispatches once per message)."""
+        return self._ws.drain(int(timeout_s * 1e9))
+
+    def spin_until(self, cond, timeout_s: float | None) -> bool:
+        """Process callbacks until ``cond()`` holds, the node is stopping or the timeout ends."""
+        if cond():
+            return True
+        end = None if timeout_s is None else time.monotonic() + timeout_s
+        while not self.stopping:
+            rem = 0.05 if end is None else min(0.05, end - time.monotonic())
+            if rem <= 0:
+                break
+            self._spin_once(rem)
+            if cond():
+                return True
+        return cond()
+
+    def matched(self) -> tuple[bool, dict]:
+        """Whether every publisher/subscription of ``expect_json`` has its matches."""
+        missing = {}
+        for topic, n in (self.expect.get("pub") or {}).items():
+            have = self.pubs[topic].get_subscription_count() if topic in self.pubs else 0
+            if have < n:
+                missing[f"pub {topic}"] = f"{have}/{n}"
+        for topic, n in (self.expect.get("sub") or {}).items():
+            have = self.subs[topic].get_publisher_count() if topic in self.subs else 0
+            if have < n:
+                missing[f"sub {topic}"] = f"{have}/{n}"
+        return not missing, missing
+
+    def wait_ready(self) -> bool:
+        """Spin until matched (startup timeout), report ``ready``, then wait for ``go``."""
+        ok = self.spin_until(lambda: self.matched()[0], float(self.p["startup_timeout_s"]))
+        if not ok:
+            if self.stopping:
+                return False
+            _, missing = self.matched()
+            wrong = [w for t in self.subs for w in type_mismatches(self.node, t)]
+            fail(f"not matched after {self.p['startup_timeout_s']} s: {missing}"
+                 + (f"; wrong type: {'; '.join(wrong)}" if wrong else ""), code=3)
+        emit("ready")
+        ok = self.spin_until(self.control.go.is_set, None) if not self.stopping else False
+        if ok and os.environ.get("TOW_SIL_FAULT_DEADLOCK_AFTER_GO") == self.node.get_name():
+            PR.deadlock_releasing_the_gil()   # fault injection for tests/test_network_reliability.py
+        # start-up garbage (imports, numba, config) collected once and frozen: the collector's
+        # full passes during the run then scan only what the run allocates (shorter pauses)
+        gc.collect()
+        gc.freeze()
+        self.cpu_at_go = time.process_time()
+        self.thread_cpu_at_go = time.thread_time()
+        if self.prof is not None:
+            for k in self.prof:
+                self.prof[k] = 0 * self.prof[k]
+        return ok
+
+    def flush(self, timeout_s: float = 5.0) -> bool:
+        """Wait until every reader acknowledged what this node published (reliable topics)."""
+        ok = True
+        end = time.monotonic() + timeout_s
+        for pub in self.pubs.values():
+            rem = max(0.0, end - time.monotonic())
+            try:
+                ok &= bool(pub.wait_for_all_acked(Duration(nanoseconds=int(rem * 1e9))))
+            except Exception:  # noqa: BLE001 - publisher without reliable readers
+                pass
+        return ok
+
+    def finish(self, code: int = 0, **fields) -> int:
+        """Report ``done`` with the publication counts, then release everything.
+
+        Under the launcher (``control: stdio``) the node stays up until the launcher's ``exit``
+        (sent once the recorder holds every message: the DDS writers must live until their
+        readers have everything); alone it waits until its readers acknowledged (<= 5 s)."""
+        fields["cpu_s"] = time.process_time()      # user+system CPU of this process so far
+        try:    # the node's ROS time (= the last /clock received with use_sim_time)
+            fields["ros_time_s"] = self.node.get_clock().now().nanoseconds * 1e-9
+        except Exception:  # noqa: BLE001
+            fields["ros_time_s"] = None
+        fields["cpu_run_s"] = fields["cpu_s"] - self.cpu_at_go   # ... since 'go'
+        if self.prof is not None:
+            fields["profile"] = {**self.prof, "main_thread_run_s":
+                                 time.thread_time() - getattr(self, "thread_cpu_at_go", 0.0),
+                                 "gc_collections": [g["collections"] for g in gc.get_stats()]}
+        if self.signal_num is not None:
+            fields["signal"] = self.signal_num     # stopped by a signal before 'done'
+        if self.link is not None:
+            fields["link_faults"] = self.link.finish()  # per fault id: seen, dropped, delayed, ...
+        n_signals = self.signal_count
+        if self.control.enabled:
+            emit("done", sent=self.sent, **fields)
+            # wait for 'exit' (the recorder must get what this node published), also after a
+            # signal while the launcher is there; a (further) signal after 'done' or the
+            # launcher gone (stdin closed: exit is set) end the wait
+            end = time.monotonic() + 120.0
+            while not self.control.exit.is_set() and self.signal_count == n_signals \
+                    and time.monotonic() < end:
+                arm_exit_backstop(10.0)    # dead-man switch: fires only if this loop stalls 10 s
+                self.control.exit.wait(0.05)
+        else:
+            acked = self.flush()
+            emit("done", sent=self.sent, acked=acked, **fields)
+        # Everything is reported and persisted: what is left is releasing DDS entities, which
+        # rclpy/Fast DDS can deadlock on (ros2/rclpy#944, #1646 and relatives).  Seen here in CI
+        # under load: tug, autopilot and recorder, done and with their results in, hung in the
+        # release until the launcher's SIGKILL; a hang inside the C extension keeps the GIL, so
+        # neither a Python watchdog thread nor the SIGINT handler can run.  Hence:
+        #  - a kernel-level backstop first: SIGALRM with its default action terminates the
+        #    process after 4 s whatever holds the GIL (exit -14, which the launcher reports as
+        #    a warning for a node that had reported 'done'; the launcher itself waits 5 s, then
+        #    SIGINT, 5 s, SIGKILL).  It is already armed, as a dead-man switch re-armed every
+        #    50 ms, while the node waits for 'exit';
+        #  - under the launcher nothing is released at all: the launcher's 'exit' means every
+        #    reader holds what this node published, so the process leaves with os._exit (no
+        #    entity destruction, no interpreter teardown with its DDS thread joins);
+        #  - alone, the release runs under a 3 s watchdog thread that exits with the code.
+        arm_exit_backstop(4.0)
+        if os.environ.get("TOW_SIL_FAULT_HANG_AFTER_DONE") == self.node.get_name():
+            PR.hang_holding_the_gil()     # fault injection for the test of this path only
+        # a signal after 'done' ends the process by that signal (exit -N: the launcher's
+        # "ended by a signal after done", a warning); one before 'done' too (reported in 'done')
+        sig = self.signal_num if self.signal_count else None
+        if self.control.enabled:
+            leave(code, sig)
+        def _force_exit():
+            try:
+                log(f"{self.node.get_name()}: DDS shutdown hung for 3 s after 'done'; exiting")
+            finally:
+                leave(code)
+        watchdog = threading.Timer(3.0, _force_exit)
+        watchdog.daemon = True
+        watchdog.start()
+        try:
+            self.executor.shutdown(timeout_sec=0.5)
+        except Exception:  # noqa: BLE001
+            pass
+        try:
+            self.node.destroy_node()
+            self.rclpy.try_shutdown()
+        except Exception:  # noqa: BLE001
+            pass
+        watchdog.cancel()
+        arm_exit_backstop(0.0)
+        return code
+
+
+
+class TowNode:
+    """Base of every tow-sil node: one class per node, its life in four steps, the same for all.
+
+      ``configure()``  build the cores from the parameters and the scenario, create publishers
+                       and subscriptions (before the executor starts; bad input: ``fail``);
+      ``warm_up()``    first calls on throw-away copies (lazy imports, numba cache loads), so
+                       that tick 0 is not slower than the others;
+      ``run()``        after ``ready`` and ``go``: the node's run.  The default serves callbacks
+                       until :attr:`finished` (event-driven nodes: their callbacks do the
+                       ticks, ``on_tick``); the plant drives the loop itself;
+      ``summary(ran)`` the fields of the node's ``done`` (tow_runtime.protocol.Done); ``ran``
+                       False when the node stopped before ``go``.
+
+    ``close()`` runs in any case before ``done`` (the recorder closes its bag there).
+    :meth:`main` is the console-script entry: one node in its own process.
+    """
+
+    ROLE: str = ""
+    #: the node's own parameters and their defaults (declared after the common ones of Runtime)
+    PARAMS: dict = {}
+
+    def __init__(self, rt: Runtime):
+        self.rt = rt
+        self.p = rt.p
+        self.finished = False
+        self.ran = None          # wait_ready's answer: True = 'go' came, False = stopped before
+
+    def configure(self) -> None:
+        pass
+
+    def warm_up(self) -> None:
+        pass
+
+    def start(self) -> None:
+        self.rt.start()
+
+    def run(self) -> None:
+        self.rt.spin_until(lambda: self.finished, None)
+
+    def close(self) -> None:
+        pass
+
+    def summary(self, ran: bool) -> dict:
+        return {}
+
+    @classmethod
+    def run_process(cls, argv=None) -> int:
+        rt = Runtime(cls.ROLE, argv, extra_params=cls.PARAMS)
+        node = cls(rt)
+        try:
+            node.configure()
+            node.warm_up()
+            node.start()
+            ran = node.ran = rt.wait_ready()
+            if ran:
+                node.run()
+        finally:
+            node.close()
+        if not ran:
+            return rt.finish(0, **{**node.summary(False), "interrupted": True})
+        return rt.finish(0, **node.summary(True))
+
+    @classmethod
+    def main(cls, argv=None) -> int:
+        return run_main(lambda: cls.run_process(argv))
