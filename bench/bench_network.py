@@ -1,7 +1,9 @@
 """Benchmark of the ROS 2 SIL node network (prints figures; asserts nothing).
 
-  1. lockstep real-time factor of the closed-loop Case 1 scenario (5 node processes:
-     plant, tug, sensors, autopilot, recorder), with the plant's busy/wait split;
+  1. lockstep real-time factor of the closed-loop Case 1 scenario (nodes plant, tug, sensors,
+     autopilot, recorder), with the plant's busy/wait split, in both network.composition values
+     side by side in one run: processes (5 node processes) and bench (tug, plant, sensors and
+     recorder in one process, the autopilot in its own), and the CPU per tick of each process;
   2. network start-up: launcher start -> every node matched (and the whole run's overhead);
   3. real-time mode (Case 1, 5 nodes) at 100 Hz over 60 s: step jitter p50/p99/max (plant publication time minus
      the ideal wall time of the tick), missed command deadlines, plant overruns.
@@ -62,32 +64,48 @@ def breakdown(node: dict, n: int) -> dict:
             "dds_threads_ms": 1e3 * (node["cpu_run_s"] - main) / n}
 
 
+def lockstep_figures(s: dict) -> dict:
+    t = s.get("timing") or {}
+    ticks = round(s["sim_time_s"] * s["control_rate_hz"])
+    # CPU per tick of each process (the nodes of a composed process report the same process)
+    by_proc = {}
+    for n, v in s["nodes"].items():
+        by_proc.setdefault(v.get("process", n), v)
+    return {
+        "scenario": s["scenario"], "nodes": sorted(s["nodes"]), "sim_time_s": s["sim_time_s"],
+        "composition": s.get("composition", "processes"),
+        "real_time_factor": s["real_time_factor"], "loop_wall_s": s["loop_wall_time_s"],
+        "ms_per_tick": 1e3 * s["loop_wall_time_s"] / ticks,
+        "plant_busy_ms_per_tick": 1e3 * t.get("plant_busy_s", float("nan")) / ticks,
+        "plant_wait_ms_per_tick": 1e3 * t.get("lockstep_wait_s", float("nan")) / ticks,
+        "startup_s": s["startup_time_s"], "process_wall_s": s["_process_wall_s"],
+        "messages": sum((s["messages"] or {}).values()), "ok": s["ok"],
+        "cpu_ms_per_tick": {p: 1e3 * (v.get("cpu_run_s") or 0.0) / ticks for p, v in by_proc.items()},
+        "cpu_startup_s": {p: (v.get("cpu_s") or 0.0) - (v.get("cpu_run_s") or 0.0)
+                          for p, v in by_proc.items()}}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--lockstep-s", type=float, default=10.0, help="simulated s of the lockstep run")
     ap.add_argument("--realtime-s", type=float, default=60.0, help="simulated s of the realtime run")
     ap.add_argument("--executor", default="waitset", choices=["waitset", "events", "single_threaded"])
+    ap.add_argument("--compositions", default="processes,bench",
+                    help="network.composition values of the lockstep runs, side by side")
     ap.add_argument("--breakdown", action="store_true",
                     help="also a profiled lockstep run: where each node's CPU per tick goes")
     ap.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = ap.parse_args()
     res = {"load_average_before": os.getloadavg(), "cpus": os.cpu_count(), "executor": args.executor}
     with tempfile.TemporaryDirectory(prefix="bench_network_") as tmp:
-        # 1 + 2: lockstep closed loop
-        s = run(CASE1, "lockstep", Path(tmp) / "lockstep", args.lockstep_s, args.executor)
-        t = s.get("timing") or {}
-        ticks = round(s["sim_time_s"] * s["control_rate_hz"])
-        res["lockstep"] = {
-            "scenario": s["scenario"], "nodes": sorted(s["nodes"]), "sim_time_s": s["sim_time_s"],
-            "real_time_factor": s["real_time_factor"], "loop_wall_s": s["loop_wall_time_s"],
-            "ms_per_tick": 1e3 * s["loop_wall_time_s"] / ticks,
-            "plant_busy_ms_per_tick": 1e3 * t.get("plant_busy_s", float("nan")) / ticks,
-            "plant_wait_ms_per_tick": 1e3 * t.get("lockstep_wait_s", float("nan")) / ticks,
-            "startup_s": s["startup_time_s"], "process_wall_s": s["_process_wall_s"],
-            "messages": sum((s["messages"] or {}).values()), "ok": s["ok"],
-            "cpu_ms_per_tick": {n: 1e3 * (v.get("cpu_run_s") or 0.0) / ticks for n, v in s["nodes"].items()},
-            "cpu_startup_s": {n: (v.get("cpu_s") or 0.0) - (v.get("cpu_run_s") or 0.0)
-                              for n, v in s["nodes"].items()}}
+        # 1 + 2: lockstep closed loop, each composition
+        comps = [c for c in args.compositions.split(",") if c]
+        res["lockstep_by_composition"] = {}
+        for c in comps:
+            s = run(CASE1, "lockstep", Path(tmp) / f"lockstep_{c}", args.lockstep_s, args.executor,
+                    extra=("--set", f"network.composition={c}"))
+            res["lockstep_by_composition"][c] = lockstep_figures(s)
+        res["lockstep"] = res["lockstep_by_composition"][comps[0]]
         # headless reference of the same scenario (cores only, same bag content)
         h = run(CASE1, "headless", Path(tmp) / "headless", args.lockstep_s, args.executor)
         res["headless_real_time_factor"] = h["real_time_factor"]
@@ -112,15 +130,23 @@ def main() -> int:
     L, R = res["lockstep"], res["realtime"]
     print(f"machine: {res['cpus']} CPUs, load average {res['load_average_before'][0]:.1f} before, "
           f"{res['load_average_after'][0]:.1f} after; executor {args.executor}")
-    print(f"lockstep  {L['scenario']} ({len(L['nodes'])} nodes, {L['sim_time_s']:g} s): "
-          f"real-time factor {L['real_time_factor']:.2f}x  ({L['ms_per_tick']:.2f} ms/tick; plant busy "
-          f"{L['plant_busy_ms_per_tick']:.2f}, waiting {L['plant_wait_ms_per_tick']:.2f})   goal >= 10x")
-    cpu = L["cpu_ms_per_tick"]
-    print("          CPU per tick after start-up: " + ", ".join(
-        f"{n} {v:.2f} ms" for n, v in sorted(cpu.items())) + f"; sum {sum(cpu.values()):.2f} ms "
-        f"on {res['cpus']} CPUs")
-    print("          CPU of each node's start-up: " + ", ".join(
-        f"{n} {v:.2f} s" for n, v in sorted(L["cpu_startup_s"].items())))
+    for c, L in res["lockstep_by_composition"].items():
+        print(f"lockstep  {L['scenario']} ({len(L['nodes'])} nodes, {L['sim_time_s']:g} s), composition "
+              f"{c:9s}: real-time factor {L['real_time_factor']:.2f}x  ({L['ms_per_tick']:.2f} ms/tick; "
+              f"plant busy {L['plant_busy_ms_per_tick']:.2f}, waiting {L['plant_wait_ms_per_tick']:.2f})"
+              f"   goal >= 10x")
+        cpu = L["cpu_ms_per_tick"]
+        print("          CPU per tick after start-up, per process: " + ", ".join(
+            f"{n} {v:.2f} ms" for n, v in sorted(cpu.items())) + f"; sum {sum(cpu.values()):.2f} ms "
+            f"on {res['cpus']} CPUs")
+        print("          CPU of each process's start-up: " + ", ".join(
+            f"{n} {v:.2f} s" for n, v in sorted(L["cpu_startup_s"].items())))
+    if len(res["lockstep_by_composition"]) == 2:
+        a, b = res["lockstep_by_composition"].values()
+        print(f"          ratio {comps[1]} / {comps[0]}: {b['real_time_factor'] / a['real_time_factor']:.2f}x "
+              f"real-time factor, CPU per tick {sum(b['cpu_ms_per_tick'].values()):.2f} vs "
+              f"{sum(a['cpu_ms_per_tick'].values()):.2f} ms")
+    L = res["lockstep"]
     print(f"          headless run of the same scenario: {res['headless_real_time_factor']:.1f}x")
     print(f"start-up  all nodes matched {L['startup_s']:.2f} s after launch; whole lockstep run "
           f"{L['process_wall_s']:.1f} s of wall time for {L['sim_time_s']:g} s simulated")

@@ -33,20 +33,23 @@ def _run_with_fault(out_dir, fault, results):
     # long enough that the run is still going when the fault comes (~1.5 s of wall time after
     # the start; a lockstep run is ~5-10x real time)
     duration = 30 if fault == "stall_recorder" else 60
+    bench = fault == "kill_bench"          # network.composition: bench (one process for 4 nodes)
     proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out_dir, "--quiet",
-                         "--set", f"sim.duration_s={duration}")
+                         "--set", f"sim.duration_s={duration}",
+                         *(["--set", "network.composition=bench"] if bench else []))
+    log = out_dir / "logs" / ("bench.log" if bench else "plant.log")
     try:
         info = node_pids(out_dir, timeout=120)
-        started = wait_for_file_text(out_dir / "logs" / "plant.log", '"event": "started"', 120, proc)
+        started = wait_for_file_text(log, '"event": "started"', 120, proc)
         assert started, "plant did not start"
         # let some ticks pass and reach the disk: wait until the bag holds >= 50 recorded ticks
         # (at least one flushed chunk; the recorder writes one every 0.25 s), not a fixed time
-        wait_for_file_text(out_dir / "logs" / "plant.log", '"event": "progress"', 30, proc)
+        wait_for_file_text(log, '"event": "progress"', 30, proc)
         end = time.monotonic() + 60.0
         while time.monotonic() < end and proc.poll() is None and _recorded_ticks(out_dir / "run.mcap") < 50:
             time.sleep(0.05)
-        if fault == "kill_tug":
-            os.kill(info["nodes"]["tug"], signal.SIGKILL)
+        if fault in ("kill_tug", "kill_bench"):
+            os.kill(info["nodes"]["tug"], signal.SIGKILL)       # bench: the process of 4 nodes
         elif fault == "sigint":
             proc.send_signal(signal.SIGINT)
         elif fault == "kill_recorder":
@@ -68,7 +71,7 @@ def _run_with_fault(out_dir, fault, results):
 def _make_faults(base):
     results = {}
     threads = [threading.Thread(target=_run_with_fault, args=(base / f, f, results))
-               for f in ("kill_tug", "sigint", "kill_recorder", "stall_recorder")]
+               for f in ("kill_tug", "sigint", "kill_recorder", "stall_recorder", "kill_bench")]
     for t in threads:
         t.start()
     for t in threads:
@@ -99,6 +102,26 @@ def test_killed_node_ends_the_run_naming_it(faults):
     assert all(s["nodes"][n]["exit_code"] == 0 for n in ("plant", "autopilot", "recorder"))
     bag = rosbags_read(s["bag"])
     assert len(bag[TP.TARGET_ODOM]) > 1 and len(bag[TP.CLOCK]) == len(bag[TP.TARGET_ODOM])
+
+
+def test_killed_composed_process_ends_the_run_naming_the_process_and_its_nodes(faults):
+    """network.composition: bench - tug, plant, sensors and recorder share one process; SIGKILL
+    to it fails the run loudly, naming the process, its pid and the nodes in it."""
+    r = _get(faults, "kill_bench")
+    s = r["summary"]
+    assert r["rc"] == 1 and s["composition"] == "bench"
+    fp = s["failed_process"]
+    pid = s["nodes"]["plant"]["pid"]
+    assert not s["ok"] and s["failed_node"] == "plant"
+    assert fp["name"] == "bench" and fp["pid"] == pid and set(fp["nodes"]) >= {"plant", "tug", "recorder"}
+    assert f"process bench (pid {pid}; nodes " in s["error"] and "exited with code -9" in s["error"]
+    for n in fp["nodes"]:
+        assert s["nodes"][n]["process"] == "bench" and s["nodes"][n]["exit_code"] == -signal.SIGKILL
+    assert s["nodes"]["autopilot"]["process"] == "autopilot" and s["nodes"]["autopilot"]["exit_code"] == 0
+    assert s["nodes"]["plant"]["last_log_lines"] and "process bench" in r["stderr"]
+    # the recorder died with it: the bag is not finalised but readable, and says so
+    assert s["bag_finalised"] is False
+    assert sum(1 for _ in read_messages(s["bag"], [TP.CLOCK])) > 1
 
 
 def test_sigint_stops_cleanly_with_a_readable_bag(faults):

@@ -1,8 +1,11 @@
 """Lockstep SIL network: a closed-loop run of 5 node processes against the headless reference.
 
 One fixture starts two lockstep runs of Case 1 (3 s: the mission's maneuver starts at 2 s) with
-the same seed at the same time, on the two domains their launchers lease, samples every socket
-of their processes while they run, and makes the headless run of the same scenario.
+the same seed at the same time, one in each network.composition (a: processes, every node its
+own process; b: bench, tug/plant/sensors/recorder in one process), on the two domains their
+launchers lease, samples every socket of their processes while they run, and makes the headless
+run of the same scenario.  Both agree with the headless run, and with each other message for
+message (determinism across the compositions).
 Wall time: ~15-25 s for the fixture (2 cores), the checks are instantaneous.
 """
 import math
@@ -29,13 +32,15 @@ FAULTS = ["id=gn,target=sensors.imu.gyro,kind=noise,sigma=0.002,start_s=0.5",
           "id=re,target=actuators.rudder,kind=effectiveness,factor=0.5,start_s=0.8,end_s=3.0",
           "id=cb,target=cable,kind=break,start_s=2.5"]
 DROPPED = {TP.SENSOR_CABLE_ANGLE: 10}
+COMPOSITIONS = ("processes", "bench")       # run a, run b
 SETS = ["--set", f"sim.duration_s={DURATION}"] + [a for f in FAULTS for a in ("--fault", f)]
 
 
 def _make_runs(base):
     dirs = [base / "a", base / "b"]
     procs = [start_tow_sil("run", CASE1, "--mode", "lockstep", "--out", d, "--seed", 7, "--quiet",
-                           *SETS) for d in dirs]
+                           *SETS, "--set", f"network.composition={comp}")
+             for d, comp in zip(dirs, COMPOSITIONS)]
     sockets = {}
     done = threading.Event()
 
@@ -135,12 +140,15 @@ def _series(bag_path, topic, parse):
     return {t: parse(deserialize_message(d, cls)) for t, d in rows}
 
 
-def test_lockstep_agrees_with_headless(runs):
-    """Vehicle position and Phi_T of the lockstep run against the headless run.  Not bit-exact:
-    the vehicle attitude crosses the wire as an ENU/FLU quaternion (a product with sqrt(2)/2
-    terms, ~1 ulp), so the sensors node's specific force and attitude differ from the headless
-    ones by ~1e-16 relative; the closed loop carries that along.  Bound: 1e-6 relative."""
-    lk = runs["summaries"][0]["bag"]
+@pytest.mark.parametrize("i", [0, 1], ids=COMPOSITIONS)
+def test_lockstep_agrees_with_headless(runs, i):
+    """Vehicle position and Phi_T of the lockstep run (either composition) against the headless
+    run.  Not bit-exact: the vehicle attitude crosses the wire as an ENU/FLU quaternion (a
+    product with sqrt(2)/2 terms, ~1 ulp), so the sensors node's specific force and attitude
+    differ from the headless ones by ~1e-16 relative; the closed loop carries that along.
+    Bound: 1e-6 relative."""
+    assert runs["summaries"][i]["composition"] == COMPOSITIONS[i]
+    lk = runs["summaries"][i]["bag"]
     hd = runs["headless_summary"]["bag"]
     pos_l = _series(lk, TP.TARGET_ODOM, lambda m: C.parse_odometry(m)["pos_ned"])
     pos_h = _series(hd, TP.TARGET_ODOM, lambda m: C.parse_odometry(m)["pos_ned"])
@@ -154,7 +162,7 @@ def test_lockstep_agrees_with_headless(runs):
     assert max(abs(ang_l[t] - ang_h[t]) for t in ang_h) < 1e-6 * span
     # the faults: the same activation times and /tow/faults messages in both runs; the dropout
     # reached the autopilot core as missing samples (held) in both
-    assert sl_faults(runs["summaries"][0]) == sl_faults(runs["headless_summary"])
+    assert sl_faults(runs["summaries"][i]) == sl_faults(runs["headless_summary"])
     assert [f["activated_s"] for f in runs["headless_summary"]["faults"]] == [0.5, 1.0, 1.5, 1.2, 0.8, 2.5]
     fa = _series(lk, TP.FAULTS, repr)
     assert fa == _series(hd, TP.FAULTS, repr) and len(fa) == 9          # 2.5 s: vg ends, cb starts
@@ -172,7 +180,7 @@ def test_lockstep_agrees_with_headless(runs):
     # the maneuver has started (the comparison covers a moving closed loop)
     assert max(abs(v) for v in ang_h.values()) > math.radians(0.05)
     # final state in the summaries
-    sl, sh = runs["summaries"][0], runs["headless_summary"]
+    sl, sh = runs["summaries"][i], runs["headless_summary"]
     assert sl["final_phi_t_deg"] == pytest.approx(sh["final_phi_t_deg"], rel=1e-6, abs=1e-6)
     assert sl["n_masses_final"] == sh["n_masses_final"] == 11       # 10 + the free end
     # the cable statistics (tow_sim.runstats) are the headless runner's, with the same keys
@@ -219,7 +227,8 @@ def test_verdicts_agree_with_headless(runs):
 
 
 def test_same_seed_gives_identical_messages(runs):
-    """Decoded messages (CDR alignment padding is uninitialised memory, so bytes may differ)."""
+    """Decoded messages (CDR alignment padding is uninitialised memory, so bytes may differ),
+    the one run with every node in its own process, the other with the bench composed."""
     from rclpy.serialization import deserialize_message
     a, b = (raw_by_topic(s["bag"]) for s in runs["summaries"])
     assert set(a) == set(b)
@@ -244,10 +253,13 @@ def test_runs_at_once_on_separate_domains_do_not_see_each_other(runs):
 
 def test_no_socket_of_a_run_is_bound_off_loopback(runs):
     pids = runs["pids"]
-    assert len(pids) == 2 and all(len(p) == 6 for p in pids.values())
+    assert len(pids) == 2 and all(len(p) == 6 for p in pids.values())   # launcher + 5 nodes
     seen = {tuple(k): v for k, v in runs["sockets"] if v}
     assert seen, "no socket was sampled"
-    # every process of both runs had sockets (DDS participants: UDP on 127.0.0.1)
-    assert len({k[1] for k in seen}) >= 10
+    # every node process of both runs had sockets (DDS participants: UDP on 127.0.0.1): run a
+    # 6 processes, run b (bench) 3 (launcher, the bench process of 4 nodes, the autopilot)
+    procs = [len(set(p)) for p in pids.values()]
+    assert sorted(procs) == [3, 6], procs
+    assert len({k[1] for k in seen}) >= sum(procs) - 2        # (the launchers hold none)
     bad = {k: sorted(a for _p, a in v if not is_loopback(a)) for k, v in seen.items()}
     assert not any(bad.values()), bad

@@ -60,6 +60,9 @@ def test_commands():
     c = P.parse_command(P.expect_line({"/clock": 101}))
     assert c.kind == P.EXPECT and c.expect == {"/clock": 101}
     assert P.parse_command("") is None and P.parse_command("bogus") is None
+    assert P.parse_command(P.stop_line(["tow_tug", "tow_sensors"])) == \
+        P.Command(P.STOP, nodes=["tow_tug", "tow_sensors"])
+    assert P.stop_line() == "stop"
 
 
 def test_node_names_and_roles_are_inverse():

@@ -23,6 +23,7 @@ setup(
             "tow_plant_node = tow_sim.nodes.plant_node:main",
             "tow_sensors_node = tow_sim.nodes.sensors_node:main",
             "tow_recorder_node = tow_sim.nodes.recorder_node:main",
+            "tow_bench_node = tow_sim.nodes.bench_node:main",
         ]
     },
 )

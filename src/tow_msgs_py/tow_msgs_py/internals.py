@@ -88,8 +88,9 @@ def mcap_chunk_buffer(chunk_builder):
 
 # --------------------------------------------------------------------------- rclpy
 class SubscriptionWaitSet:
-    """One rclpy wait set over every subscription of ``node`` (ours and rclpy's own, e.g. the
-    TimeSource's /clock reader with use_sim_time), in creation order.
+    """One rclpy wait set over every subscription of ``node`` (or of a list of nodes in one
+    context: a composed process; node by node), ours and rclpy's own (e.g. the TimeSource's
+    /clock reader with use_sim_time), in creation order.
 
     ``drain(timeout_ns)``: wait (<= timeout) until a subscription has data, then take everything
     every subscription holds, subscription by subscription, message by message in arrival order,
@@ -101,8 +102,9 @@ class SubscriptionWaitSet:
         try:
             # here, not at the top: bag.py imports this module for the mcap part only
             from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-            subs = list(node.subscriptions)
-            self._ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, node.context.handle)
+            nodes = list(node) if isinstance(node, (list, tuple)) else [node]
+            subs = [s for n in nodes for s in n.subscriptions]
+            self._ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, nodes[0].context.handle)
             self._subs = [(s.handle, s.handle.take_message, s.msg_type, s.raw, s.callback)
                           for s in subs]
         except (ImportError, AttributeError, TypeError) as exc:

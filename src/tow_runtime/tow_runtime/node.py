@@ -32,6 +32,182 @@ from .process import (SIGNAL_EXIT_S, Control, StopFlag, arm_exit_backstop, emit,
 from .protocol import NAMES
 
 
+class Host:
+    """One node process: the rclpy context, signal handling, the launcher's control (stdin), the
+    executor, and the node runtimes it holds - one (every node alone: ``processes``) or several
+    (``network.composition: bench``: tug, plant, sensors and recorder as separate rclpy nodes in
+    one process and one executor, ROS 2 manual composition).
+
+    Control, executor kind and exit behaviour come from the first node's parameters (the
+    launcher gives every node of a process the same values)."""
+
+    def __init__(self, argv=None):
+        argv = sys.argv if argv is None else argv
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+        self.rclpy = rclpy
+        self.runtimes: list = []
+        self.stop = StopFlag()
+        #: the first SIGINT/SIGTERM received (reported in 'done': a node stopped by a signal
+        #: before the end of the scenario fails the run), and how many came
+        self.signal_num = None
+        self.signal_count = 0
+        signal.signal(signal.SIGALRM, signal.SIG_DFL)     # the backstop (hard_deadline)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._on_signal)
+        self.control = None
+        self.executor = None
+        self.kind = None
+        self._ws = None
+
+    def _on_signal(self, signum, _frame):
+        """Re-entrant safe: plain attribute writes and a setitimer, no lock."""
+        self.signal_count += 1
+        if self.signal_num is None:
+            self.signal_num = signum
+        self.stop.set()
+        hard_deadline(SIGNAL_EXIT_S if self.signal_count == 1 else 1.0)
+
+    def setup(self, p: dict) -> None:
+        """Control and executor from the first node's parameters."""
+        if self.control is not None:
+            return
+        self.control = Control(p["control"] == "stdio")
+        if p["executor"] not in ("waitset", "events", "single_threaded"):
+            fail(f"parameter executor: waitset, events or single_threaded (got {p['executor']!r})")
+        self.kind = p["executor"]
+        if self.kind in ("waitset", "events"):
+            # waitset: the subscriptions are served by spin's own wait set (the executor stays
+            # empty; see drain); events: rclpy's EventsExecutor
+            self.executor = EventsExecutor()
+        else:
+            self.executor = SingleThreadedExecutor()
+
+    @property
+    def stopping(self) -> bool:
+        return self.stop.is_set() or self.control.stop.is_set()
+
+    @property
+    def names(self) -> list:
+        return [rt.name for rt in self.runtimes]
+
+    def start(self) -> None:
+        """Every node's subscriptions are created: serve them."""
+        if self.kind != "waitset":
+            for rt in self.runtimes:
+                if rt.node not in self.executor.get_nodes():
+                    self.executor.add_node(rt.node)
+            return
+        # every subscription of every node: ours and rclpy's own (the TimeSource's /clock reader
+        # with use_sim_time), so the nodes' ROS clocks follow /clock here too.  rclpy's private
+        # wait set API: isolated, version-checked, in tow_msgs_py.internals
+        self._ws = SubscriptionWaitSet([rt.node for rt in self.runtimes])
+
+    @property
+    def started(self) -> bool:
+        return self._ws is not None
+
+    def spin_once(self, timeout_s: float) -> None:
+        if self._ws is not None:
+            # executor 'waitset': wait (<= timeout_s) until a subscription has data, then take
+            # everything every subscription holds, node by node, subscription by subscription in
+            # creation order, message by message in arrival order, calling each callback.  One
+            # wake-up serves a burst of messages (the EventsExecutor wakes once per message)
+            self._ws.drain(int(timeout_s * 1e9))
+        else:
+            self.executor.spin_once(timeout_sec=timeout_s)
+
+    def wait_ready(self, runtimes=None) -> bool:
+        """Spin until every node matched (startup timeout), report ``ready`` for each, then wait
+        for ``go``."""
+        rts = list(runtimes or self.runtimes)
+        lead = rts[0]
+        timeout = float(lead.p["startup_timeout_s"])
+        ok = lead.spin_until(lambda: all(rt.matched()[0] for rt in rts), timeout)
+        if not ok:
+            if self.stopping:
+                return False
+            for rt in rts:
+                good, missing = rt.matched()
+                if not good:
+                    wrong = [w for t in rt.subs for w in type_mismatches(rt.node, t)]
+                    fail(f"{rt.name + ': ' if len(rts) > 1 else ''}not matched after "
+                         f"{timeout} s: {missing}"
+                         + (f"; wrong type: {'; '.join(wrong)}" if wrong else ""), code=3)
+        for rt in rts:
+            emit("ready", node=rt.name)
+        ok = lead.spin_until(self.control.go.is_set, None) if not self.stopping else False
+        if ok and os.environ.get("TOW_SIL_FAULT_DEADLOCK_AFTER_GO") in self.names:
+            PR.deadlock_releasing_the_gil()   # fault injection for tests/test_network_reliability.py
+        # start-up garbage (imports, numba, config) collected once and frozen: the collector's
+        # full passes during the run then scan only what the run allocates (shorter pauses)
+        gc.collect()
+        gc.freeze()
+        for rt in rts:
+            rt.went()
+        return ok
+
+    def exit_after_done(self, code: int = 0, n_signals: int | None = None) -> int:
+        """Every node of the process has reported ``done``: leave.
+
+        Under the launcher (``control: stdio``) the process stays up until the launcher's
+        ``exit`` (sent once the recorder holds every message: the DDS writers must live until
+        their readers have everything); alone the nodes have flushed (readers acknowledged)."""
+        n_signals = self.signal_count if n_signals is None else n_signals
+        if self.control.enabled:
+            # wait for 'exit' (the recorder must get what this process published), also after a
+            # signal while the launcher is there; a (further) signal after 'done' or the
+            # launcher gone (stdin closed: exit is set) end the wait
+            end = time.monotonic() + 120.0
+            while not self.control.exit.is_set() and self.signal_count == n_signals \
+                    and time.monotonic() < end:
+                arm_exit_backstop(10.0)    # dead-man switch: fires only if this loop stalls 10 s
+                self.control.exit.wait(0.05)
+        # Everything is reported and persisted: what is left is releasing DDS entities, which
+        # rclpy/Fast DDS can deadlock on (ros2/rclpy#944, #1646 and relatives).  Seen here in CI
+        # under load: tug, autopilot and recorder, done and with their results in, hung in the
+        # release until the launcher's SIGKILL; a hang inside the C extension keeps the GIL, so
+        # neither a Python watchdog thread nor the SIGINT handler can run.  Hence:
+        #  - a kernel-level backstop first: SIGALRM with its default action terminates the
+        #    process after 4 s whatever holds the GIL (exit -14, which the launcher reports as
+        #    a warning for a node that had reported 'done'; the launcher itself waits 5 s, then
+        #    SIGINT, 5 s, SIGKILL).  It is already armed, as a dead-man switch re-armed every
+        #    50 ms, while the node waits for 'exit';
+        #  - under the launcher nothing is released at all: the launcher's 'exit' means every
+        #    reader holds what this process published, so it leaves with os._exit (no entity
+        #    destruction, no interpreter teardown with its DDS thread joins);
+        #  - alone, the release runs under a 3 s watchdog thread that exits with the code.
+        arm_exit_backstop(4.0)
+        if os.environ.get("TOW_SIL_FAULT_HANG_AFTER_DONE") in self.names:
+            PR.hang_holding_the_gil()     # fault injection for the test of this path only
+        # a signal after 'done' ends the process by that signal (exit -N: the launcher's
+        # "ended by a signal after done", a warning); one before 'done' too (reported in 'done')
+        sig = self.signal_num if self.signal_count else None
+        if self.control.enabled:
+            leave(code, sig)
+
+        def _force_exit():
+            try:
+                log(f"{', '.join(self.names)}: DDS shutdown hung for 3 s after 'done'; exiting")
+            finally:
+                leave(code)
+        watchdog = threading.Timer(3.0, _force_exit)
+        watchdog.daemon = True
+        watchdog.start()
+        try:
+            self.executor.shutdown(timeout_sec=0.5)
+        except Exception:  # noqa: BLE001
+            pass
+        try:
+            for rt in self.runtimes:
+                rt.node.destroy_node()
+            self.rclpy.try_shutdown()
+        except Exception:  # noqa: BLE001
+            pass
+        watchdog.cancel()
+        arm_exit_backstop(0.0)
+        return code
+
+
 class Runtime:
     """rclpy context, node, parameters, executor, stop flag and helpers for one tow-sil node.
 
@@ -46,16 +222,18 @@ class Runtime:
 
     link = None          # tow_msgs_py.linkfaults.LinkFaults of the run's link faults, if any
 
-    def __init__(self, role: str, argv=None, extra_params: dict | None = None):
+    def __init__(self, role: str, argv=None, extra_params: dict | None = None, host: Host | None = None):
+        own = host is None
+        self.host = host = Host(argv) if own else host
         self.rclpy = rclpy
         self.role = role
-        argv = sys.argv if argv is None else argv
-        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
         # no parameter services / rosout: fewer entities in every wait set (parameters come
         # from the params file only)
         self.node = Node(NAMES.get(role, role), start_parameter_services=False,
                          enable_rosout=False)
-        PR.DEFAULT_NODE[0] = self.node.get_name()
+        self.name = self.node.get_name()
+        if own:
+            PR.DEFAULT_NODE[0] = self.name
         base = {"scenario": "", "overrides_json": "[]", "seed": -1, "mode": "lockstep",
                 "control": "none", "expect_json": "{}", "executor": "waitset",
                 "out_dir": "", "lockstep_timeout_s": 2.0, "startup_timeout_s": 60.0,
@@ -82,24 +260,11 @@ class Runtime:
         if not self.p["scenario"]:
             fail("parameter scenario: required (the scenario YAML file)")
         self.lockstep = self.p["mode"] == "lockstep"
-        self.stop = StopFlag()
-        #: the first SIGINT/SIGTERM received (reported in 'done': a node stopped by a signal
-        #: before the end of the scenario fails the run), and how many came
-        self.signal_num = None
-        self.signal_count = 0
-        signal.signal(signal.SIGALRM, signal.SIG_DFL)     # the backstop (hard_deadline)
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self._on_signal)
-        self.control = Control(self.p["control"] == "stdio")
-        self._ws = None
-        if self.p["executor"] not in ("waitset", "events", "single_threaded"):
-            fail(f"parameter executor: waitset, events or single_threaded (got {self.p['executor']!r})")
-        if self.p["executor"] in ("waitset", "events"):
-            # waitset: the subscriptions are served by spin_until's own wait set (the executor
-            # stays empty; see _drain_once); events: rclpy's EventsExecutor
-            self.executor = EventsExecutor()
-        else:
-            self.executor = SingleThreadedExecutor()
+        host.setup(self.p)
+        host.runtimes.append(self)
+        self.stop = host.stop
+        self.control = host.control
+        self.executor = host.executor
         self.pubs: dict[str, object] = {}
         self.subs: dict[str, object] = {}
         self.sent: dict[str, int] = {}
@@ -115,17 +280,18 @@ class Runtime:
                          "spin_s": 0.0, "spin_n": 0, "spin_active_n": 0}
             self._in_cb = False
 
-    def _on_signal(self, signum, _frame):
-        """Re-entrant safe: plain attribute writes and a setitimer, no lock."""
-        self.signal_count += 1
-        if self.signal_num is None:
-            self.signal_num = signum
-        self.stop.set()
-        hard_deadline(SIGNAL_EXIT_S if self.signal_count == 1 else 1.0)
+    @property
+    def signal_num(self):
+        return self.host.signal_num
+
+    @property
+    def signal_count(self) -> int:
+        return self.host.signal_count
 
     @property
     def stopping(self) -> bool:
-        return self.stop.is_set() or self.control.stop.is_set()
+        """A signal, the launcher's ``stop`` (to every node of the process, or to this one)."""
+        return self.host.stopping or self.name in self.control.stopped
 
     # -- entities
     def publisher(self, topic: str):
@@ -137,7 +303,7 @@ class Runtime:
 
     def subscription(self, topic: str, callback, raw: bool = False):
         row = TP.topic(topic)
-        if self._ws is not None:
+        if self.host.started:
             raise RuntimeError("executor 'waitset': create every subscription before start()")
         if self.prof is not None:
             callback = self._profiled(callback)
@@ -191,17 +357,11 @@ class Runtime:
     def _spin_once(self, timeout_s: float) -> None:
         prof = self.prof
         if prof is None:
-            if self._ws is not None:
-                self._drain_once(timeout_s)
-            else:
-                self.executor.spin_once(timeout_sec=timeout_s)
+            self.host.spin_once(timeout_s)
             return
         n0 = prof["cb_n"]
         t0 = time.thread_time()
-        if self._ws is not None:
-            self._drain_once(timeout_s)
-        else:
-            self.executor.spin_once(timeout_sec=timeout_s)
+        self.host.spin_once(timeout_s)
         prof["spin_s"] += time.thread_time() - t0
         prof["spin_n"] += 1
         prof["spin_active_n"] += prof["cb_n"] > n0
@@ -217,20 +377,16 @@ class Runtime:
 
     # -- spinning
     def start(self) -> None:
-        if self.p["executor"] != "waitset":
-            self.executor.add_node(self.node)
-            return
-        # every subscription of the node: ours and rclpy's own (the TimeSource's /clock reader
-        # with use_sim_time), so the node's ROS clock follows /clock here too.  rclpy's private
-        # wait set API: isolated, version-checked, in tow_msgs_py.internals
-        self._ws = SubscriptionWaitSet(self.node)
+        self.host.start()
 
-    def _drain_once(self, timeout_s: float) -> int:
-        """executor 'waitset': wait (<= timeout_s) until a subscription has data, then take
-        everything every subscription holds, subscription by subscription in creation order,
-        message by message in arrival order, calling each callback.  One wake-up serves a
-        burst of messages (the EventsExecutor wakes and dispatches once per message)."""
-        return self._ws.drain(int(timeout_s * 1e9))
+    def serve_for(self, seconds: float) -> None:
+        """Serve callbacks (of every node of the process) for ``seconds``."""
+        end = time.monotonic() + seconds
+        while True:
+            rem = end - time.monotonic()
+            if rem <= 0:
+                return
+            self._spin_once(min(rem, 0.05))
 
     def spin_until(self, cond, timeout_s: float | None) -> bool:
         """Process callbacks until ``cond()`` holds, the node is stopping or the timeout ends."""
@@ -261,28 +417,15 @@ class Runtime:
 
     def wait_ready(self) -> bool:
         """Spin until matched (startup timeout), report ``ready``, then wait for ``go``."""
-        ok = self.spin_until(lambda: self.matched()[0], float(self.p["startup_timeout_s"]))
-        if not ok:
-            if self.stopping:
-                return False
-            _, missing = self.matched()
-            wrong = [w for t in self.subs for w in type_mismatches(self.node, t)]
-            fail(f"not matched after {self.p['startup_timeout_s']} s: {missing}"
-                 + (f"; wrong type: {'; '.join(wrong)}" if wrong else ""), code=3)
-        emit("ready")
-        ok = self.spin_until(self.control.go.is_set, None) if not self.stopping else False
-        if ok and os.environ.get("TOW_SIL_FAULT_DEADLOCK_AFTER_GO") == self.node.get_name():
-            PR.deadlock_releasing_the_gil()   # fault injection for tests/test_network_reliability.py
-        # start-up garbage (imports, numba, config) collected once and frozen: the collector's
-        # full passes during the run then scan only what the run allocates (shorter pauses)
-        gc.collect()
-        gc.freeze()
+        return self.host.wait_ready([self])
+
+    def went(self) -> None:
+        """'go' came: the CPU accounting starts here."""
         self.cpu_at_go = time.process_time()
         self.thread_cpu_at_go = time.thread_time()
         if self.prof is not None:
             for k in self.prof:
                 self.prof[k] = 0 * self.prof[k]
-        return ok
 
     def flush(self, timeout_s: float = 5.0) -> bool:
         """Wait until every reader acknowledged what this node published (reliable topics)."""
@@ -297,11 +440,14 @@ class Runtime:
         return ok
 
     def finish(self, code: int = 0, **fields) -> int:
-        """Report ``done`` with the publication counts, then release everything.
+        """Report ``done`` (:meth:`report_done`), then leave (the process's last node)."""
+        n_signals = self.signal_count
+        self.report_done(**fields)
+        return self.host.exit_after_done(code, n_signals)
 
-        Under the launcher (``control: stdio``) the node stays up until the launcher's ``exit``
-        (sent once the recorder holds every message: the DDS writers must live until their
-        readers have everything); alone it waits until its readers acknowledged (<= 5 s)."""
+    def report_done(self, **fields) -> None:
+        """``done`` with the publication counts and the node's results.  Alone (no launcher) the
+        node first waits until its readers acknowledged (<= 5 s)."""
         fields["cpu_s"] = time.process_time()      # user+system CPU of this process so far
         try:    # the node's ROS time (= the last /clock received with use_sim_time)
             fields["ros_time_s"] = self.node.get_clock().now().nanoseconds * 1e-9
@@ -316,63 +462,11 @@ class Runtime:
             fields["signal"] = self.signal_num     # stopped by a signal before 'done'
         if self.link is not None:
             fields["link_faults"] = self.link.finish()  # per fault id: seen, dropped, delayed, ...
-        n_signals = self.signal_count
         if self.control.enabled:
-            emit("done", sent=self.sent, **fields)
-            # wait for 'exit' (the recorder must get what this node published), also after a
-            # signal while the launcher is there; a (further) signal after 'done' or the
-            # launcher gone (stdin closed: exit is set) end the wait
-            end = time.monotonic() + 120.0
-            while not self.control.exit.is_set() and self.signal_count == n_signals \
-                    and time.monotonic() < end:
-                arm_exit_backstop(10.0)    # dead-man switch: fires only if this loop stalls 10 s
-                self.control.exit.wait(0.05)
+            emit("done", node=self.name, sent=self.sent, **fields)
         else:
             acked = self.flush()
-            emit("done", sent=self.sent, acked=acked, **fields)
-        # Everything is reported and persisted: what is left is releasing DDS entities, which
-        # rclpy/Fast DDS can deadlock on (ros2/rclpy#944, #1646 and relatives).  Seen here in CI
-        # under load: tug, autopilot and recorder, done and with their results in, hung in the
-        # release until the launcher's SIGKILL; a hang inside the C extension keeps the GIL, so
-        # neither a Python watchdog thread nor the SIGINT handler can run.  Hence:
-        #  - a kernel-level backstop first: SIGALRM with its default action terminates the
-        #    process after 4 s whatever holds the GIL (exit -14, which the launcher reports as
-        #    a warning for a node that had reported 'done'; the launcher itself waits 5 s, then
-        #    SIGINT, 5 s, SIGKILL).  It is already armed, as a dead-man switch re-armed every
-        #    50 ms, while the node waits for 'exit';
-        #  - under the launcher nothing is released at all: the launcher's 'exit' means every
-        #    reader holds what this node published, so the process leaves with os._exit (no
-        #    entity destruction, no interpreter teardown with its DDS thread joins);
-        #  - alone, the release runs under a 3 s watchdog thread that exits with the code.
-        arm_exit_backstop(4.0)
-        if os.environ.get("TOW_SIL_FAULT_HANG_AFTER_DONE") == self.node.get_name():
-            PR.hang_holding_the_gil()     # fault injection for the test of this path only
-        # a signal after 'done' ends the process by that signal (exit -N: the launcher's
-        # "ended by a signal after done", a warning); one before 'done' too (reported in 'done')
-        sig = self.signal_num if self.signal_count else None
-        if self.control.enabled:
-            leave(code, sig)
-        def _force_exit():
-            try:
-                log(f"{self.node.get_name()}: DDS shutdown hung for 3 s after 'done'; exiting")
-            finally:
-                leave(code)
-        watchdog = threading.Timer(3.0, _force_exit)
-        watchdog.daemon = True
-        watchdog.start()
-        try:
-            self.executor.shutdown(timeout_sec=0.5)
-        except Exception:  # noqa: BLE001
-            pass
-        try:
-            self.node.destroy_node()
-            self.rclpy.try_shutdown()
-        except Exception:  # noqa: BLE001
-            pass
-        watchdog.cancel()
-        arm_exit_backstop(0.0)
-        return code
-
+            emit("done", node=self.name, sent=self.sent, acked=acked, **fields)
 
 
 class TowNode:

@@ -106,6 +106,7 @@ class Control:
         self.exit = threading.Event()
         self.expect = None
         self.expect_evt = threading.Event()
+        self.stopped: set = set()    # nodes told to stop by name (``stop NODE ...``)
         self.lost = False
         if not enabled:
             self.go.set()
@@ -120,6 +121,8 @@ class Control:
                     continue
                 if cmd.kind == P.GO:
                     self.go.set()
+                elif cmd.kind == P.STOP and cmd.nodes:
+                    self.stopped = self.stopped | set(cmd.nodes)     # one assignment: no lock
                 elif cmd.kind == P.STOP:
                     self.stop.set()
                 elif cmd.kind == P.EXIT:

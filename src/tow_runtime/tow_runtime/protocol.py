@@ -193,13 +193,18 @@ def parse_line(line: str) -> Optional[Event]:
 # --------------------------------------------------------------------------- commands
 @dataclass
 class Command:
-    """A launcher -> node line: ``go``, ``stop``, ``exit`` or ``expect`` with its counts."""
+    """A launcher -> node line: ``go``, ``stop``, ``exit`` or ``expect`` with its counts.
+    ``stop`` may name nodes (``stop tow_tug tow_sensors``): only those of a composed process
+    stop; without names every node of the process does."""
     kind: str
     expect: Optional[dict] = None
+    nodes: Optional[list] = None
 
     def line(self) -> str:
         if self.kind == EXPECT:
             return f"{EXPECT} " + json.dumps(self.expect or {})
+        if self.kind == STOP and self.nodes:
+            return " ".join([STOP, *self.nodes])
         return self.kind
 
 
@@ -210,7 +215,13 @@ def parse_command(line: str) -> Optional[Command]:
         return Command(line)
     if line.startswith(EXPECT + " "):
         return Command(EXPECT, json.loads(line[len(EXPECT) + 1:]))
+    if line.startswith(STOP + " "):
+        return Command(STOP, nodes=line.split()[1:])
     return None
+
+
+def stop_line(nodes=None) -> str:
+    return Command(STOP, nodes=list(nodes) if nodes else None).line()
 
 
 def expect_line(counts: dict) -> str:

@@ -47,10 +47,13 @@ from tow_runtime import protocol as P
 
 ROLES = ("recorder", "plant", "tug", "sensors", "autopilot")
 _EXE = {"recorder": "tow_recorder_node", "plant": "tow_plant_node", "tug": "tow_tug_node",
-        "sensors": "tow_sensors_node", "autopilot": "tow_autopilot_node"}
+        "sensors": "tow_sensors_node", "autopilot": "tow_autopilot_node", "bench": "tow_bench_node"}
 _MOD = {"recorder": "tow_sim.nodes.recorder_node", "plant": "tow_sim.nodes.plant_node",
         "tug": "tow_sim.nodes.tug_node", "sensors": "tow_sim.nodes.sensors_node",
-        "autopilot": "tow_autopilot.nodes.autopilot_node"}
+        "autopilot": "tow_autopilot.nodes.autopilot_node", "bench": "tow_sim.nodes.bench_node"}
+#: network.composition bench: the roles the one bench process holds (tow_bench_node), in the
+#: order a failure is attributed to them
+BENCH_ROLES = ("plant", "tug", "sensors", "recorder")
 
 
 class NetworkError(RuntimeError):
@@ -185,11 +188,17 @@ def _command(role: str) -> list[str]:
 
 
 class NodeProc:
-    """One node process: stdout+stderr to DIR/logs/<role>.log, control lines to a queue."""
+    """One node process: stdout+stderr to DIR/logs/<name>.log, control lines to a queue as
+    (role, event).  ``roles``: the nodes it holds (a composed process: several; the role of a
+    line is its ``node``)."""
 
     def __init__(self, role: str, params_file: str, log_path: str, env: dict, events: queue.Queue,
-                 rt_priority: int = 0):
+                 rt_priority: int = 0, roles=None):
         self.role = role
+        self.name = role
+        self.roles = list(roles or [role])
+        self.composed = roles is not None
+        self._role_of = {P.NAMES.get(r, r): r for r in self.roles}
         self.log_path = log_path
         self.events = events
         self.done = None
@@ -200,7 +209,8 @@ class NodeProc:
         self.signalled: set = set()      # signals the launcher itself sent (shutdown)
         self._log = open(log_path, "w", buffering=1, encoding="utf-8")
         launcher = os.getpid()
-        self.proc = subprocess.Popen(_command(role) + ["--ros-args", "--params-file", params_file],
+        self.proc = subprocess.Popen(_command(role) + (self.roles if self.composed else [])
+                                     + ["--ros-args", "--params-file", params_file],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, env=env,
                                      preexec_fn=lambda: _preexec(rt_priority, launcher),
@@ -229,9 +239,9 @@ class NodeProc:
                 self._log.write(f"tow-sil launcher: bad control line ({exc})\n")
                 continue
             if ev is not None:
-                self.events.put((self.role, ev))
+                self.events.put((self._role_of.get(ev.node, self.roles[0]), ev))
         self._log.flush()
-        self.events.put((self.role, None))      # end of its output
+        self.events.put((self.roles[0], None))      # end of its output
 
     def send(self, line: str) -> None:
         if self.proc.stdin is None or self.proc.stdin.closed:
@@ -277,6 +287,9 @@ class NodeProc:
         self.signal(signal.SIGKILL)
         return self.wait(5.0)
 
+    def stop_node(self, timeout: float = 5.0):
+        return self.stop(timeout)
+
     def close(self):
         try:
             self.proc.stdin.close()
@@ -296,6 +309,73 @@ class NodeProc:
                 return [ln.rstrip("\n") for ln in fh.readlines()[-n:]]
         except OSError:
             return []
+
+
+class RoleProc:
+    """One node of a composed process (network.composition: bench): its own control-line state
+    (ready, done, error, planned kill) over the process it shares (pid, exit code, log, signals,
+    stdin).  ``stop`` to it is addressed (``stop tow_tug``): the other nodes of the process go on."""
+
+    def __init__(self, role: str, proc: NodeProc):
+        self.role = role
+        self.proc = proc
+        self.done = None
+        self.ready = False
+        self.error = None
+        self.planned_kill = None
+
+    pid = property(lambda self: self.proc.pid)
+    log_path = property(lambda self: self.proc.log_path)
+    exit_code = property(lambda self: self.proc.exit_code)
+    signalled = property(lambda self: self.proc.signalled)
+
+    def stopped_by_signal(self) -> int | None:
+        sig = self.done.signal if self.done is not None else None
+        if sig is None or int(sig) in self.proc.signalled:
+            return None
+        return int(sig)
+
+    def send(self, line: str) -> None:
+        if line == P.STOP:
+            line = P.stop_line([P.NAMES[self.role]])
+        self.proc.send(line)
+
+    def stop_node(self, timeout: float = 5.0):
+        """Stop this node only (the process keeps the others)."""
+        self.send(P.STOP)
+
+    def stop(self, timeout: float = 5.0):
+        return self.proc.stop(timeout)
+
+    def poll(self):
+        return self.proc.poll()
+
+    def wait(self, timeout: float):
+        return self.proc.wait(timeout)
+
+    def signal(self, sig) -> None:
+        self.proc.signal(sig)
+
+    def close(self):
+        self.proc.close()
+
+    def tail(self, n: int = 15) -> list[str]:
+        return self.proc.tail(n)
+
+
+def _proc_of(p) -> NodeProc:
+    """The process of a node (a RoleProc's shared process, or the NodeProc itself)."""
+    return p.proc if isinstance(p, RoleProc) else p
+
+
+def _describe(p) -> str:
+    """'node plant (pid N)' or, in a composed process, 'process bench (pid N; nodes plant, tug,
+    sensors, recorder), node plant'."""
+    proc = _proc_of(p)
+    if proc.composed:
+        return (f"process {proc.name} (pid {proc.pid}; nodes {', '.join(proc.roles)}), "
+                f"node {p.role}")
+    return f"node {p.role} (pid {p.pid})"
 
 
 # --------------------------------------------------------------------------- shared memory
@@ -373,10 +453,15 @@ def _signame(sig: int) -> str:
         return f"signal {sig}"
 
 
-def write_params(path: str, params: dict) -> None:
-    lines = ["/**:", "  ros__parameters:"]
-    for k, v in params.items():
-        lines.append(f"    {k}: {json.dumps(v)}")
+def write_params(path: str, params: dict, by_node: dict | None = None) -> None:
+    """A ROS 2 parameters file: ``params`` for every node (``/**``), or ``by_node`` {node name:
+    params}, one section per node (a composed process)."""
+    sections = by_node if by_node is not None else {"**": params}
+    lines = []
+    for name, ps in sections.items():
+        lines += [f"/{name}:", "  ros__parameters:"]
+        for k, v in ps.items():
+            lines.append(f"    {k}: {json.dumps(v)}")
     with open(path, "w", encoding="utf-8") as fh:
         fh.write("\n".join(lines) + "\n")
 
@@ -537,12 +622,26 @@ def run_network(cfg, args) -> dict:
             write_params(pfile, {**common, "expect_json": json.dumps(expect[role]),
                                   **extra.get(role, {})})
         say(f"{mode} network on ROS_DOMAIN_ID={domain} ({'network' if getattr(args, 'network', False) else 'loopback only'}): "
-            + ", ".join(roles) + (" + external flight computer" if external else ""))
+            + ", ".join(roles) + (" + external flight computer" if external else "")
+            + (f" (composition bench: {', '.join(r for r in BENCH_ROLES if r in roles)} in one process)"
+               if net.composition == "bench" else ""))
         prio = net.realtime_priority if mode == "realtime" else 0
+        bench = [r for r in BENCH_ROLES if r in roles] if net.composition == "bench" else []
+        if bench:
+            # one process, one section per node (the same values as the per-node files)
+            pfile = os.path.join(out_dir, "params", "bench.yaml")
+            write_params(pfile, {}, by_node={
+                P.NAMES[r]: {**common, "expect_json": json.dumps(expect[r]), **extra.get(r, {})}
+                for r in bench})
+            proc = NodeProc("bench", pfile, os.path.join(out_dir, "logs", "bench.log"), env, events,
+                            rt_priority=prio, roles=bench)
+            for r in bench:
+                procs[r] = RoleProc(r, proc)
         for role in roles:
-            procs[role] = NodeProc(role, os.path.join(out_dir, "params", f"{role}.yaml"),
-                                   os.path.join(out_dir, "logs", f"{role}.log"), env, events,
-                                   rt_priority=prio if role in RT_ROLES else 0)
+            if role not in bench:
+                procs[role] = NodeProc(role, os.path.join(out_dir, "params", f"{role}.yaml"),
+                                       os.path.join(out_dir, "logs", f"{role}.log"), env, events,
+                                       rt_priority=prio if role in RT_ROLES else 0)
         t_start = time.perf_counter()
         if prio > 0:
             sched = {r: scheduling_of(procs[r].pid) for r in roles if r in RT_ROLES}
@@ -562,7 +661,7 @@ def run_network(cfg, args) -> dict:
         def node_died(role: str, p: NodeProc) -> None:
             if status["error"] is None:
                 status["failed_node"] = role
-                status["error"] = (f"node {role} (pid {p.pid}) exited with code {p.exit_code}"
+                status["error"] = (f"{_describe(p)} exited with code {p.exit_code}"
                                    + (f": {p.error}" if p.error else ""))
 
         def node_signalled(role: str, p: NodeProc, sig: int) -> None:
@@ -573,7 +672,7 @@ def run_network(cfg, args) -> dict:
                 if t is None:
                     t = p.done.ros_time_s
                 at = f" at t = {t:.2f} s" if isinstance(t, (int, float)) else ""
-                status["error"] = (f"node {role} (pid {p.pid}) was stopped by signal {sig} "
+                status["error"] = (f"{_describe(p)} was stopped by signal {sig} "
                                    f"({_signame(sig)}){at}, before the end of the scenario "
                                    f"({cfg.sim.duration_s:g} s)")
                 say(f"error: {status['error']}")
@@ -672,7 +771,13 @@ def run_network(cfg, args) -> dict:
             pump(0.05)
         for r in others:
             if procs[r].done is None and procs[r].poll() is None:
-                procs[r].stop(2.0)
+                procs[r].stop_node(2.0)
+        if any(isinstance(procs[r], RoleProc) for r in others):
+            # a composed process: its stopped nodes report done (it keeps the recorder)
+            end = time.perf_counter() + 2.0
+            while time.perf_counter() < end and not all(
+                    procs[r].done is not None or procs[r].poll() is not None for r in others):
+                pump(0.05)
         pump(0.05)
         totals: dict[str, int] = {}
         for r in others:
@@ -761,7 +866,8 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
     for r in roles:
         p = procs[r]
         d = p.done or P.Done()
-        nodes[r] = {"pid": p.pid, "exit_code": p.exit_code, "log": p.log_path,
+        nodes[r] = {"pid": p.pid, "process": _proc_of(p).name,
+                    "exit_code": p.exit_code, "log": p.log_path,
                     "ready": p.ready, "done": p.done is not None,
                     "sent": d.sent if p.done else None, "cpu_s": d.cpu_s,
                     "ros_time_s": d.ros_time_s, "cpu_run_s": d.cpu_run_s,
@@ -773,7 +879,8 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
     if failed:
         lines = "\n  ".join(nodes[failed]["last_log_lines"])
         how = "died" if procs[failed].done is None else "was stopped"
-        print(f"tow-sil: node {failed} {how} (exit {procs[failed].exit_code}); last lines of "
+        who = _describe(procs[failed]) if _proc_of(procs[failed]).composed else f"node {failed}"
+        print(f"tow-sil: {who} {how} (exit {procs[failed].exit_code}); last lines of "
               f"{procs[failed].log_path}:\n  {lines}", file=sys.stderr)
     # the simulated time reached: the plant's own figure; a plant that died (no 'done') -> the
     # last /clock the recorder wrote, else the bag's
@@ -811,6 +918,11 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "mode": mode, "seed": seed,
         "ok": error is None and not bad_exit,
         "error": error, "failed_node": failed, "interrupted": status["interrupted"],
+        "composition": (cfg.network or NetworkConfig()).composition,
+        # the process of the failed node (a composed process holds several nodes)
+        "failed_process": None if not failed else {
+            "name": _proc_of(procs[failed]).name, "pid": procs[failed].pid,
+            "nodes": list(_proc_of(procs[failed]).roles)},
         "domain_id": domain, "network": bool(getattr(args, "network", False)),
         "autopilot": "external" if external else "internal",
         "sim_time_s": sim_time, "sim_time_source": sim_src, "wall_time_s": wall,

@@ -249,7 +249,7 @@ class PlantNode(TowNode):
         msg = (f"flight computer lost: no writer of {TP.SURFACE_CMD} matched at t={k / rate:.3f} s; "
                f"failsafe '{net.failsafe}', network.on_timeout={net.on_timeout}")
         self.rt.diag("ERROR", msg, {"tick": k})
-        emit("fc_lost", t=k / rate, tick=k, message=msg)
+        emit("fc_lost", node=self.rt.name, t=k / rate, tick=k, message=msg)
 
     # -- publishing
     def publish_truth(self, k: int, t_ns: int, out) -> None:
@@ -306,7 +306,7 @@ class PlantNode(TowNode):
 
     def run(self) -> None:
         rt, loop, gate, pacer, bp = self.rt, self.loop, self.gate, self.pacer, self.backpressure
-        emit("started")
+        emit("started", node=rt.name)
         self.t_wall0 = t_wall0 = time.perf_counter()
         last_progress = t_wall0
         pacer.start(t_wall0)
@@ -354,7 +354,7 @@ class PlantNode(TowNode):
             now = time.perf_counter()
             if now - last_progress >= float(rt.p["progress_interval_s"]):
                 last_progress = now
-                emit("progress", t=loop.t, wall=now - t_wall0)
+                emit("progress", node=rt.name, t=loop.t, wall=now - t_wall0)
         self.k = k
         self.wall = time.perf_counter() - t_wall0
 

@@ -137,6 +137,9 @@ class RecorderNode(TowNode):
         """Serve messages for ``seconds``: with the EventsExecutor its own C++ loop (no Python
         round trip per message, as with spin_once), else spin_once."""
         rt = self.rt
+        if len(rt.host.runtimes) > 1:      # a composed process: its one executor serves all
+            rt.serve_for(seconds)
+            return
         if not self.events:
             rt.executor.spin_once(timeout_sec=seconds)
             return
