@@ -110,7 +110,7 @@ def test_air_is_the_isa_at_the_tug_altitude_for_every_mass():
 
 
 def test_atmosphere_altitude_that_disagrees_with_the_tug_is_rejected():
-    from tow_msgs_py.config import ConfigError
+    from tow_runtime.config import ConfigError
     base = os.path.join(ROOT, "config", "scenarios", "case1_lateral_maneuver.yaml")
     with pytest.raises(ConfigError, match=r"atmosphere\.altitude_m.*tug\.initial_altitude_m = 0 m"):
         load_scenario(base, ["atmosphere.altitude_m=1000.0"])
