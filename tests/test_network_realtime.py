@@ -115,3 +115,19 @@ def test_realtime_holds_the_last_command_when_the_flight_computer_goes_silent(st
     surf = [m.position[1] for _t, m in bag[TP.TARGET_SURFACES]]
     # the 10 Hz actuator has 1 s after tick 50 to reach the held command
     assert surf[-1] == pytest.approx(last, abs=2e-3), (surf[-1], last, trim)
+
+
+def test_realtime_tick_chain_processes_lock_their_memory(rt_run):
+    """network.realtime_memlock (default on): the plant, tug, sensors and autopilot processes
+    locked their memory at go (VmLck read by the launcher before 'exit'), or, where the machine
+    does not allow it, each said so in its log; the recorder is never locked."""
+    from pathlib import Path
+    _r, s, _h = rt_run
+    sched = s["scheduling"]
+    assert set(sched) == {"plant", "tug", "sensors", "autopilot"}
+    logs = Path(s["bag"]).parent / "logs"
+    for role, v in sched.items():
+        if v["locked_kib"] == 0:
+            assert "memory not locked" in (logs / f"{role}.log").read_text(), role
+        else:
+            assert v["locked_kib"] > 10_000, (role, v)    # a Python + rclpy process: >> 10 MB

@@ -72,10 +72,12 @@ def test_a_changed_gain_and_another_flight_computer_differ(tmp_path_factory, tmp
     assert res["surfaces"]["aileron"]["bit_identical"]
     assert res["surfaces"]["rudder"]["max_abs_diff_rad"] < 1e-2 * el["max_abs_diff_rad"]
     r, res = _replay(d, tmp_path / "fc", "--autopilot", "external", "--fc-cmd", f"{shlex.quote(sys.executable)} {FC} --idle-exit 3",
-                     "--tol", "1e-3")
+                     "--tol", "1e-4")
     assert r.returncode == 1, r.stdout + r.stderr
-    assert res["surfaces"]["elevator"]["first_tick_beyond_tol"] == 0      # fc_minimal holds no trim elevator
-    assert res["surfaces"]["aileron"]["n_beyond_tol"] == 0                # but damps roll as little as we do
+    # fc_minimal holds no trim elevator: beyond 1e-4 rad from the first tick (the trim elevator
+    # of Case 1 is 1.5e-4 rad in the tug-fixed cable axes; it was 6.2e-3 with heading axes)
+    assert res["surfaces"]["elevator"]["first_tick_beyond_tol"] == 0, res["surfaces"]
+    assert res["surfaces"]["aileron"]["max_abs_diff_rad"] < 1e-3          # but damps roll about as we do
     # fc_minimal waits for all four sensor topics of a tick: at the recorded cable-angle dropout
     # (1.5 s) it answers no more and leaves (idle exit); the replay ends there, the rest unanswered
     assert res["answered"] == 150 and res["first_missing_s"] == 1.5 and res["missing_answers"] == 150, res

@@ -142,6 +142,10 @@ class Host:
         # full passes during the run then scan only what the run allocates (shorter pauses)
         gc.collect()
         gc.freeze()
+        if any(rt.p.get("memlock") for rt in rts):
+            why = PR.lock_memory()
+            if why is not None:
+                PR.log(f"note: memory not locked ({why}); real-time periods may wait for page faults")
         for rt in rts:
             rt.went()
         return ok
@@ -217,7 +221,8 @@ class Runtime:
       "sub": {topic: n}}: matches to wait for before starting), executor, out_dir,
       lockstep_timeout_s, startup_timeout_s, diagnostics_rate_hz, use_sim_time, faults_json
       (JSON list of ``tow-sil run --fault`` strings), link_faults_json (the link faults of the
-      run in ticks, ``tow_msgs_py.linkfaults``; applied by :meth:`publish`).
+      run in ticks, ``tow_msgs_py.linkfaults``; applied by :meth:`publish`), memlock (lock
+      the process's memory at ``go``: realtime mode, network.realtime_memlock).
     """
 
     link = None          # tow_msgs_py.linkfaults.LinkFaults of the run's link faults, if any
@@ -237,7 +242,8 @@ class Runtime:
         base = {"scenario": "", "overrides_json": "[]", "seed": -1, "mode": "lockstep",
                 "control": "none", "expect_json": "{}", "executor": "waitset",
                 "out_dir": "", "lockstep_timeout_s": 2.0, "startup_timeout_s": 60.0,
-                "diagnostics_rate_hz": 1.0, "faults_json": "[]", "link_faults_json": "{}"}
+                "diagnostics_rate_hz": 1.0, "faults_json": "[]", "link_faults_json": "{}",
+                "memlock": False}
         base.update(extra_params or {})
         self.p = {}
         for k, v in base.items():

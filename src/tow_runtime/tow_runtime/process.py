@@ -139,6 +139,40 @@ class Control:
         hard_deadline(LAUNCHER_LOST_EXIT_S)
 
 
+#: mlockall(2) flags: every page mapped now and every page mapped later
+MCL_CURRENT, MCL_FUTURE = 1, 2
+
+
+def lock_memory() -> str | None:
+    """Lock the process's memory (mlockall MCL_CURRENT | MCL_FUTURE): no page of it is paged
+    out, and pages mapped later are faulted in when mapped rather than on first touch, so a
+    real-time period never waits for a page fault.  Returns None, or why it failed (no
+    CAP_IPC_LOCK and RLIMIT_MEMLOCK below the process's size: ENOMEM / EPERM); the caller logs
+    a note, the run goes on unlocked.  Measured (realtime Case 1, 20 s = 2000 deadlines, 7 runs
+    each, interleaved, load 5-11): missed deadlines 4.3 per run without, 1.7 with
+    (docs/network.md, Real time)."""
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        if libc.mlockall(MCL_CURRENT | MCL_FUTURE) == 0:
+            return None
+        err = ctypes.get_errno()
+        return f"mlockall failed: {os.strerror(err)} (errno {err})"
+    except (OSError, AttributeError) as exc:
+        return f"mlockall unavailable: {exc}"
+
+
+def locked_kib(pid: int) -> int | None:
+    """VmLck of a process (KiB, /proc/PID/status), None if unreadable."""
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            for line in fh:
+                if line.startswith("VmLck:"):
+                    return int(line.split()[1])
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
 def arm_exit_backstop(seconds: float) -> None:
     """SIGALRM at its default action (terminate) after ``seconds`` (0 disarms): ends the process
     from the kernel even when a C call holds the GIL.  Main thread only (signal module rule).

@@ -43,6 +43,7 @@ from tow_msgs_py import topics as TP
 
 from .network_config import NetworkConfig
 from .runsummary import PHYSICS_KEYS, command_summary
+from tow_runtime import process as PR
 from tow_runtime import protocol as P
 
 ROLES = ("recorder", "plant", "tug", "sensors", "autopilot")
@@ -585,11 +586,13 @@ def run_network(cfg, args) -> dict:
               # contract) makes the nodes' ROS clocks follow /clock
               "use_sim_time": bool(net.use_sim_time),
               "faults_json": json.dumps(list(getattr(args, "fault", None) or [])),
-              "link_faults_json": json.dumps(link_fault_windows(cfg, seed))}
+              "link_faults_json": json.dumps(link_fault_windows(cfg, seed)),
+              # realtime: the tick chain's processes lock their memory at go (not the recorder)
+              "memlock": bool(mode == "realtime" and net.realtime_memlock)}
     extra = {
         "plant": {"tug_node": True, "truth_every_tick": sensors, "external_fc": external,
                   "recorder_lag_ticks": net.recorder_lag_ticks, "end_timeout_s": net.end_timeout_s},
-        "recorder": {"end_timeout_s": net.end_timeout_s,
+        "recorder": {"memlock": False, "end_timeout_s": net.end_timeout_s,
                      "canonical_topics_json": json.dumps(canonical_topics(topo))},
         "autopilot": {"control_rate_hz": rate, "n_ticks": int(round(cfg.sim.duration_s * rate)),
                       "controls_mode": cfg.controls.mode,
@@ -791,6 +794,9 @@ def run_network(cfg, args) -> dict:
                 pump(0.05)
         # every node has reported (and waits for 'exit' so its last samples stay deliverable)
         capture_shm()
+        if status.get("scheduling"):
+            for r, v in status["scheduling"].items():
+                v["locked_kib"] = PR.locked_kib(procs[r].pid)   # 0: not locked
         for r in roles:
             procs[r].send(P.EXIT)
         for r in roles:

@@ -63,6 +63,14 @@ class NetworkConfig:
                   "clocks on wall time")
     realtime_speed: float = spec(
         1.0, gt=0.0, le=100.0, doc="realtime mode: simulated seconds per wall second")
+    realtime_memlock: bool = spec(
+        True,
+        doc="realtime mode: the plant, tug, sensors and autopilot processes lock their memory at "
+            "go (mlockall MCL_CURRENT|MCL_FUTURE: no page faults in a period; ~0.2-0.4 GB locked "
+            "per process).  Missed deadlines, realtime Case 1, 7 runs of 2000 ticks each on the "
+            "shared 2-core machine: 4.3 per run unlocked, 1.7 locked (docs/network.md).  Without "
+            "CAP_IPC_LOCK and a large enough RLIMIT_MEMLOCK a node prints a note and runs unlocked "
+            "(summary.json: scheduling.ROLE.locked_kib)")
     realtime_priority: int = spec(
         10, ge=0, le=99,
         doc="realtime mode: SCHED_FIFO priority of the plant, tug, sensors and autopilot node "
