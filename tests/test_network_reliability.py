@@ -13,7 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from test_network_support import (external_run, finish_external, CASE1, FC, TRIM, node_pids, rosbags_read, start_tow_sil, summary,
+from test_network_support import (external_run, finish_external, CASE1, FC, TRIM, node_pids, rosbags_read, run_tow_sil,
+                                  start_tow_sil, summary,
                                   wait_for_file_text)
 from tow_msgs_py import dds
 from tow_msgs_py import topics as TP
@@ -275,3 +276,17 @@ def test_killed_recorder_tells_how_to_finalise_the_bag(sigterm_runs):
     assert "tow_msgs_py.bag import recover" in r["stderr"]
     assert any("recover(" in w for w in s["warnings"])
     assert s["sim_time_source"] == "plant" and s["sim_time_s"] > 0
+
+
+def test_external_flight_computer_that_never_comes_is_named_not_the_recorder(tmp_path):
+    """An external flight computer that exits before it matches (here: the slot left empty, which
+    DDS cannot tell apart) fails the run naming the flight computer and the domain, not the
+    recorder that gave up waiting for its commands (before: 'node recorder exited with code 3')."""
+    r = run_tow_sil("run", CASE1, "--mode", "lockstep", "--autopilot", "external", "--out", tmp_path / "r",
+                    "--quiet", "--set", "sim.duration_s=1", "--set", "network.startup_timeout_s=4")
+    assert r.returncode == 1, r.stderr
+    s = summary(tmp_path / "r")
+    assert not s["ok"] and s["failed_node"] == "flight_computer" and s["failed_process"] is None, s
+    assert s["error"].startswith(f"no external flight computer: nothing published {TP.SURFACE_CMD} "
+                                 f"on ROS_DOMAIN_ID={s['domain_id']} within network.startup_timeout_s = 4 s")
+    assert "no external flight computer" in r.stderr and "recorder exited" not in r.stderr

@@ -132,7 +132,8 @@ class Host:
                     wrong = [w for t in rt.subs for w in type_mismatches(rt.node, t)]
                     fail(f"{rt.name + ': ' if len(rts) > 1 else ''}not matched after "
                          f"{timeout} s: {missing}"
-                         + (f"; wrong type: {'; '.join(wrong)}" if wrong else ""), code=3)
+                         + (f"; wrong type: {'; '.join(wrong)}" if wrong else ""), code=3,
+                         unmatched=dict(missing))
         for rt in rts:
             emit("ready", node=rt.name)
         ok = lead.spin_until(self.control.go.is_set, None) if not self.stopping else False

@@ -85,10 +85,11 @@ LAUNCHER_LOST_EXIT_S = 5.0
 SIGNAL_EXIT_S = 30.0
 
 
-def fail(msg: str, code: int = 2) -> None:
-    """One-line error and exit (bad parameters / configuration)."""
+def fail(msg: str, code: int = 2, **fields) -> None:
+    """One-line error and exit (bad parameters / configuration); ``fields``: the Error event's
+    typed extras (tow_runtime.protocol.Error)."""
     log(f"error: {msg}")
-    emit("error", message=msg)
+    emit("error", message=msg, **fields)
     sys.stdout.flush()
     os._exit(code)
 

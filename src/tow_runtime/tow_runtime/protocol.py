@@ -69,6 +69,9 @@ class Error(Event):
     """A one-line error (bad parameters, configuration, an exception); the node exits."""
     NAME: ClassVar[str] = "error"
     message: str = ""
+    #: start-up: the topics still without their matches ({"sub /topic": "0/1", ...}) when the
+    #: node gave up (exit code 3); the launcher names the missing peer from it
+    unmatched: Optional[dict] = None
 
 
 @dataclass

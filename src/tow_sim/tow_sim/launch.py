@@ -205,6 +205,7 @@ class NodeProc:
         self.done = None
         self.ready = False
         self.error = None
+        self.unmatched = None     # {"sub /topic": "0/1"}: why it gave up at start-up
         self.planned_kill = None         # the 'fault_kill' line of a scheduled node.<name> kill
         self.exit_code = None
         self.signalled: set = set()      # signals the launcher itself sent (shutdown)
@@ -323,6 +324,7 @@ class RoleProc:
         self.done = None
         self.ready = False
         self.error = None
+        self.unmatched = None
         self.planned_kill = None
 
     pid = property(lambda self: self.proc.pid)
@@ -663,6 +665,16 @@ def run_network(cfg, args) -> dict:
 
         def node_died(role: str, p: NodeProc) -> None:
             if status["error"] is None:
+                fc_topics = {f"sub {TP.SURFACE_CMD}", f"pub {TP.SURFACE_CMD}"}
+                if external and p.unmatched and set(p.unmatched) <= fc_topics:
+                    # the node gave up waiting for the flight computer alone: that is what failed
+                    status["failed_node"] = "flight_computer"
+                    status["error"] = (
+                        f"no external flight computer: nothing published {TP.SURFACE_CMD} on "
+                        f"ROS_DOMAIN_ID={domain} within network.startup_timeout_s = "
+                        f"{net.startup_timeout_s:g} s (it never started, exited or runs on another "
+                        f"domain; {_describe(p)} stopped waiting for it)")
+                    return
                 status["failed_node"] = role
                 status["error"] = (f"{_describe(p)} exited with code {p.exit_code}"
                                    + (f": {p.error}" if p.error else ""))
@@ -697,6 +709,7 @@ def run_network(cfg, args) -> dict:
                         node_signalled(role, p, sig)
                 elif isinstance(ev, P.Error):
                     p.error = ev.message
+                    p.unmatched = ev.unmatched
                 elif isinstance(ev, P.FaultKill):
                     p.planned_kill = ev
                     say(f"fault {ev.fault!r}: node {role} killed as scheduled at "
@@ -882,7 +895,9 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
             nodes[r]["profile"] = d.profile     # TOW_SIL_NODE_PROFILE=1
         if r == failed:
             nodes[r]["last_log_lines"] = p.tail()
-    if failed:
+    if failed == "flight_computer":
+        print(f"tow-sil: error: {error}", file=sys.stderr)
+    elif failed:
         lines = "\n  ".join(nodes[failed]["last_log_lines"])
         how = "died" if procs[failed].done is None else "was stopped"
         who = _describe(procs[failed]) if _proc_of(procs[failed]).composed else f"node {failed}"
@@ -926,7 +941,7 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "error": error, "failed_node": failed, "interrupted": status["interrupted"],
         "composition": (cfg.network or NetworkConfig()).composition,
         # the process of the failed node (a composed process holds several nodes)
-        "failed_process": None if not failed else {
+        "failed_process": None if failed not in procs else {
             "name": _proc_of(procs[failed]).name, "pid": procs[failed].pid,
             "nodes": list(_proc_of(procs[failed]).roles)},
         "domain_id": domain, "network": bool(getattr(args, "network", False)),
