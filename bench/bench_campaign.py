@@ -58,13 +58,21 @@ def dask_rows(camp, out, workers):
     os.makedirs(out, exist_ok=True)
     with E.cluster(workers) as client:
         client.run(lambda: None)                   # every worker up and warmed (plugin setup done)
+        c0 = client.run(_cpu)
         j = E._Journal(out)
         pr = E.Progress(len(camp), camp.name, enabled=False)
         t0 = time.perf_counter()
         rows = E._run_dask(client, camp, out, list(range(len(camp))), E.run_one, pr, j, 10.0)
         dt = time.perf_counter() - t0
+        c1 = client.run(_cpu)
         j.close()
+    dask_rows.cpu = sum(c1[w] - c0[w] for w in c1 if w in c0)     # the workers' CPU over the runs only
     return rows, dt
+
+
+def _cpu():
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
 
 
 def serial_rows(camp, out):
@@ -120,8 +128,26 @@ def overhead(tmp):
     print("\n1. per-run overhead in a warm worker (20 Case 1 runs of 2 s, the first two left out)")
     print(f"   run (simulation + recording) median {ms(st.median(run))}")
     print(f"   engine (config load, temp dir, row)   median {ms(st.median(eng))}  max {ms(max(eng))}")
-    print(f"   metrics from the bag (load_run + run_metrics) median {ms(st.median(ev))}  "
+    print(f"   metrics (load_run of the kept messages + run_metrics) median {ms(st.median(ev))}  "
           f"= {st.median(ev) / 2.0 * 1e3:.0f} ms per simulated second")
+    # the same run's metrics both ways, CPU time (the rows above: wall, the memory path)
+    from tow_sim.campaign.runner import evaluate
+    from tow_sim.core.config import load_scenario
+    from tow_sim.headless import run_headless
+    sets = ["sim.duration_s=2.0"]
+    cfg = load_scenario(CASE1, sets)
+    d = os.path.join(tmp, "o_eval")
+    mem: dict = {}
+    run_headless(cfg, d, progress=False, scenario_path=CASE1, overrides=sets, recorded=mem)
+    cb = cm = 1e9
+    for _ in range(5):
+        c0 = time.process_time()
+        evaluate(d, None, cfg, sets)
+        c1 = time.process_time()
+        evaluate(d, None, cfg, sets, mem["run"])
+        c2 = time.process_time()
+        cb, cm = min(cb, c1 - c0), min(cm, c2 - c1)
+    print(f"   metrics of one 2 s run, CPU: from the bag {ms(cb)}, from the run's kept messages (the rows) {ms(cm)}")
     rows_d, dt = dask_rows(c, os.path.join(tmp, "o_dask"), 1)
     per = dt / len(rows_d) - st.mean(r["wall_time_s"] for r in rows_d)
     print(f"   Dask round trip per task (1 worker, submit -> result in the client) {ms(per)}")
@@ -139,8 +165,9 @@ def throughput(tmp, a):
                for x, y in zip(sorted(rs, key=lambda r: r["index"]), sorted(rd, key=lambda r: r["index"])))
     print(f"\n2. throughput, {a.runs} Case 1 runs of {a.duration:g} s (one warm run: median {one:.2f} s)")
     print(f"   serial, one process: {ts:7.1f} s  ({a.runs / ts:.3f} runs/s), CPU {serial_rows.cpu:.1f} s")
-    print(f"   LocalCluster 2 workers: {td:7.1f} s  ({a.runs / td:.3f} runs/s), workers' CPU "
-          f"{cpu1.ru_utime - cpu0.ru_utime + cpu1.ru_stime - cpu0.ru_stime:.1f} s")
+    print(f"   LocalCluster 2 workers: {td:7.1f} s  ({a.runs / td:.3f} runs/s), worker processes' CPU "
+          f"{cpu1.ru_utime - cpu0.ru_utime + cpu1.ru_stime - cpu0.ru_stime:.1f} s over their life (start, imports, "
+          f"numba warm-up, nannies), {dask_rows.cpu:.1f} s while the runs ran (serial: {serial_rows.cpu:.1f} s)")
     print(f"   speed-up {ts / td:.2f} x (issue: >= 1.6 x); vs 2 / one warm run: "
           f"{(a.runs / td) / (2.0 / one):.2f}; rows identical to serial: {same}")
 

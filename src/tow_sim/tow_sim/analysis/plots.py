@@ -488,12 +488,16 @@ def _cable_projection(run: Run, axes_pairs, names, n_snap, t0=None, t1=None, ext
     cmap = colormaps["viridis"]
     tt = run.cable_t
     span = max(float(tt[idx[-1]] - tt[idx[0]]), 1e-9) if idx else 1.0
+    t_break = run.cable_break_t()
     for j, k in enumerate(idx):
         xyz = G.cable_in_tug_axes(run.cable_points[k], psi[k])
         col = cmap(0.92 * (tt[k] - tt[idx[0]]) / span)
+        broken = t_break is not None and tt[k] >= t_break - 1e-9
+        if broken:            # after the break: the free chain as it is, no line from P to its free end
+            xyz = xyz[1:]
         for ax, ih, iv in axes_pairs:
             ax.plot(xyz[:, ih], xyz[:, iv], "-", color=col, lw=1.4, marker=".", ms=3,
-                    label=f"t = {tt[k]:.1f} s")
+                    label=f"t = {tt[k]:.1f} s" + (" (broken: free chain)" if broken else ""))
             ax.plot(xyz[-1, ih], xyz[-1, iv], marker="v", color=col, ms=8, ls="none", mec="k", mew=0.5)
     for ax, ih, iv in axes_pairs:
         ax.plot([0], [0], marker="*", color="k", ms=11, ls="none")

@@ -101,6 +101,21 @@ class Run:
             return 0.0
         return float(max(x[-1] for x in ts) - min(x[0] for x in ts))
 
+    def cable_break_t(self) -> float | None:
+        """Simulation time the cable parted at P (fault ``cable: break``), from summary.json (the
+        plant's ``events`` kind 'break', else the fault row's ``activated_s``); None: not broken.
+        From then on ``cable_points[k][0]`` is P but the cable no longer reaches it: the rest is
+        the free chain (docs/interfaces.md, /tow/cable/points)."""
+        s = self.summary or {}
+        for e in s.get("events") or ():
+            if isinstance(e, dict) and e.get("kind") == "break" and e.get("t") is not None:
+                return float(e["t"])
+        for f in s.get("faults") or ():
+            if isinstance(f, dict) and f.get("target") == "cable" and f.get("kind") == "break" \
+                    and f.get("activated_s") is not None:
+                return float(f["activated_s"])
+        return None
+
     def cable_psi(self) -> np.ndarray:
         """Tug heading at each cable snapshot: the /tug/odom sample with the same stamp, else
         interpolated (unwrapped), else 0 (no /tug/odom)."""
