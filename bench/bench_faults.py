@@ -259,6 +259,58 @@ def cable_break() -> None:
               f"segment length error max {worst:.1e}")
 
 
+def reel_jam() -> None:
+    """faults_reel_jam: the tension, where the vehicle is relative to P, and what the cable angles
+    (the direction of the cable's last segment at the vehicle) do, against the fault-free run."""
+    import dataclasses
+
+    from tow_sim.analysis import geometry as G
+    from tow_sim.closedloop import ClosedLoop
+    from tow_sim.core.config import load_scenario
+
+    def series(cfg):
+        loop, rows = ClosedLoop(cfg), []
+        while not loop.done():
+            r = loop.tick()
+            o = r.out
+            rel = G.to_heading_axes((o.veh_pos_ned - o.tug.p_pos_ned).reshape(1, 3), o.tug.euler[2])[0]
+            rows.append((r.t, *rel, float(np.linalg.norm(o.force_on_tug_ned)), math.degrees(o.cable_phi_t),
+                         math.degrees(o.cable_theta_t), o.airspeed, *np.degrees(o.veh_euler[:2])))
+        return np.array(rows)
+
+    cfg = load_scenario(os.path.join(SC, "faults_reel_jam.yaml"))
+    a, n = series(cfg), series(dataclasses.replace(cfg, faults=()))
+    t = a[:, 0]
+    w = t >= 4.0 - 1e-9
+    big = w & (np.abs(a[:, 5]) > 90)
+    wins, k0 = [], None
+    for k in range(len(t)):
+        if big[k] and k0 is None:
+            k0 = k
+        if k0 is not None and (not big[k] or k == len(t) - 1):
+            wins.append(f"{t[k0]:.2f}-{t[k - 1 if not big[k] else k]:.2f}")
+            k0 = None
+    pk = int(np.argmax(np.where(w, a[:, 4], -1)))
+    print(f"  faults_reel_jam: tension peak 4-6 s {a[(t >= 4) & (t <= 6), 4].max():.0f} N, overall {a[pk, 4]:.0f} N at "
+          f"{t[pk]:.2f} s (fault-free {n[:, 4].max():.0f} N); tension < 20 N after 4 s: {int((w & (a[:, 4] < 20)).sum())} ticks")
+    print(f"    |Phi_T| > 90 deg: {int(big.sum())} ticks in {wins}; unwrapped Phi_T after 4 s "
+          f"{np.degrees(np.unwrap(np.radians(a[w, 5]))).min():.0f}..{np.degrees(np.unwrap(np.radians(a[w, 5]))).max():.0f} deg; "
+          f"Theta_T 4-20 s {a[w & (t <= 20), 6].min():.1f}..{a[w & (t <= 20), 6].max():.1f} deg")
+    ylim = t[w & (np.abs(a[:, 2]) > 0.5)]
+    print(f"    vehicle rel. P in tug heading axes after 4 s: x_A {a[w, 1].min():.1f}..{a[w, 1].max():.1f} m, "
+          f"z_A min {a[w, 3].min():.2f} m (> 0: below P), |y_A| > 0.5 m first at {ylim[0] if len(ylim) else None:.2f} s, "
+          f"max {np.abs(a[w, 2]).max():.1f} m; roll {a[w, 8].min():.1f}..{a[w, 8].max():.1f}, pitch {a[w, 9].min():.1f}.."
+          f"{a[w, 9].max():.1f} deg, airspeed min {a[w, 7].min():.1f} m/s; Phi_T at 12/15 s {a[1200, 5]:.1f}/{a[1500, 5]:.1f} deg")
+    dphi = np.abs((a[:, 5] - n[:, 5] + 180) % 360 - 180)
+    for lim in (5.0, 2.0):
+        off = np.where(w & ((np.abs(a[:, 6] - 45) > lim) | (dphi > lim)))[0]
+        print(f"    Phi_T within {lim:g} deg of the fault-free run and Theta_T within {lim:g} deg of 45 for good from "
+              f"{t[off[-1] + 1]:.2f} s")
+    late = t >= 25 - 1e-9
+    print(f"    Phi_T 25-30 s {a[late, 5].min():.2f}..{a[late, 5].max():.2f} deg; Theta_T at 30 s {a[-1, 6]:.2f} deg "
+          f"(fault-free {n[-1, 6]:.2f})")
+
+
 def turbulence() -> None:
     from tow_sim.closedloop import ClosedLoop
     from tow_sim.core.config import load_scenario
@@ -286,7 +338,7 @@ def turbulence() -> None:
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--only", choices=["cost", "scenarios", "turbulence"])
+    ap.add_argument("--only", choices=["cost", "scenarios", "turbulence", "reel_jam"])
     a = ap.parse_args()
     sys.path.insert(0, ROOT)
     t0 = time.perf_counter()
@@ -296,6 +348,9 @@ def main() -> int:
     if a.only in (None, "scenarios"):
         print("shipped fault scenarios (headless, faulted vs the same scenario without faults)")
         scenarios()
+    if a.only in (None, "reel_jam"):
+        print("the reel jam in detail (faults_reel_jam.yaml)")
+        reel_jam()
     if a.only in (None, "turbulence"):
         print("Dryden turbulence on Case 1 (turbulence_moderate.yaml; --set disturbance.turbulence.intensity=...)")
         turbulence()

@@ -6,9 +6,11 @@ name: faults_reel_jam
 description: deployment.yaml with the reel jammed 4-5 s (during the 7.6 m/s pay-out); bilateral cable.
 faults:
   - {id: reel_jam, target: reel, kind: jam, start_s: 4.0, end_s: 5.0}
-# Pass/fail criteria (docs/verdict.md; replace deployment's): the jam's tension peak throws the
-# vehicle round (Phi_T -188 .. 19 deg over 10-15 s, measured headless), the SKA recovers the
-# station: Phi_T within 1 deg (measured -0.83 .. 0.25) from 25 s, Theta_T within 2 deg from 24 s.
+# Pass/fail criteria (docs/verdict.md; replace deployment's): after the jam the cable goes slack
+# and whips; its last segment's angles (the sensed Phi_T, Theta_T) swing through 180 deg while the
+# vehicle stays behind and below P (docs/faults.md), then the vehicle swings sideways (up to 10 m)
+# and the SKA recovers the station: Phi_T within 1 deg (measured -0.83 .. 0.25) from 25 s, Theta_T
+# within 2 deg from 24 s.
 expect:
   - {id: ends_at_50m, signal: reel_length_m, final: [49.999999, 50.000001]}
   - {id: phi_t_recovered, signal: phi_t_sensed_deg, from_s: 25.0, within: [-1.5, 1.5]}
