@@ -98,9 +98,21 @@ def test_index_html_links_every_case(mini):
     assert "FAIL" in html and "ERROR" in html
 
 
-def test_out_dir_is_not_overwritten_without_force(mini):
+def test_out_dir_is_not_overwritten_without_overwrite(mini):
     r = tow_sil("test", mini["suite"], "--mode", "headless", "--out", mini["out"], "--case", "ok")
-    assert r.returncode == 2 and "already holds a suite result" in r.stderr and os.path.isfile(mini["out"] / "index.html")
+    assert r.returncode == 2 and "already holds a suite result" in r.stderr and "--overwrite" in r.stderr
+    assert os.path.isfile(mini["out"] / "index.html")
+
+
+def test_overwrite_replaces_a_suite_result_and_force_is_its_deprecated_alias(mini, tmp_path):
+    out = tmp_path / "o"
+    args = ("test", mini["suite"], "--mode", "headless", "--out", out, "--case", "ok", "--no-report", "--quiet")
+    assert tow_sil(*args).returncode == 0
+    for flag in ("--overwrite", "--force"):
+        r = tow_sil(*args, flag)
+        assert r.returncode == 0, r.stderr
+        assert ("--force is deprecated, use --overwrite" in r.stderr) == (flag == "--force")
+        assert os.path.isfile(out / "index.html")
 
 
 @pytest.mark.parametrize("edit, key", [

@@ -247,11 +247,19 @@ def test_every_catalogue_signal_on_a_real_bag(case1_bag):
 
 def test_check_table_verdict_json_and_exit_codes(case1_bag, tmp_path):
     # default criteria: the scenario file of summary.json with the run's overrides
+    (case1_bag / "verdict.json").unlink(missing_ok=True)
     r = check(case1_bag)
     assert r.returncode == 0, r.stderr
     assert "verdict: PASS (3/3" in r.stdout and re.search(r"turns\s+phi_t_deg\s+2\.5-3\s", r.stdout)
     doc = json.loads((case1_bag / "verdict.json").read_text())
     assert doc["status"] == "pass" and len(doc["criteria"]) == 3
+    # a verdict.json already there is not replaced silently: exit 2, one line, the file as it was
+    before = (case1_bag / "verdict.json").read_bytes()
+    r = check(case1_bag, "--expect", tmp_path / "not_read.yaml")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "already exists" in r.stderr
+    assert "--overwrite" in r.stderr and (case1_bag / "verdict.json").read_bytes() == before
+    r = check(case1_bag, "--overwrite")
+    assert r.returncode == 0 and json.loads((case1_bag / "verdict.json").read_text())["status"] == "pass"
     # a criterion the run cannot meet fails with its measured value and exit 1
     ex = tmp_path / "expect.yaml"
     ex.write_text(yaml.safe_dump({"expect": [
@@ -267,10 +275,10 @@ def test_check_table_verdict_json_and_exit_codes(case1_bag, tmp_path):
     assert doc["status"] == "fail" and "verdict: FAIL (1/2" in r.stdout
     # bad input: exit 2 with one line
     ex.write_text("expect:\n  - {id: a, signal: nope_deg, max: 1}\n")
-    r = check(case1_bag, "--expect", ex)
+    r = check(case1_bag, "--expect", ex, "--overwrite")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "expect[0].signal" in r.stderr
     ex.write_text("expect:\n  - {id: a, signal: phi_t_deg, from_s: 5.0, max: 1}\n")      # beyond the 3 s bag
-    r = check(case1_bag, "--expect", ex, "--out", tmp_path / "v")
+    r = check(case1_bag, "--expect", ex, "--out", tmp_path / "v", "--overwrite")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "criterion a (phi_t_deg)" in r.stderr
     r = check(tmp_path / "nothing_here.mcap", "--expect", ex)
     assert r.returncode == 2 and "not found" in r.stderr
@@ -307,7 +315,7 @@ def test_check_refuses_truncated_and_empty_bags(case1_bag, tmp_path):
 def test_a_shortened_run_skips_the_criteria_beyond_its_end(case1_bag):
     """--set sim.duration_s=3 on Case 1: its criteria after 12 s are skipped (said so), the one
     over 0-2 s and the counters are evaluated; the file's own 20 s would refuse a window past 20 s."""
-    r = check(case1_bag, "--scenario", CASE1, "--set", "sim.duration_s=3")
+    r = check(case1_bag, "--scenario", CASE1, "--set", "sim.duration_s=3", "--overwrite")
     assert r.returncode == 0, r.stdout + r.stderr
     assert re.search(r"^phi_t_45_by_12s\s.*skip", r.stdout, re.M) and re.search(r"^starts_behind_p\s.*pass", r.stdout, re.M)
     assert "skipped (beyond the shortened run)" in r.stdout

@@ -411,14 +411,14 @@ JUnit XML: <a href="{rel(meta['junit'])}">{rel(meta['junit'])}</a></p>
     os.replace(tmp, path)
 
 
-def prepare_out_dir(out_dir: str, cases: list, force: bool) -> None:
+def prepare_out_dir(out_dir: str, cases: list, overwrite: bool) -> None:
     """The suite's output directory: refused if it holds a previous suite result (index.html or a
-    case directory) unless ``force``, which removes just those."""
+    case directory) unless ``overwrite`` (``tow-sil test --overwrite``), which removes just those."""
     names = ["index.html", "junit.xml", "suite.json", *(c.name for c in cases)]
     present = [n for n in names if os.path.exists(os.path.join(out_dir, n))]
-    if present and not force:
+    if present and not overwrite:
         raise FileExistsError(f"{out_dir} already holds a suite result ({', '.join(present[:4])}"
-                              f"{'...' if len(present) > 4 else ''}); give a new --out or --force to replace it")
+                              f"{'...' if len(present) > 4 else ''}); give a new --out or --overwrite to replace it")
     for n in present:
         p = os.path.join(out_dir, n)
         if os.path.isdir(p):

@@ -1,4 +1,4 @@
-"""tow-sil check BAG [--scenario FILE | --expect FILE] [--set k=v ...] [--out DIR]"""
+"""tow-sil check BAG [--scenario FILE | --expect FILE] [--set k=v ...] [--out DIR] [--overwrite]"""
 from __future__ import annotations
 
 import json
@@ -21,6 +21,8 @@ def add_arguments(p):
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="with --scenario: override a scenario value (e.g. expect entries)")
     p.add_argument("--out", default=None, help="directory for verdict.json (default: the bag's directory)")
+    from ._out import add_overwrite
+    add_overwrite(p)
     p.add_argument("--quiet", action="store_true", help="print only the verdict line")
 
 
@@ -81,6 +83,20 @@ def run(args) -> int:
         print("tow-sil check: --set needs --scenario", file=sys.stderr)
         return 2
     bag = find_bag(args.bag)
+    # the verdict file is checked before any work, like every writer's output (commands/_out.py):
+    # a verdict.json already there (an earlier check, perhaps with other criteria) is not
+    # replaced silently; --overwrite replaces it
+    from ._out import UsageError, out_file
+    out_dir = args.out or os.path.dirname(os.path.abspath(bag))
+    try:
+        os.makedirs(out_dir, exist_ok=True)
+        out_file(os.path.join(out_dir, "verdict.json"), bool(args.overwrite))
+    except UsageError as exc:
+        print(f"tow-sil check: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"tow-sil check: --out {out_dir}: cannot create the directory ({exc.strerror or exc})", file=sys.stderr)
+        return 2
     summary = None
     sp = os.path.join(os.path.dirname(os.path.abspath(bag)), "summary.json")
     if os.path.isfile(sp):
@@ -110,8 +126,6 @@ def run(args) -> int:
         print(f"tow-sil check: {bag}: the bag holds no messages", file=sys.stderr)
         return 2
     v = verdict_of_run(run_, crit, t_end=t_end, skip_beyond=skip)
-    out_dir = args.out or os.path.dirname(os.path.abspath(bag))
-    os.makedirs(out_dir, exist_ok=True)
     doc = {"bag": os.path.abspath(bag), "criteria_file": os.path.abspath(origin), "t_end_s": t_end,
            **v.to_json()}
     path = os.path.join(out_dir, "verdict.json")

@@ -24,7 +24,10 @@ def add_arguments(p):
     p.add_argument("--junit", default=None, metavar="FILE", help="JUnit XML file (default DIR/junit.xml)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="output directory (default runs/<suite>-<UTC time>); one run directory per case")
-    p.add_argument("--force", action="store_true", help="replace a previous suite result in DIR")
+    from ._out import add_overwrite
+    add_overwrite(p)
+    # the old spelling (before every writer command took --overwrite): kept, deprecated
+    p.add_argument("--force", action="store_true", dest="force_deprecated", help="deprecated spelling of --overwrite")
     p.add_argument("--no-report", action="store_true", help="do not draw each case's report (faster)")
     p.add_argument("--case", action="append", default=[], metavar="NAME",
                    help="run only these cases (repeatable)")
@@ -59,7 +62,9 @@ def run(args) -> int:
     stamp = time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime())
     out = args.out or os.path.join("runs", f"{suite.name}-{stamp.replace(':', '')}")
     try:
-        prepare_out_dir(out, cases, args.force)
+        if args.force_deprecated:
+            print("tow-sil test: warning: --force is deprecated, use --overwrite", file=sys.stderr)
+        prepare_out_dir(out, cases, bool(args.overwrite or args.force_deprecated))
     except FileExistsError as exc:
         print(f"tow-sil test: {exc}", file=sys.stderr)
         return 2
