@@ -55,3 +55,15 @@ def test_metrics_from_memory_equal_metrics_from_the_bag(tmp_path, sets, faults):
         assert [(r.id, r.passed, r.measured) for r in va.results] == [(r.id, r.passed, r.measured) for r in vb.results]
     if faults:
         assert "held_samples_tension" in b.status["values"][-1]     # the dropout reached the run
+
+
+def test_a_run_too_long_to_keep_in_memory_is_read_from_its_bag(tmp_path, monkeypatch):
+    from tow_sim.recording import Recorder
+    monkeypatch.setattr(Recorder, "KEEP_MAX_BYTES", 200_000)       # ~0.5 s of Case 1
+    sets = ["sim.duration_s=1.0"]
+    cfg = load_scenario(CASE1, sets)
+    mem: dict = {}
+    run_headless(cfg, str(tmp_path), progress=False, scenario_path=CASE1, overrides=sets, recorded=mem)
+    assert "run" not in mem                                       # evaluate() then reads the bag
+    ma, _ca, _va = evaluate(str(tmp_path), None, cfg, sets, mem.get("run"))
+    assert ma["duration_s"] == pytest.approx(1.0)

@@ -31,7 +31,8 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
     """Run ``cfg`` to DIR/run.mcap + DIR/summary.json.  ``wall_limit_s``: stop the run (error
     'TimeoutError: ...', the bag kept readable) once it has taken that long on the wall clock.
     ``recorded``: a dict that gets ``recorded["run"]``, the analysed topics' messages as written
-    to the bag, for ``analysis.run.load_run(DIR, recorded=...)`` (a campaign worker)."""
+    to the bag, for ``analysis.run.load_run(DIR, recorded=...)`` (a campaign worker); not set
+    when they outgrew ``Recorder.KEEP_MAX_BYTES`` (read the bag then)."""
     os.makedirs(out_dir, exist_ok=True)
     t_wall0 = time.perf_counter()
     deadline = t_wall0 + wall_limit_s if wall_limit_s is not None else None
@@ -137,7 +138,7 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
     }
     with open(os.path.join(out_dir, "summary.json"), "w") as fh:
         json.dump(summary, fh, indent=2)
-    if recorded is not None:
+    if recorded is not None and rec.kept is not None:
         from types import SimpleNamespace
         recorded["run"] = SimpleNamespace(kept=rec.kept, counts=rec.counts,
                                           custom_data={str(k): str(v) for k, v in custom.items()})

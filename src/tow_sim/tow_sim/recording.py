@@ -48,14 +48,21 @@ class Recorder:
 
     BLOCK_TICKS = 50
 
+    #: at most this many bytes of kept messages (~1.3 MB per simulated minute of Case 1 plus
+    #: ~100 B per message of Python objects); a longer run drops them (``kept`` None) and is read
+    #: back from its bag
+    KEEP_MAX_BYTES = 64 << 20
+
     def __init__(self, bag_writer, keep=None):
         """``keep``: topics whose messages are also kept in memory, in file order, as (topic,
         log_ns, CDR bytes) in ``kept`` (``tow_sim.analysis.run.load_run(..., recorded=)``
-        reads them instead of the MCAP: a campaign worker evaluating the run it just wrote)."""
+        reads them instead of the MCAP: a campaign worker evaluating the run it just wrote);
+        ``kept`` becomes None if they outgrow KEEP_MAX_BYTES."""
         self.writer = bag_writer
         self._put = bag_writer.write_raw_many
         self.keep = frozenset(keep or ())
-        self.kept: list = []
+        self.kept: list | None = []
+        self._kept_bytes = 0
         self._topic_of: dict = {}                # channel id -> topic (of the channels this recorder used)
         if self.keep:
             self._put = self._put_kept
@@ -77,7 +84,20 @@ class Recorder:
     def _put_kept(self, items, t_ns) -> None:
         self.writer.write_raw_many(items, t_ns)
         keep, t = self.keep, int(t_ns)
-        self.kept += [(topic, t, bytes(data)) for topic, data in items if topic in keep]
+        new = [(topic, t, bytes(data)) for topic, data in items if topic in keep]
+        if new:
+            self._add_kept(new)
+
+    def _add_kept(self, recs) -> None:
+        if self.kept is None:
+            return
+        self._kept_bytes += sum(len(r[2]) + 100 for r in recs)
+        if self._kept_bytes > self.KEEP_MAX_BYTES:          # too long a run: read it from the bag
+            self.kept = None
+            self.keep = frozenset()
+            self._put = self.writer.write_raw_many
+            return
+        self.kept += recs
 
     def _write(self, items, t_ns: int) -> None:
         enc = self._enc
@@ -265,9 +285,8 @@ class Recorder:
             topic_of = self._topic_of
             recs = sorted((o, t, topic_of[cid]) for cid, rs in index.items() if topic_of[cid] in self.keep
                           for t, o in rs)
-            for o, t, topic in recs:
-                n = int.from_bytes(block[o + 1:o + 9], "little") - 22
-                self.kept.append((topic, t, bytes(block[o + 31:o + 31 + n])))
+            self._add_kept([(topic, t, bytes(block[o + 31:o + 31 + int.from_bytes(block[o + 1:o + 9], "little") - 22]))
+                            for o, t, topic in recs])
         self.writer.write_block(block, index, count, min(times), max(times))
 
     def close(self) -> None:
