@@ -105,7 +105,7 @@ class compiled_out:
         return False
 
 
-def cost(repeat: int) -> None:
+def cost(repeat: int, compiled: bool = True) -> None:
     """Case 1 headless 20 s (run_headless, bag and summary written), CPU real-time factor, the
     variants interleaved ``repeat`` times and pinned to one CPU; best of the repeats."""
     from tow_sim.core.config import load_scenario
@@ -121,7 +121,7 @@ def cost(repeat: int) -> None:
             return headless.run_headless(cfg, d, progress=False)["real_time_factor_cpu"]
 
     variants = [("no fault", "no fault", False), ("10 faults", "10 faults", False),
-                ("no fault, fault machinery compiled out", "no fault", True)]
+                ("no fault, fault machinery compiled out", "no fault", True)][:3 if compiled else 2]
     for _n, c, out in variants:                    # warm (numba caches, imports)
         with (compiled_out() if out else _nullctx()):
             one(cfgs[c])
@@ -133,13 +133,15 @@ def cost(repeat: int) -> None:
     for name, vals in rtf.items():
         print(f"  Case 1 headless 20 s, {name:38s}: real-time factor (CPU) best {max(vals):6.1f}  "
               f"(runs: {' '.join(f'{v:.0f}' for v in vals)})", flush=True)
-    print(f"  compiled out: {'; '.join(co.cut)}")
-    nf, ten, off = (max(rtf[v[0]]) for v in variants)
+    nf, ten = max(rtf["no fault"]), max(rtf["10 faults"])
     half = max(1, repeat // 2)
     a, b = max(rtf["no fault"][:half]), max(rtf["no fault"][half:] or rtf["no fault"])
     print(f"  10 active faults cost {100 * (nf / ten - 1):+.1f} % CPU time of the no-fault run (issue 12: < 5 %)")
-    print(f"  fault machinery with no fault scheduled: {100 * (off / nf - 1):+.1f} % CPU against compiled out; "
-          f"run-to-run noise of the same no-fault run (best of each half of the repeats): {100 * abs(a / b - 1):.1f} %")
+    if compiled:
+        off = max(rtf["no fault, fault machinery compiled out"])
+        print(f"  compiled out: {'; '.join(co.cut)}")
+        print(f"  fault machinery with no fault scheduled: {100 * (off / nf - 1):+.1f} % CPU against compiled out")
+    print(f"  run-to-run noise of the same no-fault run (best of each half of the repeats): {100 * abs(a / b - 1):.1f} %")
 
 
 class _nullctx:
@@ -338,13 +340,15 @@ def turbulence() -> None:
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--no-compiled-out", action="store_true",
+                    help="leave out the compiled-out variant (e.g. on an older tree, whose hooks differ)")
     ap.add_argument("--only", choices=["cost", "scenarios", "turbulence", "reel_jam"])
     a = ap.parse_args()
     sys.path.insert(0, ROOT)
     t0 = time.perf_counter()
     if a.only in (None, "cost"):
         print("cost of the fault machinery")
-        cost(a.repeat)
+        cost(a.repeat, not a.no_compiled_out)
     if a.only in (None, "scenarios"):
         print("shipped fault scenarios (headless, faulted vs the same scenario without faults)")
         scenarios()
