@@ -475,7 +475,8 @@ class SensorFaults:
                 elif kind == "delay":
                     h = self.hist_ch.index(ch)
                     body += [f"dq = H[{h}]",
-                             f"old = dq[max(0, len(dq) - 1 - {int(f.ticks)})]",
+                             f"n = len(dq) - {1 + int(f.ticks)}",
+                             "old = dq[n if n > 0 else 0]",            # the first one until there is history
                              *(f"{xs[j]} = old[{j}]" for j in idx)]
                 elif kind == "nan":
                     body += [f"{xs[j]} = NAN" for j in idx]
