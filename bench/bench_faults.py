@@ -275,7 +275,7 @@ def reel_jam() -> None:
         while not loop.done():
             r = loop.tick()
             o = r.out
-            rel = G.to_heading_axes((o.veh_pos_ned - o.tug.p_pos_ned).reshape(1, 3), o.tug.euler[2])[0]
+            rel = G.to_tug_axes((o.veh_pos_ned - o.tug.p_pos_ned).reshape(1, 3), o.tug.quat).reshape(-1)[:3]
             rows.append((r.t, *rel, float(np.linalg.norm(o.force_on_tug_ned)), math.degrees(o.cable_phi_t),
                          math.degrees(o.cable_theta_t), o.airspeed, *np.degrees(o.veh_euler[:2])))
         return np.array(rows)
@@ -299,7 +299,7 @@ def reel_jam() -> None:
           f"{np.degrees(np.unwrap(np.radians(a[w, 5]))).min():.0f}..{np.degrees(np.unwrap(np.radians(a[w, 5]))).max():.0f} deg; "
           f"Theta_T 4-20 s {a[w & (t <= 20), 6].min():.1f}..{a[w & (t <= 20), 6].max():.1f} deg")
     ylim = t[w & (np.abs(a[:, 2]) > 0.5)]
-    print(f"    vehicle rel. P in tug heading axes after 4 s: x_A {a[w, 1].min():.1f}..{a[w, 1].max():.1f} m, "
+    print(f"    vehicle rel. P in tug axes after 4 s: x_A {a[w, 1].min():.1f}..{a[w, 1].max():.1f} m, "
           f"z_A min {a[w, 3].min():.2f} m (> 0: below P), |y_A| > 0.5 m first at {ylim[0] if len(ylim) else None:.2f} s, "
           f"max {np.abs(a[w, 2]).max():.1f} m; roll {a[w, 8].min():.1f}..{a[w, 8].max():.1f}, pitch {a[w, 9].min():.1f}.."
           f"{a[w, 9].max():.1f} deg, airspeed min {a[w, 7].min():.1f} m/s; Phi_T at 12/15 s {a[1200, 5]:.1f}/{a[1500, 5]:.1f} deg")

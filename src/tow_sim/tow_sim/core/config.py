@@ -2,17 +2,17 @@
 
 Every field without a default is physical data that must be given in the YAML.  Fields with
 a default are numerical or output options.  Values the paper does not give carry an
-``assumption`` text (see ``tow_msgs_py.config.assumptions``) and are labelled in the shipped
+``assumption`` text (see ``tow_runtime.config.assumptions``) and are labelled in the shipped
 YAML files too.
 """
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from typing import Any, Literal, Optional
 
-from tow_msgs_py.config import ConfigError, spec, load_yaml_tree, apply_overrides, build, build_section
+from tow_runtime.config import (ConfigError, apply_overrides, build, build_section, load_yaml_tree,
+                                 resolve_path, spec)
 
 from .faults import FaultConfig, check_schedule, parse_fault_option
 from .turbulence import TurbulenceConfig
@@ -22,7 +22,8 @@ Vec3 = tuple[float, ...]
 
 @dataclass(frozen=True, kw_only=True)
 class AtmosphereConfig:
-    altitude_m: float = spec(ge=-500.0, le=11000.0, doc="geometric altitude of the ISA troposphere evaluation (m); the paper's case is sea level")
+    altitude_m: Optional[float] = spec(None, ge=-500.0, le=11000.0, doc="optional cross-check only: the air is the ISA at the tug's altitude "
+                                       "tug.initial_altitude_m (ASSUMPTION, docs/physics.md \"Air\"); if given it must equal it (m)")
     temperature_offset_K: float = spec(0.0, ge=-60.0, le=60.0, doc="ISA temperature offset (K); 0 = standard day")
 
 
@@ -287,7 +288,19 @@ class ScenarioConfig:
     network: Any = spec(None, doc="tow_sim.network config (node rates, lockstep timeout, failsafe)")
     expect: Any = spec(default_factory=tuple, doc="pass/fail criteria of the run: tow_sim.verdict.criteria.Criterion entries (docs/verdict.md), built by load_scenario")
 
+    @property
+    def air_altitude_m(self) -> float:
+        """The one altitude of the ISA air every mass sees (m): the tug's initial altitude.
+        ASSUMPTION (docs/physics.md "Air"): uniform air as in the paper's Eq. (10) (one rho), at the
+        tug's altitude; the vehicle 35 m below the tug and a climbing tug see the same air."""
+        return self.tug.initial_altitude_m
+
     def validate(self):
+        alt = self.atmosphere.altitude_m
+        if alt is not None and alt != self.tug.initial_altitude_m:
+            raise ValueError(f"atmosphere.altitude_m: the air is the ISA at the tug's altitude tug.initial_altitude_m = "
+                             f"{self.tug.initial_altitude_m:g} m (one altitude for the tug, the cable and the vehicle, "
+                             f"docs/physics.md \"Air\"); drop the key or make the two equal ({alt:g})")
         if not self.cable.attached:
             if self.cable.n_segments != 1:
                 raise ValueError(f"cable.n_segments: free flight (cable.attached=false) needs n_segments=1 ({self.cable.n_segments})")
@@ -382,12 +395,8 @@ def load_scenario(path: str, overrides: list[str] | None = None,
         repl[key] = build_section(klass, raw, tree, key)
         if key == "autopilot" and getattr(repl[key], "trim_table", None):
             # a relative trim-table path is relative to the file that names it (cwd for --set)
-            p = repl[key].trim_table
-            origin = tree.origin("autopilot.trim_table")
-            if not os.path.isabs(p) and origin != "--set":
-                p = os.path.normpath(os.path.join(os.path.dirname(origin), p))
-            if not os.path.exists(p):
-                raise ConfigError(origin, "autopilot.trim_table", "file not found (make it with tow-sil trim-table)", p)
+            p = resolve_path(tree, "autopilot.trim_table", repl[key].trim_table,
+                             hint="make it with tow-sil trim-table")
             repl[key] = dataclasses.replace(repl[key], trim_table=p)
     if repl:
         cfg = dataclasses.replace(cfg, **repl)
