@@ -303,6 +303,11 @@ def reel_jam() -> None:
           f"z_A min {a[w, 3].min():.2f} m (> 0: below P), |y_A| > 0.5 m first at {ylim[0] if len(ylim) else None:.2f} s, "
           f"max {np.abs(a[w, 2]).max():.1f} m; roll {a[w, 8].min():.1f}..{a[w, 8].max():.1f}, pitch {a[w, 9].min():.1f}.."
           f"{a[w, 9].max():.1f} deg, airspeed min {a[w, 7].min():.1f} m/s; Phi_T at 12/15 s {a[1200, 5]:.1f}/{a[1500, 5]:.1f} deg")
+    up = w & (a[:, 3] < 0)
+    if up.any():
+        print(f"    above P (z_A < 0): {int(up.sum())} ticks within {t[up][0]:.2f}-{t[up][-1]:.2f} s, "
+              f"|y_A| there <= {np.abs(a[up, 2]).max():.2f} m, x_A {a[up, 1].min():.1f}..{a[up, 1].max():.1f} m; "
+              f"before 10 s z_A >= {a[w & (t < 10), 3].min():.2f} m")
     dphi = np.abs((a[:, 5] - n[:, 5] + 180) % 360 - 180)
     for lim in (5.0, 2.0):
         off = np.where(w & ((np.abs(a[:, 6] - 45) > lim) | (dphi > lim)))[0]

@@ -7,10 +7,10 @@ description: deployment.yaml with the reel jammed 4-5 s (during the 7.6 m/s pay-
 faults:
   - {id: reel_jam, target: reel, kind: jam, start_s: 4.0, end_s: 5.0}
 # Pass/fail criteria (docs/verdict.md; replace deployment's): after the jam the cable goes slack
-# and whips; its last segment's angles (the sensed Phi_T, Theta_T) swing through 180 deg while the
-# vehicle stays behind and below P (docs/faults.md), then the vehicle swings sideways (up to 10 m)
-# and the SKA recovers the station: Phi_T within 1 deg (measured -0.83 .. 0.25) from 25 s, Theta_T
-# within 2 deg from 24 s.
+# and whips; its last segment's angles (the sensed Phi_T, Theta_T) flip through 180 deg while the
+# vehicle stays behind P, near its level (docs/faults.md), then the vehicle swings sideways (up to
+# 18 m) and the SKA recovers the station: Phi_T within 1 deg (measured -0.50 .. 0.85) from 25 s,
+# Theta_T within 2 deg from 24 s.
 expect:
   - {id: ends_at_50m, signal: reel_length_m, final: [49.999999, 50.000001]}
   - {id: phi_t_recovered, signal: phi_t_sensed_deg, from_s: 25.0, within: [-1.5, 1.5]}
