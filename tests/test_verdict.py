@@ -327,3 +327,22 @@ def test_docs_list_the_catalogue():
     assert set(rows) == set(CATALOGUE)
     for name, spec in CATALOGUE.items():
         assert rows[name].strip() == (spec.unit or "-"), name
+
+
+def test_wrapped_phi_t_reads_a_station_regained_after_a_full_turn_near_zero():
+    """phi_t_sensed_wrapped_deg: the sensed Phi_T wrapped to [-180, 180); the unwrapped signal of
+    the same record keeps the turn (faults_reel_jam.yaml: -360 deg on station)."""
+    from types import SimpleNamespace
+    from tow_sim.verdict.signals import CATALOGUE
+    import numpy as np
+    t = np.linspace(0.0, 3.0, 7)
+    phi = np.radians([0.0, -170.0, 179.0, 10.0, -0.5, 0.8, 359.0 - 360.0 * 2])
+    class Series(SimpleNamespace):
+        def __len__(self):
+            return len(self.t)
+    run = SimpleNamespace(cable_angle=Series(t=t, phi_t=phi))
+    _t, wrapped = CATALOGUE["phi_t_sensed_wrapped_deg"].fn(run)
+    assert np.allclose(wrapped, [0.0, -170.0, -181.0 + 360.0, 10.0, -0.5, 0.8, -1.0])
+    assert np.all((wrapped >= -180.0) & (wrapped < 180.0))
+    _t, unwrapped = CATALOGUE["phi_t_sensed_deg"].fn(run)
+    assert unwrapped[2] == pytest.approx(-181.0) and unwrapped[-1] == pytest.approx(-361.0)  # continuous: keeps the turns

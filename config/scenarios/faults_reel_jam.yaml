@@ -13,5 +13,7 @@ faults:
 # Theta_T within 2 deg from 24 s.
 expect:
   - {id: ends_at_50m, signal: reel_length_m, final: [49.999999, 50.000001]}
-  - {id: phi_t_recovered, signal: phi_t_sensed_deg, from_s: 25.0, within: [-1.5, 1.5]}
+  # wrapped: while slack, the last segment's azimuth flips through +-180 deg and the unwrapped
+  # reading ends a whole turn away (-360.5..-359.2 deg) with the vehicle on station
+  - {id: phi_t_recovered, signal: phi_t_sensed_wrapped_deg, from_s: 25.0, within: [-1.5, 1.5]}
   - {id: theta_t_45_from_24s, signal: theta_t_sensed_deg, from_s: 24.0, within: [43.0, 47.0]}

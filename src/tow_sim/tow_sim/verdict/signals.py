@@ -131,6 +131,14 @@ def _phi_t_s(run):
     return s.t, _deg(_phi_unwrapped(s.phi_t))
 
 
+@_sig("phi_t_sensed_wrapped_deg", "deg", "series", "/tow/sensors/cable_angle",
+      "Phi_T as the cable-angle sensor reports it, wrapped to [-180, 180) (a station regained "
+      "after the cable has gone round, e.g. a slack cable's last segment flipping, reads near 0)")
+def _phi_t_s_wrapped(run):
+    s = _need(run.cable_angle, "/tow/sensors/cable_angle")
+    return s.t, (_deg(s.phi_t) + 180.0) % 360.0 - 180.0
+
+
 @_sig("theta_t_sensed_deg", "deg", "series", "/tow/sensors/cable_angle",
       "Theta_T as the cable-angle sensor reports it (vector.y)")
 def _theta_t_s(run):
