@@ -290,3 +290,34 @@ def test_external_flight_computer_that_never_comes_is_named_not_the_recorder(tmp
     assert s["error"].startswith(f"no external flight computer: nothing published {TP.SURFACE_CMD} "
                                  f"on ROS_DOMAIN_ID={s['domain_id']} within network.startup_timeout_s = 4 s")
     assert "no external flight computer" in r.stderr and "recorder exited" not in r.stderr
+
+
+def test_plant_hung_mid_run_is_detected_and_fails_the_run(tmp_path):
+    """SIGSTOP to the plant mid-run (alive, holding its DDS entities, silent): before, the launcher
+    waited for it forever.  Now no progress line for network.hang_timeout_s (3 s here) fails the
+    run naming the plant, the nodes are ended (the stopped plant by SIGKILL) and the bag stays
+    readable."""
+    out = tmp_path / "r"
+    proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out, "--set", "sim.duration_s=60",
+                         "--set", "network.hang_timeout_s=3", "--set", "network.end_timeout_s=3")
+    try:
+        info = node_pids(out, timeout=120)
+        assert wait_for_file_text(out / "logs" / "plant.log", '"event": "progress"', 120, proc)
+        os.kill(info["nodes"]["plant"], signal.SIGSTOP)
+        t_stop = time.monotonic()
+        _out, err = proc.communicate(timeout=120)
+        took = time.monotonic() - t_stop
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1, err
+    s = summary(out)
+    assert not s["ok"] and s["failed_node"] == "plant", s
+    assert "made no progress for" in s["error"] and "hang_timeout_s = 3 s" in s["error"], s["error"]
+    assert "made no progress" in err
+    assert 3.0 <= took < 60.0                      # detected after the timeout, not at the run's end
+    assert s["nodes"]["plant"]["exit_code"] == -signal.SIGKILL
+    assert s["sim_time_s"] < 60.0
+    for pid in info["nodes"].values():             # no node left behind
+        assert not os.path.exists(f"/proc/{pid}") or open(f"/proc/{pid}/stat").read().split()[2] == "Z"
+    assert len(rosbags_read(s["bag"])[TP.CLOCK]) > 0

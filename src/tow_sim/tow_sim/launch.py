@@ -692,6 +692,8 @@ def run_network(cfg, args) -> dict:
                                    f"({cfg.sim.duration_s:g} s)")
                 say(f"error: {status['error']}")
 
+        beat = [time.perf_counter(), 0.0]    # the plant's last progress line: wall time, sim t
+
         def pump(timeout: float) -> None:
             """Handle control lines and process exits for up to ``timeout`` s."""
             try:
@@ -717,7 +719,10 @@ def run_network(cfg, args) -> dict:
                 elif isinstance(ev, P.FcLost):
                     status["fc_lost"] = ev
                     print(f"tow-sil: error: {ev.message}", file=sys.stderr, flush=True)
-                elif isinstance(ev, P.Progress) and not quiet and sys.stderr.isatty():
+                elif isinstance(ev, (P.Progress, P.Started)) and role == "plant":
+                    beat[0] = time.perf_counter()
+                    beat[1] = getattr(ev, "t", beat[1])
+                if isinstance(ev, P.Progress) and not quiet and sys.stderr.isatty():
                     print(f"\r{cfg.name}: t = {ev.t:7.2f} / {cfg.sim.duration_s:.2f} s",
                           end="", file=sys.stderr, flush=True)
                 try:
@@ -761,12 +766,25 @@ def run_network(cfg, args) -> dict:
             say(f"all nodes matched in {t_go - t_start:.2f} s; running {cfg.sim.duration_s:g} s of simulated time")
             for p in procs.values():
                 p.send(P.GO)
-            # ---- run: until the plant is done
+            # ---- run: until the plant is done; a plant without a progress line for hang_s is
+            # hung (stopped, deadlocked): the run fails and its nodes are ended
+            hang_s = (net.hang_timeout_s if net.hang_timeout_s is not None else
+                      max(net.startup_timeout_s, net.lockstep_timeout_s) + net.end_timeout_s + 10.0)
+            beat[0] = time.perf_counter()
             while procs["plant"].done is None:
                 pump(0.1)
                 if status["error"]:
                     break
                 if stop_flag.is_set():
+                    break
+                quiet_s = time.perf_counter() - beat[0]
+                if quiet_s > hang_s and procs["plant"].poll() is None:
+                    status["failed_node"] = "plant"
+                    status["error"] = (f"{_describe(procs['plant'])} made no progress for "
+                                       f"{quiet_s:.1f} s (network.hang_timeout_s = {hang_s:g} s; "
+                                       f"last simulated t = {beat[1]:.2f} s): hung; the nodes were "
+                                       f"ended")
+                    say(f"error: {status['error']}")
                     break
         if stop_flag.is_set() and status["error"] is None:
             status["error"] = "interrupted"

@@ -7,7 +7,7 @@ These are run options, not physics, so every field has a default (see docs/netwo
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Optional
 
 from tow_runtime.config import spec
 
@@ -28,6 +28,14 @@ class NetworkConfig:
         60.0, gt=0.0, le=3600.0,
         doc="wall time the launcher waits for every node (and an external flight computer) to be "
             "up and matched before the plant starts (s)")
+    hang_timeout_s: Optional[float] = spec(
+        None, gt=0.0, le=7200.0,
+        doc="wall time without a progress line of the plant (it sends one every 0.5 s of its loop) "
+            "after which the launcher takes the plant as hung (stopped by SIGSTOP, deadlocked, "
+            "stuck in a call), fails the run (failed_node plant) and ends the nodes (s).  Default "
+            "(null): max(startup_timeout_s, lockstep_timeout_s) + end_timeout_s + 10, longer "
+            "than the longest wait a working plant makes in one tick (its first command, a "
+            "command timeout, the recorder's back-pressure)")
     end_timeout_s: float = spec(
         20.0, gt=0.0, le=600.0,
         doc="wall time the launcher waits at the end for the nodes to finish and the recorder to "
