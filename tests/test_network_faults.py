@@ -36,7 +36,8 @@ def _run_with_fault(out_dir, fault, results):
     bench = fault == "kill_bench"          # network.composition: bench (one process for 4 nodes)
     proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out_dir, "--quiet",
                          "--set", f"sim.duration_s={duration}",
-                         *(["--set", "network.composition=bench"] if bench else []))
+                         # the other faults act on one node's own process
+                         "--set", f"network.composition={'bench' if bench else 'processes'}")
     log = out_dir / "logs" / ("bench.log" if bench else "plant.log")
     try:
         info = node_pids(out_dir, timeout=120)
@@ -186,7 +187,8 @@ def test_node_hung_in_dds_release_after_done_is_ended_and_the_run_is_ok(tmp_path
     and a complete bag."""
     env = dict(os.environ, TOW_SIL_FAULT_HANG_AFTER_DONE="tow_tug")
     proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", tmp_path / "run", "--quiet",
-                         "--set", "sim.duration_s=1.0", env=env)
+                         "--set", "sim.duration_s=1.0", "--set", "network.composition=processes",
+                         env=env)
     out, err = proc.communicate(timeout=240)
     s = summary(tmp_path / "run")
     assert proc.returncode == 0, err

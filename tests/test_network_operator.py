@@ -21,6 +21,7 @@ from test_network_support import SCENARIOS, rosbags_read, shared, start_tow_sil,
 from tow_msgs_py import dds
 from tow_msgs_py import qos as Q
 from tow_msgs_py import topics as TP
+from tow_sim.network_config import NetworkConfig
 
 SCEN = str(SCENARIOS / "pitch_accel_step.yaml")
 BAD = '{"mode": "fly"}'
@@ -58,7 +59,9 @@ def _make(base):
     try:
         proc = start_tow_sil("run", SCEN, "--mode", "lockstep", "--domain-id", lease.domain_id,
                              "--out", out, "--quiet", "--set", "sim.duration_s=30.0")
-        assert wait_for_file_text(out / "logs" / "plant.log", '"event": "started"', 120, proc), "no start"
+        # the plant's output: its own log, or the bench process's (network.composition default)
+        plant_log = "bench.log" if NetworkConfig().composition == "bench" else "plant.log"
+        assert wait_for_file_text(out / "logs" / plant_log, '"event": "started"', 120, proc), "no start"
         stop, sent = threading.Event(), []
         th = threading.Thread(target=_operator, args=(lease.domain_id, [BAD, GOOD], stop, sent), daemon=True)
         th.start()

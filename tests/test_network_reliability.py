@@ -63,7 +63,8 @@ def _signal_run(out_dir, key, results):
     role, _, how = key.partition(":")
     sig = signal.SIGKILL if how == "KILL" else signal.SIGTERM
     proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out_dir,
-                         "--set", "sim.duration_s=60", "--set", "network.lockstep_timeout_s=0.05")
+                         "--set", "sim.duration_s=60", "--set", "network.lockstep_timeout_s=0.05",
+                         "--set", "network.composition=processes")      # a signal to one node's process
     try:
         info = node_pids(out_dir, timeout=120)
         assert wait_for_file_text(out_dir / "logs" / "plant.log", '"event": "progress"', 120, proc)
@@ -129,7 +130,7 @@ BURST = 30
 
 def _kill_launcher_after_match(out_dir, results, key):
     proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out_dir,
-                         "--set", "sim.duration_s=60")
+                         "--set", "sim.duration_s=60", "--set", "network.composition=processes")
     try:
         end = time.monotonic() + 180
         for line in proc.stderr:                         # blocks until the launcher says it
@@ -197,7 +198,8 @@ def test_node_deadlocked_when_its_launcher_dies_is_ended(tmp_path):
     arms the SIGALRM backstop: every node is gone within 15 s."""
     env = dict(os.environ, TOW_SIL_FAULT_DEADLOCK_AFTER_GO="tow_tug")
     proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", tmp_path / "run",
-                         "--set", "sim.duration_s=60", env=env)
+                         "--set", "sim.duration_s=60", "--set", "network.composition=processes",
+                         env=env)
     pids = {}
     try:
         assert wait_for_file_text(tmp_path / "run" / "logs" / "plant.log", '"event": "started"',
@@ -231,7 +233,7 @@ def test_a_run_leaves_none_of_its_shared_memory_behind(tmp_path):
     from tow_sim.launch import shm_files_of
     out = tmp_path / "run"
     proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out, "--quiet",
-                         "--set", "sim.duration_s=3")
+                         "--set", "sim.duration_s=3", "--set", "network.composition=processes")
     seen = set()
     try:
         pids = node_pids(out, timeout=120)["nodes"]

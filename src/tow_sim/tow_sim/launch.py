@@ -677,6 +677,29 @@ def run_network(cfg, args) -> dict:
                                    f"({cfg.sim.duration_s:g} s)")
                 say(f"error: {status['error']}")
 
+        def handle(role: str, ev) -> None:
+            """One control line of node ``role`` (None: the end of its process's output)."""
+            p = procs[role]
+            if isinstance(ev, P.Ready):
+                p.ready = True
+            elif isinstance(ev, P.Done):
+                p.done = ev
+                sig = p.stopped_by_signal()
+                if sig is not None and not stop_flag.is_set():
+                    node_signalled(role, p, sig)
+            elif isinstance(ev, P.Error):
+                p.error = ev.message
+            elif isinstance(ev, P.FaultKill):
+                p.planned_kill = ev
+                say(f"fault {ev.fault!r}: node {role} killed as scheduled at "
+                    f"t = {ev.t_s:.2f} s (tick {ev.tick})")
+            elif isinstance(ev, P.FcLost):
+                status["fc_lost"] = ev
+                print(f"tow-sil: error: {ev.message}", file=sys.stderr, flush=True)
+            elif isinstance(ev, P.Progress) and not quiet and sys.stderr.isatty():
+                print(f"\r{cfg.name}: t = {ev.t:7.2f} / {cfg.sim.duration_s:.2f} s",
+                      end="", file=sys.stderr, flush=True)
+
         def pump(timeout: float) -> None:
             """Handle control lines and process exits for up to ``timeout`` s."""
             try:
@@ -684,26 +707,7 @@ def run_network(cfg, args) -> dict:
             except queue.Empty:
                 role, ev = None, None
             while role is not None:
-                p = procs[role]
-                if isinstance(ev, P.Ready):
-                    p.ready = True
-                elif isinstance(ev, P.Done):
-                    p.done = ev
-                    sig = p.stopped_by_signal()
-                    if sig is not None and not stop_flag.is_set():
-                        node_signalled(role, p, sig)
-                elif isinstance(ev, P.Error):
-                    p.error = ev.message
-                elif isinstance(ev, P.FaultKill):
-                    p.planned_kill = ev
-                    say(f"fault {ev.fault!r}: node {role} killed as scheduled at "
-                        f"t = {ev.t_s:.2f} s (tick {ev.tick})")
-                elif isinstance(ev, P.FcLost):
-                    status["fc_lost"] = ev
-                    print(f"tow-sil: error: {ev.message}", file=sys.stderr, flush=True)
-                elif isinstance(ev, P.Progress) and not quiet and sys.stderr.isatty():
-                    print(f"\r{cfg.name}: t = {ev.t:7.2f} / {cfg.sim.duration_s:.2f} s",
-                          end="", file=sys.stderr, flush=True)
+                handle(role, ev)
                 try:
                     role, ev = events.get_nowait()
                 except queue.Empty:
@@ -713,14 +717,8 @@ def run_network(cfg, args) -> dict:
                         and p.planned_kill is None:
                     time.sleep(0.05)         # let the reader deliver its last lines
                     while not events.empty():
-                        r2, e2 = events.get_nowait()
-                        if isinstance(e2, P.Done):
-                            procs[r2].done = e2
-                            sig = procs[r2].stopped_by_signal()
-                            if sig is not None and not stop_flag.is_set():
-                                node_signalled(r2, procs[r2], sig)
-                        elif isinstance(e2, P.Error):
-                            procs[r2].error = e2.message
+                        # every kind: a planned kill's 'fault_kill' may be among the last lines
+                        handle(*events.get_nowait())
                     if p.done is None and p.planned_kill is None:
                         node_died(role, p)
 

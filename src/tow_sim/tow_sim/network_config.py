@@ -45,11 +45,12 @@ class NetworkConfig:
             "progress reports (the writers keep 100 samples, the recorder's shared-memory port "
             "queues 512 messages, ~15 per tick: a lag beyond that would lose messages)")
     composition: Literal["processes", "bench"] = spec(
-        "processes",
-        doc="processes: every node its own process; bench: the tug, plant, sensors and recorder "
-            "as separate rclpy nodes (same names, topics, QoS, DDS) in ONE process with one "
-            "executor (ROS 2 composition; tow_bench_node), the autopilot or an external flight "
-            "computer in its own process")
+        "bench",
+        doc="bench (default): the tug, plant, sensors and recorder as separate rclpy nodes (same "
+            "names, topics, QoS, DDS) in ONE process with one executor (ROS 2 composition; "
+            "tow_bench_node), the autopilot or an external flight computer in its own process "
+            "(~40 % less CPU per tick, bench/bench_network.py); processes: every node its own "
+            "process")
     executor: Literal["waitset", "events", "single_threaded"] = spec(
         "waitset",
         doc="how the nodes serve their subscriptions: waitset (default: one rcl wait set, every "
