@@ -43,6 +43,7 @@ from tow_msgs_py import topics as TP
 
 from .network_config import NetworkConfig
 from .runsummary import PHYSICS_KEYS, command_summary
+from tow_runtime import process as PR
 from tow_runtime import protocol as P
 
 ROLES = ("recorder", "plant", "tug", "sensors", "autopilot")
@@ -204,6 +205,7 @@ class NodeProc:
         self.done = None
         self.ready = False
         self.error = None
+        self.unmatched = None     # {"sub /topic": "0/1"}: why it gave up at start-up
         self.planned_kill = None         # the 'fault_kill' line of a scheduled node.<name> kill
         self.exit_code = None
         self.signalled: set = set()      # signals the launcher itself sent (shutdown)
@@ -322,6 +324,7 @@ class RoleProc:
         self.done = None
         self.ready = False
         self.error = None
+        self.unmatched = None
         self.planned_kill = None
 
     pid = property(lambda self: self.proc.pid)
@@ -585,11 +588,13 @@ def run_network(cfg, args) -> dict:
               # contract) makes the nodes' ROS clocks follow /clock
               "use_sim_time": bool(net.use_sim_time),
               "faults_json": json.dumps(list(getattr(args, "fault", None) or [])),
-              "link_faults_json": json.dumps(link_fault_windows(cfg, seed))}
+              "link_faults_json": json.dumps(link_fault_windows(cfg, seed)),
+              # realtime: the tick chain's processes lock their memory at go (not the recorder)
+              "memlock": bool(mode == "realtime" and net.realtime_memlock)}
     extra = {
         "plant": {"tug_node": True, "truth_every_tick": sensors, "external_fc": external,
                   "recorder_lag_ticks": net.recorder_lag_ticks, "end_timeout_s": net.end_timeout_s},
-        "recorder": {"end_timeout_s": net.end_timeout_s,
+        "recorder": {"memlock": False, "end_timeout_s": net.end_timeout_s,
                      "canonical_topics_json": json.dumps(canonical_topics(topo))},
         "autopilot": {"control_rate_hz": rate, "n_ticks": int(round(cfg.sim.duration_s * rate)),
                       "controls_mode": cfg.controls.mode,
@@ -660,6 +665,16 @@ def run_network(cfg, args) -> dict:
 
         def node_died(role: str, p: NodeProc) -> None:
             if status["error"] is None:
+                fc_topics = {f"sub {TP.SURFACE_CMD}", f"pub {TP.SURFACE_CMD}"}
+                if external and p.unmatched and set(p.unmatched) <= fc_topics:
+                    # the node gave up waiting for the flight computer alone: that is what failed
+                    status["failed_node"] = "flight_computer"
+                    status["error"] = (
+                        f"no external flight computer: nothing published {TP.SURFACE_CMD} on "
+                        f"ROS_DOMAIN_ID={domain} within network.startup_timeout_s = "
+                        f"{net.startup_timeout_s:g} s (it never started, exited or runs on another "
+                        f"domain; {_describe(p)} stopped waiting for it)")
+                    return
                 status["failed_node"] = role
                 status["error"] = (f"{_describe(p)} exited with code {p.exit_code}"
                                    + (f": {p.error}" if p.error else ""))
@@ -689,6 +704,7 @@ def run_network(cfg, args) -> dict:
                     node_signalled(role, p, sig)
             elif isinstance(ev, P.Error):
                 p.error = ev.message
+                p.unmatched = ev.unmatched
             elif isinstance(ev, P.FaultKill):
                 p.planned_kill = ev
                 say(f"fault {ev.fault!r}: node {role} killed as scheduled at "
@@ -789,6 +805,9 @@ def run_network(cfg, args) -> dict:
                 pump(0.05)
         # every node has reported (and waits for 'exit' so its last samples stay deliverable)
         capture_shm()
+        if status.get("scheduling"):
+            for r, v in status["scheduling"].items():
+                v["locked_kib"] = PR.locked_kib(procs[r].pid)   # 0: not locked
         for r in roles:
             procs[r].send(P.EXIT)
         for r in roles:
@@ -874,7 +893,9 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
             nodes[r]["profile"] = d.profile     # TOW_SIL_NODE_PROFILE=1
         if r == failed:
             nodes[r]["last_log_lines"] = p.tail()
-    if failed:
+    if failed == "flight_computer":
+        print(f"tow-sil: error: {error}", file=sys.stderr)
+    elif failed:
         lines = "\n  ".join(nodes[failed]["last_log_lines"])
         how = "died" if procs[failed].done is None else "was stopped"
         who = _describe(procs[failed]) if _proc_of(procs[failed]).composed else f"node {failed}"
@@ -918,7 +939,7 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "error": error, "failed_node": failed, "interrupted": status["interrupted"],
         "composition": (cfg.network or NetworkConfig()).composition,
         # the process of the failed node (a composed process holds several nodes)
-        "failed_process": None if not failed else {
+        "failed_process": None if failed not in procs else {
             "name": _proc_of(procs[failed]).name, "pid": procs[failed].pid,
             "nodes": list(_proc_of(procs[failed]).roles)},
         "domain_id": domain, "network": bool(getattr(args, "network", False)),
