@@ -133,7 +133,7 @@ class Host:
                     fail(f"{rt.name + ': ' if len(rts) > 1 else ''}not matched after "
                          f"{timeout} s: {missing}"
                          + (f"; wrong type: {'; '.join(wrong)}" if wrong else ""), code=3,
-                         unmatched=dict(missing))
+                         unmatched=dict(missing), node=rt.name)
         for rt in rts:
             emit("ready", node=rt.name)
         ok = lead.spin_until(self.control.go.is_set, None) if not self.stopping else False
