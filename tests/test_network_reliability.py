@@ -13,7 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from test_network_support import (external_run, finish_external, CASE1, FC, TRIM, node_pids, rosbags_read, start_tow_sil, summary,
+from test_network_support import (external_run, finish_external, CASE1, FC, TRIM, node_pids, rosbags_read, run_tow_sil,
+                                  start_tow_sil, summary,
                                   wait_for_file_text)
 from tow_msgs_py import dds
 from tow_msgs_py import topics as TP
@@ -63,7 +64,8 @@ def _signal_run(out_dir, key, results):
     role, _, how = key.partition(":")
     sig = signal.SIGKILL if how == "KILL" else signal.SIGTERM
     proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out_dir,
-                         "--set", "sim.duration_s=60", "--set", "network.lockstep_timeout_s=0.05")
+                         "--set", "sim.duration_s=60", "--set", "network.lockstep_timeout_s=0.05",
+                         "--set", "network.composition=processes")      # a signal to one node's process
     try:
         info = node_pids(out_dir, timeout=120)
         assert wait_for_file_text(out_dir / "logs" / "plant.log", '"event": "progress"', 120, proc)
@@ -129,7 +131,7 @@ BURST = 30
 
 def _kill_launcher_after_match(out_dir, results, key):
     proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out_dir,
-                         "--set", "sim.duration_s=60")
+                         "--set", "sim.duration_s=60", "--set", "network.composition=processes")
     try:
         end = time.monotonic() + 180
         for line in proc.stderr:                         # blocks until the launcher says it
@@ -197,7 +199,8 @@ def test_node_deadlocked_when_its_launcher_dies_is_ended(tmp_path):
     arms the SIGALRM backstop: every node is gone within 15 s."""
     env = dict(os.environ, TOW_SIL_FAULT_DEADLOCK_AFTER_GO="tow_tug")
     proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", tmp_path / "run",
-                         "--set", "sim.duration_s=60", env=env)
+                         "--set", "sim.duration_s=60", "--set", "network.composition=processes",
+                         env=env)
     pids = {}
     try:
         assert wait_for_file_text(tmp_path / "run" / "logs" / "plant.log", '"event": "started"',
@@ -231,7 +234,7 @@ def test_a_run_leaves_none_of_its_shared_memory_behind(tmp_path):
     from tow_sim.launch import shm_files_of
     out = tmp_path / "run"
     proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out, "--quiet",
-                         "--set", "sim.duration_s=3")
+                         "--set", "sim.duration_s=3", "--set", "network.composition=processes")
     seen = set()
     try:
         pids = node_pids(out, timeout=120)["nodes"]
@@ -275,3 +278,55 @@ def test_killed_recorder_tells_how_to_finalise_the_bag(sigterm_runs):
     assert "tow_msgs_py.bag import recover" in r["stderr"]
     assert any("recover(" in w for w in s["warnings"])
     assert s["sim_time_source"] == "plant" and s["sim_time_s"] > 0
+
+
+def test_external_flight_computer_that_never_comes_is_named_not_the_recorder(tmp_path):
+    """An external flight computer that exits before it matches (here: the slot left empty, which
+    DDS cannot tell apart) fails the run naming the flight computer and the domain, not the
+    recorder that gave up waiting for its commands (before: 'node recorder exited with code 3')."""
+    r = run_tow_sil("run", CASE1, "--mode", "lockstep", "--autopilot", "external", "--out", tmp_path / "r",
+                    "--quiet", "--set", "sim.duration_s=1", "--set", "network.startup_timeout_s=4")
+    assert r.returncode == 1, r.stderr
+    s = summary(tmp_path / "r")
+    assert not s["ok"] and s["failed_node"] == "flight_computer" and s["failed_process"] is None, s
+    assert s["error"].startswith(f"no external flight computer: nothing published {TP.SURFACE_CMD} "
+                                 f"on ROS_DOMAIN_ID={s['domain_id']} within network.startup_timeout_s = 4 s")
+    assert "no external flight computer" in r.stderr and "recorder exited" not in r.stderr
+
+
+@pytest.mark.parametrize("composition", ["processes", "bench"])
+def test_plant_hung_mid_run_is_detected_and_fails_the_run(tmp_path, composition):
+    """SIGSTOP to the plant mid-run (alive, holding its DDS entities, silent): before, the launcher
+    waited for it forever.  Now no progress line for network.hang_timeout_s (3 s here) fails the
+    run naming the plant, the nodes are ended (the stopped plant by SIGKILL) and the bag stays
+    readable.  With composition bench the stopped process is the plant's with the tug, sensors and
+    recorder: the same, its bag read up to its last complete chunk."""
+    out = tmp_path / "r"
+    proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out, "--set", "sim.duration_s=60",
+                         "--set", "network.hang_timeout_s=3", "--set", "network.end_timeout_s=3",
+                         "--set", f"network.composition={composition}")
+    try:
+        info = node_pids(out, timeout=120)
+        log = out / "logs" / ("plant.log" if composition == "processes" else "bench.log")
+        assert wait_for_file_text(log, '"event": "progress"', 120, proc)
+        os.kill(info["nodes"]["plant"], signal.SIGSTOP)
+        t_stop = time.monotonic()
+        _out, err = proc.communicate(timeout=120)
+        took = time.monotonic() - t_stop
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1, err
+    s = summary(out)
+    assert not s["ok"] and s["failed_node"] == "plant", s
+    assert "made no progress for" in s["error"] and "hang_timeout_s = 3 s" in s["error"], s["error"]
+    assert "made no progress" in err
+    assert 3.0 <= took < 60.0                      # detected after the timeout, not at the run's end
+    assert s["nodes"]["plant"]["exit_code"] == -signal.SIGKILL
+    assert s["sim_time_s"] < 60.0
+    for pid in info["nodes"].values():             # no node left behind
+        assert not os.path.exists(f"/proc/{pid}") or open(f"/proc/{pid}/stat").read().split()[2] == "Z"
+    if composition == "processes":
+        assert len(rosbags_read(s["bag"])[TP.CLOCK]) > 0
+    else:
+        assert s["failed_process"]["name"] == "bench" and "plant" in s["failed_process"]["nodes"], s

@@ -42,14 +42,19 @@ import numpy as np
 from tow_msgs_py import topics as TP
 
 from .network_config import NetworkConfig
-from .nodes.common import CTRL_PREFIX
+from .runsummary import PHYSICS_KEYS, command_summary
+from tow_runtime import process as PR
+from tow_runtime import protocol as P
 
 ROLES = ("recorder", "plant", "tug", "sensors", "autopilot")
 _EXE = {"recorder": "tow_recorder_node", "plant": "tow_plant_node", "tug": "tow_tug_node",
-        "sensors": "tow_sensors_node", "autopilot": "tow_autopilot_node"}
+        "sensors": "tow_sensors_node", "autopilot": "tow_autopilot_node", "bench": "tow_bench_node"}
 _MOD = {"recorder": "tow_sim.nodes.recorder_node", "plant": "tow_sim.nodes.plant_node",
         "tug": "tow_sim.nodes.tug_node", "sensors": "tow_sim.nodes.sensors_node",
-        "autopilot": "tow_autopilot.nodes.autopilot_node"}
+        "autopilot": "tow_autopilot.nodes.autopilot_node", "bench": "tow_sim.nodes.bench_node"}
+#: network.composition bench: the roles the one bench process holds (tow_bench_node), in the
+#: order a failure is attributed to them
+BENCH_ROLES = ("plant", "tug", "sensors", "recorder")
 
 
 class NetworkError(RuntimeError):
@@ -184,22 +189,30 @@ def _command(role: str) -> list[str]:
 
 
 class NodeProc:
-    """One node process: stdout+stderr to DIR/logs/<role>.log, control lines to a queue."""
+    """One node process: stdout+stderr to DIR/logs/<name>.log, control lines to a queue as
+    (role, event).  ``roles``: the nodes it holds (a composed process: several; the role of a
+    line is its ``node``)."""
 
     def __init__(self, role: str, params_file: str, log_path: str, env: dict, events: queue.Queue,
-                 rt_priority: int = 0):
+                 rt_priority: int = 0, roles=None):
         self.role = role
+        self.name = role
+        self.roles = list(roles or [role])
+        self.composed = roles is not None
+        self._role_of = {P.NAMES.get(r, r): r for r in self.roles}
         self.log_path = log_path
         self.events = events
         self.done = None
         self.ready = False
         self.error = None
+        self.unmatched = None     # {"sub /topic": "0/1"}: why it gave up at start-up
         self.planned_kill = None         # the 'fault_kill' line of a scheduled node.<name> kill
         self.exit_code = None
         self.signalled: set = set()      # signals the launcher itself sent (shutdown)
         self._log = open(log_path, "w", buffering=1, encoding="utf-8")
         launcher = os.getpid()
-        self.proc = subprocess.Popen(_command(role) + ["--ros-args", "--params-file", params_file],
+        self.proc = subprocess.Popen(_command(role) + (self.roles if self.composed else [])
+                                     + ["--ros-args", "--params-file", params_file],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT, env=env,
                                      preexec_fn=lambda: _preexec(rt_priority, launcher),
@@ -214,7 +227,7 @@ class NodeProc:
     def stopped_by_signal(self) -> int | None:
         """The signal that stopped this node before it reported 'done' (its 'done' says so),
         unless the launcher sent it itself; else None."""
-        sig = (self.done or {}).get("signal")
+        sig = self.done.signal if self.done is not None else None
         if sig is None or int(sig) in self.signalled:
             return None
         return int(sig)
@@ -222,14 +235,15 @@ class NodeProc:
     def _read(self):
         for line in self.proc.stdout:
             self._log.write(line)
-            if line.startswith(CTRL_PREFIX):
-                try:
-                    ev = json.loads(line[len(CTRL_PREFIX):])
-                except ValueError:
-                    continue
-                self.events.put((self.role, ev))
+            try:
+                ev = P.parse_line(line)
+            except P.ProtocolError as exc:
+                self._log.write(f"tow-sil launcher: bad control line ({exc})\n")
+                continue
+            if ev is not None:
+                self.events.put((self._role_of.get(ev.node, self.roles[0]), ev))
         self._log.flush()
-        self.events.put((self.role, {"event": "_eof"}))
+        self.events.put((self.roles[0], None))      # end of its output
 
     def send(self, line: str) -> None:
         if self.proc.stdin is None or self.proc.stdin.closed:
@@ -265,8 +279,8 @@ class NodeProc:
         """'stop' and 'exit' on stdin, then SIGINT, then SIGKILL."""
         if self.poll() is not None:
             return self.exit_code
-        self.send("stop")
-        self.send("exit")
+        self.send(P.STOP)
+        self.send(P.EXIT)
         if self.wait(timeout) is not None:
             return self.exit_code
         self.signal(signal.SIGINT)
@@ -274,6 +288,9 @@ class NodeProc:
             return self.exit_code
         self.signal(signal.SIGKILL)
         return self.wait(5.0)
+
+    def stop_node(self, timeout: float = 5.0):
+        return self.stop(timeout)
 
     def close(self):
         try:
@@ -294,6 +311,74 @@ class NodeProc:
                 return [ln.rstrip("\n") for ln in fh.readlines()[-n:]]
         except OSError:
             return []
+
+
+class RoleProc:
+    """One node of a composed process (network.composition: bench): its own control-line state
+    (ready, done, error, planned kill) over the process it shares (pid, exit code, log, signals,
+    stdin).  ``stop`` to it is addressed (``stop tow_tug``): the other nodes of the process go on."""
+
+    def __init__(self, role: str, proc: NodeProc):
+        self.role = role
+        self.proc = proc
+        self.done = None
+        self.ready = False
+        self.error = None
+        self.unmatched = None
+        self.planned_kill = None
+
+    pid = property(lambda self: self.proc.pid)
+    log_path = property(lambda self: self.proc.log_path)
+    exit_code = property(lambda self: self.proc.exit_code)
+    signalled = property(lambda self: self.proc.signalled)
+
+    def stopped_by_signal(self) -> int | None:
+        sig = self.done.signal if self.done is not None else None
+        if sig is None or int(sig) in self.proc.signalled:
+            return None
+        return int(sig)
+
+    def send(self, line: str) -> None:
+        if line == P.STOP:
+            line = P.stop_line([P.NAMES[self.role]])
+        self.proc.send(line)
+
+    def stop_node(self, timeout: float = 5.0):
+        """Stop this node only (the process keeps the others)."""
+        self.send(P.STOP)
+
+    def stop(self, timeout: float = 5.0):
+        return self.proc.stop(timeout)
+
+    def poll(self):
+        return self.proc.poll()
+
+    def wait(self, timeout: float):
+        return self.proc.wait(timeout)
+
+    def signal(self, sig) -> None:
+        self.proc.signal(sig)
+
+    def close(self):
+        self.proc.close()
+
+    def tail(self, n: int = 15) -> list[str]:
+        return self.proc.tail(n)
+
+
+def _proc_of(p) -> NodeProc:
+    """The process of a node (a RoleProc's shared process, or the NodeProc itself)."""
+    return p.proc if isinstance(p, RoleProc) else p
+
+
+def _describe(p) -> str:
+    """'node plant (pid N)' or, in a composed process, 'process bench (pid N; nodes plant, tug,
+    sensors, recorder), node plant'."""
+    proc = _proc_of(p)
+    if proc.composed:
+        return (f"process {proc.name} (pid {proc.pid}; nodes {', '.join(proc.roles)}), "
+                f"node {p.role}")
+    return f"node {p.role} (pid {p.pid})"
 
 
 # --------------------------------------------------------------------------- shared memory
@@ -371,10 +456,15 @@ def _signame(sig: int) -> str:
         return f"signal {sig}"
 
 
-def write_params(path: str, params: dict) -> None:
-    lines = ["/**:", "  ros__parameters:"]
-    for k, v in params.items():
-        lines.append(f"    {k}: {json.dumps(v)}")
+def write_params(path: str, params: dict, by_node: dict | None = None) -> None:
+    """A ROS 2 parameters file: ``params`` for every node (``/**``), or ``by_node`` {node name:
+    params}, one section per node (a composed process)."""
+    sections = by_node if by_node is not None else {"**": params}
+    lines = []
+    for name, ps in sections.items():
+        lines += [f"/{name}:", "  ros__parameters:"]
+        for k, v in ps.items():
+            lines.append(f"    {k}: {json.dumps(v)}")
     with open(path, "w", encoding="utf-8") as fh:
         fh.write("\n".join(lines) + "\n")
 
@@ -441,7 +531,7 @@ def run_network(cfg, args) -> dict:
     external = getattr(args, "autopilot", "internal") == "external"
     sensors = cfg.sensors is not None
     rate = cfg.sim.control_rate_hz
-    from tow_msgs_py.config import ConfigError
+    from tow_runtime.config import ConfigError
     if abs(cfg.record.clock_rate_hz - rate) > 1e-9:
         raise ConfigError(scenario, "record.clock_rate_hz",
                           f"network modes publish /clock every control tick: must equal "
@@ -498,11 +588,13 @@ def run_network(cfg, args) -> dict:
               # contract) makes the nodes' ROS clocks follow /clock
               "use_sim_time": bool(net.use_sim_time),
               "faults_json": json.dumps(list(getattr(args, "fault", None) or [])),
-              "link_faults_json": json.dumps(link_fault_windows(cfg, seed))}
+              "link_faults_json": json.dumps(link_fault_windows(cfg, seed)),
+              # realtime: the tick chain's processes lock their memory at go (not the recorder)
+              "memlock": bool(mode == "realtime" and net.realtime_memlock)}
     extra = {
         "plant": {"tug_node": True, "truth_every_tick": sensors, "external_fc": external,
                   "recorder_lag_ticks": net.recorder_lag_ticks, "end_timeout_s": net.end_timeout_s},
-        "recorder": {"end_timeout_s": net.end_timeout_s,
+        "recorder": {"memlock": False, "end_timeout_s": net.end_timeout_s,
                      "canonical_topics_json": json.dumps(canonical_topics(topo))},
         "autopilot": {"control_rate_hz": rate, "n_ticks": int(round(cfg.sim.duration_s * rate)),
                       "controls_mode": cfg.controls.mode,
@@ -535,12 +627,26 @@ def run_network(cfg, args) -> dict:
             write_params(pfile, {**common, "expect_json": json.dumps(expect[role]),
                                   **extra.get(role, {})})
         say(f"{mode} network on ROS_DOMAIN_ID={domain} ({'network' if getattr(args, 'network', False) else 'loopback only'}): "
-            + ", ".join(roles) + (" + external flight computer" if external else ""))
+            + ", ".join(roles) + (" + external flight computer" if external else "")
+            + (f" (composition bench: {', '.join(r for r in BENCH_ROLES if r in roles)} in one process)"
+               if net.composition == "bench" else ""))
         prio = net.realtime_priority if mode == "realtime" else 0
+        bench = [r for r in BENCH_ROLES if r in roles] if net.composition == "bench" else []
+        if bench:
+            # one process, one section per node (the same values as the per-node files)
+            pfile = os.path.join(out_dir, "params", "bench.yaml")
+            write_params(pfile, {}, by_node={
+                P.NAMES[r]: {**common, "expect_json": json.dumps(expect[r]), **extra.get(r, {})}
+                for r in bench})
+            proc = NodeProc("bench", pfile, os.path.join(out_dir, "logs", "bench.log"), env, events,
+                            rt_priority=prio, roles=bench)
+            for r in bench:
+                procs[r] = RoleProc(r, proc)
         for role in roles:
-            procs[role] = NodeProc(role, os.path.join(out_dir, "params", f"{role}.yaml"),
-                                   os.path.join(out_dir, "logs", f"{role}.log"), env, events,
-                                   rt_priority=prio if role in RT_ROLES else 0)
+            if role not in bench:
+                procs[role] = NodeProc(role, os.path.join(out_dir, "params", f"{role}.yaml"),
+                                       os.path.join(out_dir, "logs", f"{role}.log"), env, events,
+                                       rt_priority=prio if role in RT_ROLES else 0)
         t_start = time.perf_counter()
         if prio > 0:
             sched = {r: scheduling_of(procs[r].pid) for r in roles if r in RT_ROLES}
@@ -559,22 +665,61 @@ def run_network(cfg, args) -> dict:
 
         def node_died(role: str, p: NodeProc) -> None:
             if status["error"] is None:
+                fc_topics = {f"sub {TP.SURFACE_CMD}", f"pub {TP.SURFACE_CMD}"}
+                if external and p.unmatched and set(p.unmatched) <= fc_topics:
+                    # the node gave up waiting for the flight computer alone: that is what failed
+                    status["failed_node"] = "flight_computer"
+                    status["error"] = (
+                        f"no external flight computer: nothing published {TP.SURFACE_CMD} on "
+                        f"ROS_DOMAIN_ID={domain} within network.startup_timeout_s = "
+                        f"{net.startup_timeout_s:g} s (it never started, exited or runs on another "
+                        f"domain; {_describe(p)} stopped waiting for it)")
+                    return
                 status["failed_node"] = role
-                status["error"] = (f"node {role} (pid {p.pid}) exited with code {p.exit_code}"
+                status["error"] = (f"{_describe(p)} exited with code {p.exit_code}"
                                    + (f": {p.error}" if p.error else ""))
 
         def node_signalled(role: str, p: NodeProc, sig: int) -> None:
             """A node stopped by a signal (not the launcher's) before the end of the run."""
             if status["error"] is None:
                 status["failed_node"] = role
-                t = (p.done.get("physics") or {}).get("sim_time_s") if role == "plant" else None
+                t = p.done.sim_time_s if role == "plant" else None
                 if t is None:
-                    t = p.done.get("ros_time_s")
+                    t = p.done.ros_time_s
                 at = f" at t = {t:.2f} s" if isinstance(t, (int, float)) else ""
-                status["error"] = (f"node {role} (pid {p.pid}) was stopped by signal {sig} "
+                status["error"] = (f"{_describe(p)} was stopped by signal {sig} "
                                    f"({_signame(sig)}){at}, before the end of the scenario "
                                    f"({cfg.sim.duration_s:g} s)")
                 say(f"error: {status['error']}")
+
+        beat = [time.perf_counter(), 0.0]    # the plant's last progress line: wall time, sim t
+
+        def handle(role: str, ev) -> None:
+            """One control line of node ``role`` (None: the end of its process's output)."""
+            p = procs[role]
+            if isinstance(ev, P.Ready):
+                p.ready = True
+            elif isinstance(ev, P.Done):
+                p.done = ev
+                sig = p.stopped_by_signal()
+                if sig is not None and not stop_flag.is_set():
+                    node_signalled(role, p, sig)
+            elif isinstance(ev, P.Error):
+                p.error = ev.message
+                p.unmatched = ev.unmatched
+            elif isinstance(ev, P.FaultKill):
+                p.planned_kill = ev
+                say(f"fault {ev.fault!r}: node {role} killed as scheduled at "
+                    f"t = {ev.t_s:.2f} s (tick {ev.tick})")
+            elif isinstance(ev, P.FcLost):
+                status["fc_lost"] = ev
+                print(f"tow-sil: error: {ev.message}", file=sys.stderr, flush=True)
+            elif isinstance(ev, (P.Progress, P.Started)) and role == "plant":
+                beat[0] = time.perf_counter()
+                beat[1] = getattr(ev, "t", beat[1])
+            if isinstance(ev, P.Progress) and not quiet and sys.stderr.isatty():
+                print(f"\r{cfg.name}: t = {ev.t:7.2f} / {cfg.sim.duration_s:.2f} s",
+                      end="", file=sys.stderr, flush=True)
 
         def pump(timeout: float) -> None:
             """Handle control lines and process exits for up to ``timeout`` s."""
@@ -583,27 +728,7 @@ def run_network(cfg, args) -> dict:
             except queue.Empty:
                 role, ev = None, None
             while role is not None:
-                p = procs[role]
-                kind = ev.get("event")
-                if kind == "ready":
-                    p.ready = True
-                elif kind == "done":
-                    p.done = ev
-                    sig = p.stopped_by_signal()
-                    if sig is not None and not stop_flag.is_set():
-                        node_signalled(role, p, sig)
-                elif kind == "error":
-                    p.error = ev.get("message")
-                elif kind == "fault_kill":
-                    p.planned_kill = ev
-                    say(f"fault {ev.get('fault')!r}: node {role} killed as scheduled at "
-                        f"t = {ev.get('t_s', 0.0):.2f} s (tick {ev.get('tick')})")
-                elif kind == "fc_lost":
-                    status["fc_lost"] = ev
-                    print(f"tow-sil: error: {ev.get('message')}", file=sys.stderr, flush=True)
-                elif kind == "progress" and not quiet and sys.stderr.isatty():
-                    print(f"\r{cfg.name}: t = {ev.get('t', 0):7.2f} / {cfg.sim.duration_s:.2f} s",
-                          end="", file=sys.stderr, flush=True)
+                handle(role, ev)
                 try:
                     role, ev = events.get_nowait()
                 except queue.Empty:
@@ -613,14 +738,8 @@ def run_network(cfg, args) -> dict:
                         and p.planned_kill is None:
                     time.sleep(0.05)         # let the reader deliver its last lines
                     while not events.empty():
-                        r2, e2 = events.get_nowait()
-                        if e2.get("event") == "done":
-                            procs[r2].done = e2
-                            sig = procs[r2].stopped_by_signal()
-                            if sig is not None and not stop_flag.is_set():
-                                node_signalled(r2, procs[r2], sig)
-                        elif e2.get("event") == "error":
-                            procs[r2].error = e2.get("message")
+                        # every kind: a planned kill's 'fault_kill' may be among the last lines
+                        handle(*events.get_nowait())
                     if p.done is None and p.planned_kill is None:
                         node_died(role, p)
 
@@ -644,13 +763,26 @@ def run_network(cfg, args) -> dict:
             t_go = time.perf_counter()
             say(f"all nodes matched in {t_go - t_start:.2f} s; running {cfg.sim.duration_s:g} s of simulated time")
             for p in procs.values():
-                p.send("go")
-            # ---- run: until the plant is done
+                p.send(P.GO)
+            # ---- run: until the plant is done; a plant without a progress line for hang_s is
+            # hung (stopped, deadlocked): the run fails and its nodes are ended
+            hang_s = (net.hang_timeout_s if net.hang_timeout_s is not None else
+                      max(net.startup_timeout_s, net.lockstep_timeout_s) + net.end_timeout_s + 10.0)
+            beat[0] = time.perf_counter()
             while procs["plant"].done is None:
                 pump(0.1)
                 if status["error"]:
                     break
                 if stop_flag.is_set():
+                    break
+                quiet_s = time.perf_counter() - beat[0]
+                if quiet_s > hang_s and procs["plant"].poll() is None:
+                    status["failed_node"] = "plant"
+                    status["error"] = (f"{_describe(procs['plant'])} made no progress for "
+                                       f"{quiet_s:.1f} s (network.hang_timeout_s = {hang_s:g} s; "
+                                       f"last simulated t = {beat[1]:.2f} s): hung; the nodes were "
+                                       f"ended")
+                    say(f"error: {status['error']}")
                     break
         if stop_flag.is_set() and status["error"] is None:
             status["error"] = "interrupted"
@@ -659,34 +791,43 @@ def run_network(cfg, args) -> dict:
             print("", file=sys.stderr)
         # ---- end: every node but the recorder finishes (or is stopped), then the recorder
         others = [r for r in roles if r != "recorder"]
-        pd = procs["plant"].done or {}
-        if status["error"] is not None or pd.get("error") or pd.get("interrupted"):
+        pd = procs["plant"].done or P.Done()
+        if status["error"] is not None or pd.error or pd.interrupted:
             # the plant ended early: the other nodes will not get their last ticks
             for r in others:
                 if procs[r].poll() is None:
-                    procs[r].send("stop")          # ends its loop; it reports 'done', waits for 'exit'
+                    procs[r].send(P.STOP)          # ends its loop; it reports 'done', waits for 'exit'
         end = time.perf_counter() + net.end_timeout_s
         while time.perf_counter() < end and not all(
                 procs[r].done is not None or procs[r].poll() is not None for r in others):
             pump(0.05)
         for r in others:
             if procs[r].done is None and procs[r].poll() is None:
-                procs[r].stop(2.0)
+                procs[r].stop_node(2.0)
+        if any(isinstance(procs[r], RoleProc) for r in others):
+            # a composed process: its stopped nodes report done (it keeps the recorder)
+            end = time.perf_counter() + 2.0
+            while time.perf_counter() < end and not all(
+                    procs[r].done is not None or procs[r].poll() is not None for r in others):
+                pump(0.05)
         pump(0.05)
         totals: dict[str, int] = {}
         for r in others:
-            for topic, n in ((procs[r].done or {}).get("sent") or {}).items():
+            for topic, n in (procs[r].done.sent if procs[r].done is not None else {}).items():
                 totals[topic] = totals.get(topic, 0) + int(n)
         rec = procs["recorder"]
         if rec.poll() is None:
-            rec.send("expect " + json.dumps(totals))
+            rec.send(P.expect_line(totals))
             end = time.perf_counter() + net.end_timeout_s + 5.0
             while rec.done is None and rec.poll() is None and time.perf_counter() < end:
                 pump(0.05)
         # every node has reported (and waits for 'exit' so its last samples stay deliverable)
         capture_shm()
+        if status.get("scheduling"):
+            for r, v in status["scheduling"].items():
+                v["locked_kib"] = PR.locked_kib(procs[r].pid)   # 0: not locked
         for r in roles:
-            procs[r].send("exit")
+            procs[r].send(P.EXIT)
         for r in roles:
             procs[r].stop(5.0)
         pump(0.05)
@@ -715,24 +856,26 @@ def run_network(cfg, args) -> dict:
 
 def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles, status,
              external, sensors, t0, t_start, t_go, t_end) -> dict:
-    plant = procs["plant"].done or {} if "plant" in procs else {}
-    rec = procs["recorder"].done or {} if "recorder" in procs else {}
-    phys = plant.get("physics") or {}
-    cmds = plant.get("commands") or {}
-    error = status["error"] or plant.get("error")
-    lost = plant.get("flight_computer_lost") or status.get("fc_lost")
+    plant = (procs["plant"].done if "plant" in procs else None) or P.Done()
+    rec = (procs["recorder"].done if "recorder" in procs else None) or P.Done()
+    phys = plant.physics or {}
+    error = status["error"] or plant.error
+    fc_ev = status.get("fc_lost")
+    lost = plant.flight_computer_lost or (
+        {"t": fc_ev.t, "tick": fc_ev.tick, "message": fc_ev.message} if fc_ev is not None else None)
     killed = {r: procs[r].planned_kill for r in roles if procs[r].planned_kill is not None}
     if lost and error is None and "autopilot" not in killed:
         # the run may have gone on (network.on_timeout=continue), but without its controller
         error = (f"flight computer lost at t = {lost.get('t_s', lost.get('t', 0.0)):.2f} s (no "
                  f"writer of {TP.SURFACE_CMD}); the rest of the run flew on the failsafe")
     warnings = []
-    if rec and not rec.get("complete", False) and error is None:
+    if "recorder" in procs and procs["recorder"].done is not None and not rec.complete \
+            and error is None:
         if mode == "lockstep":
-            error = f"recorder incomplete: {rec.get('missing')}"
+            error = f"recorder incomplete: {rec.missing}"
         else:   # real time never waits for the recorder: losses are reported, not a failure
             warnings.append(f"recorder incomplete (real-time mode does not wait for it): "
-                            f"{rec.get('missing')}")
+                            f"{rec.missing}")
             print(f"tow-sil: warning: {warnings[-1]}", file=sys.stderr)
     failed = status["failed_node"]
     # A node that reported 'done' (its counts and results are in, the recorder's bag closed)
@@ -757,20 +900,24 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
     nodes = {}
     for r in roles:
         p = procs[r]
-        nodes[r] = {"pid": p.pid, "exit_code": p.exit_code, "log": p.log_path,
+        d = p.done or P.Done()
+        nodes[r] = {"pid": p.pid, "process": _proc_of(p).name,
+                    "exit_code": p.exit_code, "log": p.log_path,
                     "ready": p.ready, "done": p.done is not None,
-                    "sent": (p.done or {}).get("sent"), "cpu_s": (p.done or {}).get("cpu_s"),
-                    "ros_time_s": (p.done or {}).get("ros_time_s"),
-                    "cpu_run_s": (p.done or {}).get("cpu_run_s"),
+                    "sent": d.sent if p.done else None, "cpu_s": d.cpu_s,
+                    "ros_time_s": d.ros_time_s, "cpu_run_s": d.cpu_run_s,
                     "error": p.error}
-        if (p.done or {}).get("profile"):
-            nodes[r]["profile"] = p.done["profile"]     # TOW_SIL_NODE_PROFILE=1
+        if d.profile:
+            nodes[r]["profile"] = d.profile     # TOW_SIL_NODE_PROFILE=1
         if r == failed:
             nodes[r]["last_log_lines"] = p.tail()
-    if failed:
+    if failed == "flight_computer":
+        print(f"tow-sil: error: {error}", file=sys.stderr)
+    elif failed:
         lines = "\n  ".join(nodes[failed]["last_log_lines"])
         how = "died" if procs[failed].done is None else "was stopped"
-        print(f"tow-sil: node {failed} {how} (exit {procs[failed].exit_code}); last lines of "
+        who = _describe(procs[failed]) if _proc_of(procs[failed]).composed else f"node {failed}"
+        print(f"tow-sil: {who} {how} (exit {procs[failed].exit_code}); last lines of "
               f"{procs[failed].log_path}:\n  {lines}", file=sys.stderr)
     # the simulated time reached: the plant's own figure; a plant that died (no 'done') -> the
     # last /clock the recorder wrote, else the bag's
@@ -783,8 +930,8 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         except (BagError, OSError):
             bag_final = False
     if sim_time is None:
-        if rec.get("last_clock_ns") is not None:
-            sim_time, sim_src = rec["last_clock_ns"] / 1e9, "recorder"
+        if rec.last_clock_ns is not None:
+            sim_time, sim_src = rec.last_clock_ns / 1e9, "recorder"
         elif os.path.exists(bag):
             last = None
             try:
@@ -802,13 +949,17 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         print(f"tow-sil: warning: {warnings[-1]}", file=sys.stderr)
     wall = time.perf_counter() - t0
     loop_wall = phys.get("loop_wall_time_s")
-    rejected = {k: int(v) for k, v in (cmds.get("rejected") or {}).items()}
     summary = {
         "scenario": cfg.name, "scenario_file": scenario,
         "overrides": list(getattr(args, "set", None) or []), "controls_mode": cfg.controls.mode,
         "mode": mode, "seed": seed,
         "ok": error is None and not bad_exit,
         "error": error, "failed_node": failed, "interrupted": status["interrupted"],
+        "composition": (cfg.network or NetworkConfig()).composition,
+        # the process of the failed node (a composed process holds several nodes)
+        "failed_process": None if failed not in procs else {
+            "name": _proc_of(procs[failed]).name, "pid": procs[failed].pid,
+            "nodes": list(_proc_of(procs[failed]).roles)},
         "domain_id": domain, "network": bool(getattr(args, "network", False)),
         "autopilot": "external" if external else "internal",
         "sim_time_s": sim_time, "sim_time_source": sim_src, "wall_time_s": wall,
@@ -816,21 +967,14 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "startup_time_s": (t_go - t_start) if (t_go and t_start) else None,
         "loop_wall_time_s": loop_wall,
         "real_time_factor": phys.get("real_time_factor"),
-        "missed_deadlines": int(cmds.get("missing", 0)),
-        "rejected_commands": int(cmds.get("rejected_total", 0)),
-        "rejected_by_reason": rejected,
-        "clamped_commands": int(cmds.get("out_of_range", 0)),
-        "late_commands": int(cmds.get("late", 0)),
-        "lockstep_timeouts": int(cmds.get("lockstep_timeouts", 0)),
-        "failsafe_ticks": int(cmds.get("failsafe_ticks", 0)),
-        "held_command_ticks": int(cmds.get("held_ticks", 0)),
-        "flight_computer_lost": plant.get("flight_computer_lost"),
-        "tug_trajectory": plant.get("tug_trajectory"),
-        "timing": plant.get("timing"),
-        "messages": rec.get("received"), "recorder_complete": rec.get("complete"),
+        **command_summary(plant.commands),     # tow_sim.runsummary: the headless keys
+        "flight_computer_lost": plant.flight_computer_lost,
+        "tug_trajectory": plant.tug_trajectory,
+        "timing": plant.timing,
+        "messages": rec.received, "recorder_complete": rec.complete,
         "faults": phys.get("faults", []),
-        "node_kills": [{"fault": ev.get("fault"), "node": r, "pid": procs[r].pid, "tick": ev.get("tick"),
-                        "t_s": ev.get("t_s"), "exit_code": procs[r].exit_code, "sent": ev.get("sent")}
+        "node_kills": [{"fault": ev.fault, "node": r, "pid": procs[r].pid, "tick": ev.tick,
+                        "t_s": ev.t_s, "exit_code": procs[r].exit_code, "sent": ev.sent}
                        for r, ev in killed.items()],
         "warnings": warnings + list(phys.get("fault_warnings") or []),
         "notes": list(status.get("notes") or []),
@@ -839,12 +983,7 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "published_rates_hz": published_rates(cfg, sensors),
         "nodes": nodes, "bag": bag, "logs": os.path.join(out_dir, "logs"),
     }
-    for k in ("control_rate_hz", "plant_dt_s", "integrator", "n_masses_final", "reel_length_final_m",
-              "events", "max_projection_residual", "peak_tension_tug_N", "alpha_range_deg",
-              "beta_range_deg", "final_phi_t_deg", "final_theta_t_deg", "final_vehicle_pos_ned_m",
-              "trim", "setup_time_s", "tension_model", "min_segment_tension_N",
-              "compression_ticks", "slack_ticks", "max_slack_segments", "snap_steps",
-              "max_snap_impulse_Ns", "lcp_not_converged"):
+    for k in PHYSICS_KEYS:       # tow_sim.runsummary: the keys of a headless summary
         if k in phys:
             summary[k] = phys[k]
     # link faults: what each publishing node did (seen, dropped, delayed, duplicated,
@@ -853,16 +992,16 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         if str(row.get("target", "")).startswith("link."):
             tot: dict = {}
             for r in roles:
-                c = ((procs[r].done or {}).get("link_faults") or {}).get(row["id"])
+                c = ((procs[r].done.link_faults if procs[r].done else None) or {}).get(row["id"])
                 for key, v in (c or {}).items():
                     tot[key] = tot.get(key, 0) + int(v)
             row["link"] = tot or None
         if str(row.get("target", "")).startswith("node."):
             ev = killed.get(row["target"][len("node."):])
-            row["killed_at_s"] = None if ev is None else ev.get("t_s")
+            row["killed_at_s"] = None if ev is None else ev.t_s
             if ev is not None and row.get("activated_s") is None:
                 # killed at the tick the plant then never completed (on_timeout=stop): it acted
-                row["activated_s"], row["active_ticks"] = ev.get("t_s"), 1
+                row["activated_s"], row["active_ticks"] = ev.t_s, 1
                 summary["warnings"] = [w for w in summary["warnings"]
                                        if not w.startswith(f"fault {row['id']!r} ")]
     with open(os.path.join(out_dir, "summary.json"), "w") as fh:

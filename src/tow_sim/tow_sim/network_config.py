@@ -7,9 +7,9 @@ These are run options, not physics, so every field has a default (see docs/netwo
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Optional
 
-from tow_msgs_py.config import spec
+from tow_runtime.config import spec
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -28,6 +28,14 @@ class NetworkConfig:
         60.0, gt=0.0, le=3600.0,
         doc="wall time the launcher waits for every node (and an external flight computer) to be "
             "up and matched before the plant starts (s)")
+    hang_timeout_s: Optional[float] = spec(
+        None, gt=0.0, le=7200.0,
+        doc="wall time without a progress line of the plant (it sends one every 0.5 s of its loop) "
+            "after which the launcher takes the plant as hung (stopped by SIGSTOP, deadlocked, "
+            "stuck in a call), fails the run (failed_node plant) and ends the nodes (s).  Default "
+            "(null): max(startup_timeout_s, lockstep_timeout_s) + end_timeout_s + 10, longer "
+            "than the longest wait a working plant makes in one tick (its first command, a "
+            "command timeout, the recorder's back-pressure)")
     end_timeout_s: float = spec(
         20.0, gt=0.0, le=600.0,
         doc="wall time the launcher waits at the end for the nodes to finish and the recorder to "
@@ -44,6 +52,13 @@ class NetworkConfig:
         doc="lockstep: the plant does not run more than this many ticks ahead of the recorder's "
             "progress reports (the writers keep 100 samples, the recorder's shared-memory port "
             "queues 512 messages, ~15 per tick: a lag beyond that would lose messages)")
+    composition: Literal["processes", "bench"] = spec(
+        "bench",
+        doc="bench (default): the tug, plant, sensors and recorder as separate rclpy nodes (same "
+            "names, topics, QoS, DDS) in ONE process with one executor (ROS 2 composition; "
+            "tow_bench_node), the autopilot or an external flight computer in its own process "
+            "(~40 % less CPU per tick, bench/bench_network.py); processes: every node its own "
+            "process")
     executor: Literal["waitset", "events", "single_threaded"] = spec(
         "waitset",
         doc="how the nodes serve their subscriptions: waitset (default: one rcl wait set, every "
@@ -57,6 +72,14 @@ class NetworkConfig:
                   "clocks on wall time")
     realtime_speed: float = spec(
         1.0, gt=0.0, le=100.0, doc="realtime mode: simulated seconds per wall second")
+    realtime_memlock: bool = spec(
+        True,
+        doc="realtime mode: the plant, tug, sensors and autopilot processes lock their memory at "
+            "go (mlockall MCL_CURRENT|MCL_FUTURE: no page faults in a period; ~0.2-0.4 GB locked "
+            "per process).  Missed deadlines, realtime Case 1, 7 runs of 2000 ticks each on the "
+            "shared 2-core machine: 4.3 per run unlocked, 1.7 locked (docs/network.md).  Without "
+            "CAP_IPC_LOCK and a large enough RLIMIT_MEMLOCK a node prints a note and runs unlocked "
+            "(summary.json: scheduling.ROLE.locked_kib)")
     realtime_priority: int = spec(
         10, ge=0, le=99,
         doc="realtime mode: SCHED_FIFO priority of the plant, tug, sensors and autopilot node "

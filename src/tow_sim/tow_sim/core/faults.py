@@ -27,7 +27,7 @@ from typing import Optional
 
 import numpy as np
 
-from tow_msgs_py.config import spec
+from tow_runtime.config import spec
 
 # ----------------------------------------------------------------------------- the table
 #: sensor targets -> (Sensors channel, axis names, sensor topic key)
@@ -475,7 +475,8 @@ class SensorFaults:
                 elif kind == "delay":
                     h = self.hist_ch.index(ch)
                     body += [f"dq = H[{h}]",
-                             f"old = dq[max(0, len(dq) - 1 - {int(f.ticks)})]",
+                             f"n = len(dq) - {1 + int(f.ticks)}",
+                             "old = dq[n if n > 0 else 0]",            # the first one until there is history
                              *(f"{xs[j]} = old[{j}]" for j in idx)]
                 elif kind == "nan":
                     body += [f"{xs[j]} = NAN" for j in idx]

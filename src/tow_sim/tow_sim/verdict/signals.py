@@ -106,8 +106,8 @@ def _phi_unwrapped(phi):
 
 # ------------------------------------------------------------------ cable angles
 @_sig("phi_t_deg", "deg", "series", "/tow/cable/points + /tug/odom",
-      "Phi_T (interfaces.md 3), truth: the last cable segment (next mass -> vehicle c.g.) in the tug "
-      "heading axes of the /tug/odom sample with the same stamp; unwrapped")
+      "Phi_T (interfaces.md 3), truth: the last cable segment (next mass -> vehicle c.g.) in the tug-"
+      "fixed axes (attitude of the /tug/odom sample with the same stamp); unwrapped")
 def _phi_t(run):
     ca = run.cable_angles_from_points()
     if ca is None:
@@ -129,6 +129,14 @@ def _theta_t(run):
 def _phi_t_s(run):
     s = _need(run.cable_angle, "/tow/sensors/cable_angle")
     return s.t, _deg(_phi_unwrapped(s.phi_t))
+
+
+@_sig("phi_t_sensed_wrapped_deg", "deg", "series", "/tow/sensors/cable_angle",
+      "Phi_T as the cable-angle sensor reports it, wrapped to [-180, 180) (a station regained "
+      "after the cable has gone round, e.g. a slack cable's last segment flipping, reads near 0)")
+def _phi_t_s_wrapped(run):
+    s = _need(run.cable_angle, "/tow/sensors/cable_angle")
+    return s.t, (_deg(s.phi_t) + 180.0) % 360.0 - 180.0
 
 
 @_sig("theta_t_sensed_deg", "deg", "series", "/tow/sensors/cable_angle",
