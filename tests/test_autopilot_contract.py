@@ -14,7 +14,7 @@ import pytest
 from tow_autopilot.core.autopilot import Autopilot
 from tow_autopilot.core.config import AutopilotConfig, MissionItemConfig
 from tow_autopilot.core.trimtable import TrimTable
-from tow_autopilot.core.types import AutopilotCommand, Measurements
+from tow_runtime.types import AutopilotCommand, Measurements
 
 FIELDS = {"imu": ("p", "q", "r", "fx", "fy", "fz"), "vertical_gyro": ("phi", "theta"),
           "tension": ("tension_N",), "cable_angle": ("phi_t", "theta_t")}
