@@ -164,6 +164,7 @@ def test_transition_log_of_commands_and_automatic_switches():
     assert (0.1, "phase_in", "0.800", "1.000", "gains phased in") in log or any(
         e[1] == "phase_in" and e[3] == "1.000" and e[4] == "gains phased in" for e in log)
     assert (0.2, "mode", "stationkeep", "maneuver", "mission[1]") in log
+    assert [e for e in log if e[1] == "scas_integrators"] == [(0.05, "scas_integrators", "held", "reset", "entering stationkeep")]
     assert any(e[1:] == ("mode", "maneuver", "stationkeep", "maneuver complete (t_1 + t_M)") and e[0] == pytest.approx(0.32)
                for e in log)
     # the mission items carry scas_yaw = True: the yaw SCAS is switched back on by mission[0]
@@ -226,7 +227,10 @@ LIMITS = (0.05, 0.1, 0.15)
     ((-0.2, 0.3, -0.4), (-0.05, 0.1, -0.15), (-1.0, 1.0, -1.0)),
     ((0.05, -0.1, 0.15), (0.05, -0.1, 0.15), (0.0, 0.0, 0.0)),       # exactly at the limit: not saturated
     ((-0.05, 0.1, -0.15), (-0.05, 0.1, -0.15), (0.0, 0.0, 0.0)),
-    ((0.01, 0.02, -0.03), (0.01, 0.02, -0.03), (0.0, 0.0, 0.0))])
+    ((0.01, 0.02, -0.03), (0.01, 0.02, -0.03), (0.0, 0.0, 0.0)),
+    # between the limits of two axes: each axis uses its own
+    ((0.07, -0.12, 0.12), (0.05, -0.1, 0.12), (1.0, -1.0, 0.0)),
+    ((-0.07, 0.12, -0.12), (-0.05, 0.1, -0.12), (-1.0, 1.0, 0.0))])
 def test_each_axis_is_clamped_to_its_own_limit_and_the_saturation_sign_reported(trim, out, sat):
     from tow_autopilot.core.config import LimitsConfig
     cfg = AutopilotConfig(initial_mode="off", limits=LimitsConfig(*LIMITS))
