@@ -150,6 +150,10 @@ def check_page(path: str, timeout: float = 60.0) -> PageCheck:
     return check_pages([path], timeout)[0]
 
 
+#: logged by the page after the checks: the barrier for its console events
+SENTINEL = "__tow_sil_console_barrier__"
+
+
 def _check(b: _Pipe, path: str, timeout: float) -> PageCheck:
     tid = b.send("Target.createTarget", {"url": "about:blank"})["targetId"]
     sid = b.send("Target.attachToTarget", {"targetId": tid, "flatten": True})["sessionId"]
@@ -177,9 +181,21 @@ def _check(b: _Pipe, path: str, timeout: float) -> PageCheck:
                  session=sid, timeout=timeout)
     page = json.loads(res["result"]["value"])
     # late messages: the renderer's console events and the browser's page events travel apart, so
-    # under load a console error can arrive after the load event; keep what arrives in 1 s
-    # (before, what this read returned was dropped: a console error could go unseen)
-    t_late = time.monotonic() + 1.0
+    # under load a console error can arrive after the load event.  A barrier, not a time window
+    # (a 1 s window lost the control page's console error in CI with a busy process beside it):
+    # the page logs a sentinel now, and the renderer delivers its console events in order, so once
+    # the sentinel is here every earlier console message is too; then 0.5 s more for the browser's
+    # own Log entries (failed loads), which travel apart
+    b.send("Runtime.evaluate", {"expression": f"console.debug({SENTINEL!r})"}, session=sid, timeout=timeout)
+    t_end = time.monotonic() + timeout
+
+    def sentinel_seen():
+        return any(m.get("sessionId") == sid and m.get("method") == "Runtime.consoleAPICalled"
+                   and any(a.get("value") == SENTINEL for a in m["params"].get("args", []))
+                   for m in b.events)
+    while not sentinel_seen():
+        b.events.extend(b._read(t_end))         # TimeoutError after ``timeout``: said so
+    t_late = time.monotonic() + 0.5
     while True:
         try:
             b.events.extend(b._read(t_late))
