@@ -126,3 +126,29 @@ def test_shipped_scenarios_fly_the_paper_sea_level():
         assert cfg.atmosphere.altitude_m in (None, cfg.tug.initial_altitude_m), f
         if os.path.basename(f).startswith(("case", "pitch_", "roll_", "towed_trim", "deployment")):
             assert cfg.air_altitude_m == 0.0, f
+
+
+def test_cable_angles_against_scipy_rotation_for_random_attitudes():
+    """The one definition (core.cableangles) against an independent one: scipy's Rotation for R^T d,
+    and the angles from their geometric definitions (Theta_T from the dot product with -x_A, Phi_T
+    as the azimuth of the cable's projection on the y_A z_A plane, 0 straight down)."""
+    from scipy.spatial.transform import Rotation
+    from tow_sim.core import cableangles as CA
+    rng = np.random.default_rng(16)
+    for _ in range(200):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        d = rng.normal(size=3) * rng.uniform(0.1, 50.0)
+        rot = Rotation.from_quat([q[1], q[2], q[3], q[0]])       # scipy: scalar last
+        v = rot.inv().apply(d)
+        assert np.allclose(CA.ned_to_tug(*d, *q), v, rtol=0, atol=1e-12 * np.linalg.norm(d))
+        u = v / np.linalg.norm(v)
+        theta = np.arccos(np.clip(-u[0], -1.0, 1.0))
+        phi = np.arctan2(-u[1], u[2])
+        got_phi, got_theta = CA.cable_angles_ned(d, q)
+        assert got_theta == pytest.approx(theta, abs=1e-9)
+        assert np.angle(np.exp(1j * (got_phi - phi))) == pytest.approx(0.0, abs=1e-9)
+        origin = rng.normal(size=3)
+        pts = rng.normal(size=(5, 3))
+        assert np.allclose(CA.to_tug_axes(list(d), list(q)), v, rtol=0, atol=1e-12 * np.linalg.norm(d))
+        assert np.allclose(CA.points_to_tug(pts, q, origin), rot.inv().apply(pts - origin), atol=1e-12)
