@@ -70,3 +70,11 @@ def out_file(path: str, overwrite: bool, option: str = "--out") -> None:
     if not os.path.isdir(d):
         raise UsageError(f"{option} {path}: no such directory {d}")
     _writable(d, option, path)
+
+
+def check_fc_options(args, command: str) -> None:
+    """``--autopilot external`` and ``--fc-cmd`` go together (tow-sil replay, tow-sil test)."""
+    if args.autopilot == "external" and not args.fc_cmd:
+        raise UsageError(f"{command}: --autopilot external needs --fc-cmd \"CMD\" (your flight computer)")
+    if args.fc_cmd and args.autopilot != "external":
+        raise UsageError(f"{command}: --fc-cmd needs --autopilot external")

@@ -86,17 +86,15 @@ def run(args) -> int:
     # the verdict file is checked before any work, like every writer's output (commands/_out.py):
     # a verdict.json already there (an earlier check, perhaps with other criteria) is not
     # replaced silently; --overwrite replaces it
-    from ._out import UsageError, out_file
+    from ._out import out_file
     out_dir = args.out or os.path.dirname(os.path.abspath(bag))
     try:
         os.makedirs(out_dir, exist_ok=True)
-        out_file(os.path.join(out_dir, "verdict.json"), bool(args.overwrite))
-    except UsageError as exc:
-        print(f"tow-sil check: {exc}", file=sys.stderr)
-        return 2
     except OSError as exc:
         print(f"tow-sil check: --out {out_dir}: cannot create the directory ({exc.strerror or exc})", file=sys.stderr)
         return 2
+    # an existing verdict.json without --overwrite: UsageError, exit 2 through tow_sim.cli
+    out_file(os.path.join(out_dir, "verdict.json"), bool(args.overwrite))
     summary = None
     sp = os.path.join(os.path.dirname(os.path.abspath(bag)), "summary.json")
     if os.path.isfile(sp):

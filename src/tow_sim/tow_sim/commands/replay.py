@@ -31,12 +31,8 @@ def run(args) -> int:
     from tow_sim.analysis.run import find_bag
     from tow_sim.replay import ReplayInputError, format_table, replay
 
-    if args.autopilot == "external" and not args.fc_cmd:
-        print("tow-sil replay: --autopilot external needs --fc-cmd \"CMD\"", file=sys.stderr)
-        return 2
-    if args.fc_cmd and args.autopilot != "external":
-        print("tow-sil replay: --fc-cmd needs --autopilot external", file=sys.stderr)
-        return 2
+    from ._out import check_fc_options
+    check_fc_options(args, "replay")
     if not (math.isfinite(args.tol) and args.tol >= 0):
         print(f"tow-sil replay: --tol must be a finite number >= 0 (got {args.tol})", file=sys.stderr)
         return 2

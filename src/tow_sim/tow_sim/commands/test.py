@@ -38,12 +38,8 @@ def add_arguments(p):
 def run(args) -> int:
     from tow_sim.suite import load_suite, prepare_out_dir, run_suite, write_index, write_junit
 
-    if args.autopilot == "external" and not args.fc_cmd:
-        print("tow-sil test: --autopilot external needs --fc-cmd \"CMD\" (your flight computer)", file=sys.stderr)
-        return 2
-    if args.fc_cmd and args.autopilot != "external":
-        print("tow-sil test: --fc-cmd needs --autopilot external", file=sys.stderr)
-        return 2
+    from ._out import check_fc_options
+    check_fc_options(args, "test")
     if args.autopilot == "external" and args.mode == "headless":
         print("tow-sil test: --autopilot external needs --mode lockstep or realtime (a headless run has no "
               "network for a flight computer)", file=sys.stderr)
