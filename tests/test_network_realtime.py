@@ -125,9 +125,8 @@ def test_realtime_tick_chain_processes_lock_their_memory(rt_run):
     _r, s, _h = rt_run
     sched = s["scheduling"]
     assert set(sched) == {"plant", "tug", "sensors", "autopilot"}
-    logs = Path(s["bag"]).parent / "logs"
     for role, v in sched.items():
-        if v["locked_kib"] == 0:
-            assert "memory not locked" in (logs / f"{role}.log").read_text(), role
+        if v["locked_kib"] == 0:        # the node's own log (bench.log for a composed process)
+            assert "memory not locked" in Path(s["nodes"][role]["log"]).read_text(), role
         else:
             assert v["locked_kib"] > 10_000, (role, v)    # a Python + rclpy process: >> 10 MB

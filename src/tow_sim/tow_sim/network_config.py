@@ -75,8 +75,9 @@ class NetworkConfig:
     realtime_memlock: bool = spec(
         True,
         doc="realtime mode: the plant, tug, sensors and autopilot processes lock their memory at "
-            "go (mlockall MCL_CURRENT|MCL_FUTURE: no page faults in a period; ~0.2-0.4 GB locked "
-            "per process).  Missed deadlines, realtime Case 1, 7 runs of 2000 ticks each on the "
+            "go (mlockall MCL_CURRENT|MCL_FUTURE: no page faults in a period; 1.1-1.3 GB locked "
+            "per process, bench/bench_realtime.py; with composition bench the recorder shares "
+            "the locked process).  Missed deadlines, realtime Case 1, 7 runs of 2000 ticks each on the "
             "shared 2-core machine: 4.3 per run unlocked, 1.7 locked (docs/network.md).  Without "
             "CAP_IPC_LOCK and a large enough RLIMIT_MEMLOCK a node prints a note and runs unlocked "
             "(summary.json: scheduling.ROLE.locked_kib)")
