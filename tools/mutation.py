@@ -56,7 +56,12 @@ TESTS = {
                                   "test_cli_success.py::test_linearize_json_matches_eq18a"],
     "tow_sim/core/cableangles.py": ["test_cable_angle_axes.py::test_cable_angles_against_scipy_rotation_for_random_attitudes",
                                     "test_cable_angle_axes.py::test_cable_hanging_straight_down_in_earth_axes_has_phi_t_minus_bank"],
-    "tow_sim/core/sensors.py": ["test_sensors.py", "test_core_units.py"],
+    "tow_sim/core/sensors.py": ["test_sensors.py", "test_sensors_contract.py",
+                                "test_core_units.py::test_sensor_dcm_is_the_rotation_of_the_quaternion"],
+    "tow_sim/core/types.py": ["test_types_contract.py",
+                              "test_plant_components.py::test_plant_outputs_fields_match_the_state_and_the_python_formulas"],
+    "tow_sim/core/config.py": ["test_scenario_config_checks.py", "test_config_errors.py",
+                               "test_autopilot_config_checks.py"],
     "tow_sim/core/dynamics.py": ["test_wake_biot_savart.py", "test_plant_components.py::test_cable_coefficients_sec_iv",
                                  "test_plant_components.py::test_actuator_second_order_scale_error_and_limits",
                                  "test_core_units.py"],
@@ -66,7 +71,8 @@ MODULES = ["tow_autopilot/core/discrete.py", "tow_autopilot/core/scas.py", "tow_
            "tow_autopilot/core/trimtable.py", "tow_autopilot/core/design.py", "tow_autopilot/core/config.py",
            "tow_msgs_py/frames.py", "tow_msgs_py/convert.py",
            "tow_sim/core/atmosphere.py", "tow_sim/core/reel.py", "tow_sim/core/tug.py",
-           "tow_sim/core/cableangles.py", "tow_sim/core/sensors.py", "tow_sim/core/dynamics.py", "tow_sim/core/linearize.py"]
+           "tow_sim/core/cableangles.py", "tow_sim/core/sensors.py", "tow_sim/core/dynamics.py", "tow_sim/core/linearize.py",
+           "tow_sim/core/types.py", "tow_sim/core/config.py"]
 NJIT = re.compile(r"^\s*@njit(\(.*\))?\s*$")
 
 

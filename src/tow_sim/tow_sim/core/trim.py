@@ -210,20 +210,29 @@ class TrimSolver:
         g = np.array([0.0, 0.0, p.g])
         m0 = self.m[0]
 
-        def forces(defl, e0_guess):
+        def forces(defl):
             dyn.vehicle_aero(p.vehp, p.envp, vb[0], vb[1], vb[2], p_wash, 0.0, 0.0, defl[0], defl[1], defl[2], va)
             A = R @ va[0:3]
             return A, va[3:6].copy()
 
-        # deflections from M_A (+ rho x T) = 0; linear in the deflections for this model -> Newton
+        # deflections from M_A + rho x R^T T = 0; linear in the deflections for this model -> Newton.
+        # With the cable attached away from the c.g. the tension T enters the moment, and T
+        # depends on the deflections (through A) and on the direction of the first segment
+        # (through its aerodynamic share on the vehicle): T solved exactly by _balance at each
+        # evaluation, so that the residual and the Jacobian are of the same function.
+        offset = bool(np.any(rho != 0.0))
+
+        def residual(defl):
+            A, M = forces(defl)
+            const = A + m0 * g
+            if offset:
+                Tvec = _balance(const, lambda e: self._vehicle_share(e, x_cg), -const)
+                return M + np.cross(rho, R.T @ Tvec), Tvec
+            return M, -(const + self._vehicle_share(np.array([-1.0, 0.0, 0.0]), x_cg))
+
         defl = np.zeros(3)
-        e0 = np.array([-1.0, 0.0, 0.0])
         for _ in range(50):
-            A, M = forces(defl, e0)
-            F0 = A + m0 * g + self._vehicle_share(e0, x_cg)
-            Tvec = -F0
-            e0 = Tvec / np.linalg.norm(Tvec)
-            res = M + np.cross(rho, R.T @ Tvec)
+            res, Tvec = residual(defl)
             if np.max(np.abs(res)) < 1e-10:
                 break
             J = np.zeros((3, 3))
@@ -231,13 +240,15 @@ class TrimSolver:
             for k in range(3):
                 d2 = defl.copy()
                 d2[k] += hdef
-                A2, M2 = forces(d2, e0)
-                F2 = A2 + m0 * g + self._vehicle_share(e0, x_cg)
-                J[:, k] = ((M2 + np.cross(rho, R.T @ (-F2))) - res) / hdef
+                J[:, k] = (residual(d2)[0] - res) / hdef
             try:
                 defl = defl - np.linalg.solve(J, res)
             except np.linalg.LinAlgError:
                 raise TrimError("moment trim: singular control effectiveness") from None
+        else:
+            raise TrimError(f"moment trim did not converge in 50 iterations (residual {np.max(np.abs(res)):.3g} N m)")
+        A, _M = forces(defl)
+        e0 = Tvec / np.linalg.norm(Tvec)
         lim = np.array(p.cfg.actuator.limits_rad)
         if np.any(np.abs(defl) > lim):
             raise TrimError(f"trim deflections {np.degrees(defl).round(2).tolist()} deg exceed the "
