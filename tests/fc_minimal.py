@@ -19,6 +19,8 @@ Usage:  python fc_minimal.py [--gain K] [--offset A E R] [--stale-after N] [--ba
                     "FC NAN <count>" at the end)
   --duplicate-at K  at tick K send the command twice (a protocol violation: exactly one per tick)
   --exit-after N    answer ticks 0..N-1, then leave (node destroyed: its writer disappears)
+  --late S          sleep S seconds before each answer (a flight computer slower than the tick
+                    period: in real time every answer arrives after its deadline)
   --idle-exit S     exit S seconds after the last sensor message (default 5; 120 s if none
                     ever arrives)
 Prints "FC READY" when its subscriptions and its publisher are matched, "FC DONE <ticks>" at
@@ -62,6 +64,8 @@ def main():
     ap.add_argument("--nan-every", type=int, default=0)
     ap.add_argument("--exit-after", type=int, default=None)
     ap.add_argument("--duplicate-at", type=int, default=None)
+    ap.add_argument("--late", type=float, default=0.0,
+                    help="sleep this long (s) before every answer (a slow flight computer)")
     ap.add_argument("--first-delay", type=float, default=0.0,
                     help="sleep this long (s) before answering tick 0 (a slow start-up)")
     args = ap.parse_args()
@@ -91,6 +95,8 @@ def main():
             return
         if k == 0 and args.first_delay > 0:
             time.sleep(args.first_delay)
+        if args.late > 0:
+            time.sleep(args.late)
         imu = msgs["/tow/sensors/imu"]
         stamp = imu.header.stamp
         # FLU body rates -> the surfaces' FRD convention: p_frd = x, q_frd = -y, r_frd = -z

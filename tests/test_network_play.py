@@ -16,6 +16,7 @@ from tow_msgs_py import topics as TP
 from tow_msgs_py.bag import read_messages
 
 RATE = 2.0
+START = 1.8          # --start of the second playback (s)
 
 
 def _make_played(d):
@@ -30,11 +31,12 @@ def _make_played(d):
     rclpy.init(context=ctx)
     node = Node("play_probe", context=ctx)
     got = {TP.TARGET_ODOM: [], TP.CLOCK: []}
+    into = {"got": got}                 # where the probe puts what arrives (one dict per playback)
     node.create_subscription(TP.topic(TP.TARGET_ODOM).msg_class, TP.TARGET_ODOM,
-                             lambda m: got[TP.TARGET_ODOM].append((time.perf_counter(), C.ns_from_stamp(m.header.stamp))),
+                             lambda m: into["got"][TP.TARGET_ODOM].append((time.perf_counter(), C.ns_from_stamp(m.header.stamp))),
                              Q.profile("lockstep"))
     node.create_subscription(TP.topic(TP.CLOCK).msg_class, TP.CLOCK,
-                             lambda m: got[TP.CLOCK].append((time.perf_counter(), C.ns_from_stamp(m.clock))),
+                             lambda m: into["got"][TP.CLOCK].append((time.perf_counter(), C.ns_from_stamp(m.clock))),
                              Q.profile("clock"))
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
@@ -54,6 +56,16 @@ def _make_played(d):
         end = time.monotonic() + 30.0
         while time.monotonic() < end and (len(got[TP.TARGET_ODOM]) < 301 or len(got[TP.CLOCK]) < 301):
             time.sleep(0.01)
+        assert player.returncode == 0, err
+        # the same bag from 1.8 s on (--start), at 4x: the odometry and clock of t >= 1.8 s
+        late = into["got"] = {TP.TARGET_ODOM: [], TP.CLOCK: []}
+        player = start_tow_sil("play", bag, "--rate", 4.0, "--start", START, "--topics", TP.TARGET_ODOM,
+                               "--wait-subscribers", "1", "--delay", "0.5", "--quiet")
+        out, err = player.communicate(timeout=120)
+        end = time.monotonic() + 30.0
+        while time.monotonic() < end and (len(late[TP.TARGET_ODOM]) < 121 or len(late[TP.CLOCK]) < 121):
+            time.sleep(0.01)
+        got["from_start"] = late
     finally:
         stop.set()
         th.join(timeout=5)
@@ -61,7 +73,7 @@ def _make_played(d):
         node.destroy_node()
         rclpy.shutdown(context=ctx)
     assert player.returncode == 0, err
-    recorded = {t: [lt for tp, lt, _m in read_messages(bag, [t])] for t in got}
+    recorded = {t: [lt for tp, lt, _m in read_messages(bag, [t])] for t in (TP.TARGET_ODOM, TP.CLOCK)}
     return got, recorded
 
 
@@ -98,6 +110,19 @@ def test_playback_runs_at_the_requested_rate_within_10_percent(played):
     for k in range(10):
         t = (k + 1) * want / 10.0
         assert np.sum(wall <= t) <= np.sum(sched <= t) + 0.1 * len(odo), k
+
+
+def test_play_from_start_skips_the_first_seconds(played):
+    """--start 1.8: exactly the messages logged at t >= bag start + 1.8 s (121 of the 301
+    odometry samples, t = 1.80 ... 3.00 s), in order with their stamps, and /clock from 1.8 s."""
+    got, rec = played
+    late = got["from_start"]
+    t0 = min(rec[TP.TARGET_ODOM][0], rec[TP.CLOCK][0])
+    want = [lt for lt in rec[TP.TARGET_ODOM] if lt >= t0 + int(START * 1e9)]
+    assert len(want) == 121
+    assert [s for _w, s in late[TP.TARGET_ODOM]] == want
+    clock = [s for _w, s in late[TP.CLOCK]]
+    assert clock == [lt for lt in rec[TP.CLOCK] if lt >= t0 + int(START * 1e9)] and clock[0] == want[0]
 
 
 def test_play_refuses_bad_input(tmp_path):

@@ -71,9 +71,9 @@ def test_realtime_run_applies_the_autopilots_commands(rt_run):
 
 
 # ----------------------------------------------------------------------------- hold on a miss
-def _make_stale(d):
-    """Real time with an outside flight computer (tests/fc_minimal.py) that answers ticks 0..49
-    with an elevator offset of 0.08 rad and then goes silent."""
+def _run_with_fc(d, name, *fc_args):
+    """Real time with an outside flight computer (tests/fc_minimal.py) holding an elevator
+    offset of 0.08 rad."""
     import subprocess
     import sys
     from test_network_support import FC, start_tow_sil
@@ -81,15 +81,20 @@ def _make_stale(d):
     lease = dds.allocate_domain_id()
     try:
         launcher = start_tow_sil("run", PULL_UP, "--mode", "realtime", "--autopilot", "external",
-                                 "--domain-id", lease.domain_id, "--out", d / "stale", "--quiet", *SETS)
-        fc = subprocess.Popen([sys.executable, FC, "--idle-exit", "3", "--stale-after", "50",
+                                 "--domain-id", lease.domain_id, "--out", d / name, "--quiet", *SETS)
+        fc = subprocess.Popen([sys.executable, FC, "--idle-exit", "3", *fc_args,
                                "--offset", "0.0", "0.08", "0.0"], env=dds.ros_env(lease.domain_id),
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         _lo, le = launcher.communicate(timeout=240)
         fo, fe = fc.communicate(timeout=60)
     finally:
         lease.release()
-    return {"returncode": launcher.returncode, "stderr": le, "fc": fo + fe}, summary(d / "stale")
+    return {"returncode": launcher.returncode, "stderr": le, "fc": fo + fe}, summary(d / name)
+
+
+def _make_stale(d):
+    """The flight computer answers ticks 0..49, then goes silent."""
+    return _run_with_fc(d, "stale", "--stale-after", "50")
 
 
 @pytest.fixture(scope="module")
@@ -115,6 +120,41 @@ def test_realtime_holds_the_last_command_when_the_flight_computer_goes_silent(st
     surf = [m.position[1] for _t, m in bag[TP.TARGET_SURFACES]]
     # the 10 Hz actuator has 1 s after tick 50 to reach the held command
     assert surf[-1] == pytest.approx(last, abs=2e-3), (surf[-1], last, trim)
+
+
+# ----------------------------------------------------------------------------- late commands used
+def _make_late(d):
+    """The flight computer answers every tick 25 ms (2.5 periods) after its sensor samples."""
+    return _run_with_fc(d, "late", "--late", "0.025")
+
+
+@pytest.fixture(scope="module")
+def late_run(tmp_path_factory):
+    return shared(tmp_path_factory, "realtime_late", _make_late)
+
+
+def test_realtime_uses_late_commands_as_the_newest_valid_one(late_run):
+    """§6.1: a command stamped before the current tick is late and, if it is the newest valid
+    one, used.  Every answer of this flight computer comes after its deadline (it sleeps 2.5
+    periods first; a load only delays it more), so no tick has its own command: a plant that
+    dropped late commands would hold the trim (the failsafe before any valid command), one that
+    used them follows the flight computer's 0.08 rad elevator."""
+    r, s = late_run
+    assert r["returncode"] == 0, r["stderr"]
+    assert s["ok"] and s["sim_time_s"] == pytest.approx(1.5)
+    bag = rosbags_read(s["bag"])
+    assert len(bag[TP.CLOCK]) == 151                     # never waited for the slow computer
+    assert s["late_commands"] >= 5, s                    # ~60 answers in 1.5 s at 25 ms each
+    # no answer came in time: every tick held the newest late command (or the trim before it)
+    assert s["failsafe_ticks"] == s["missed_deadlines"] and s["missed_deadlines"] >= 140, s
+    trim = s["trim"]["commands_rad"]["elevator"]
+    cmds = [m.position[1] for _t, m in bag[TP.SURFACE_CMD]]
+    assert cmds and all(abs(c - trim) > 0.02 for c in cmds)          # the computer's elevator
+    surf = [m.position[1] for _t, m in bag[TP.TARGET_SURFACES]]
+    # the applied deflection left the trim for the late commands: at the end within 2 mrad of
+    # the last one received before it (the 10 Hz actuator had the run to get there)
+    assert abs(surf[-1] - trim) > 0.02, (surf[-1], trim)
+    assert min(abs(surf[-1] - c) for c in cmds) < 2e-3, (surf[-1], cmds[-5:])
 
 
 def test_realtime_tick_chain_processes_lock_their_memory(rt_run):

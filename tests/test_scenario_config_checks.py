@@ -201,7 +201,8 @@ def test_the_unilateral_cable_needs_the_constraint_projection():
 @pytest.mark.parametrize("overrides, expected", [
     (None, False), ([], False), (["sim.duration_s=5"], True), ([" sim.duration_s =5"], True),
     (["sim={duration_s: 5, plant_dt_s: 0.002}"], True), (["sim.plant_dt_s=0.001"], False),
-    (["vehicle.mass_kg=30", "sim.duration_s=2"], True), (["sim.duration_s_x=1"], False)])
+    (["vehicle.mass_kg=30", "sim.duration_s=2"], True), (["sim.duration_s_x=1"], False),
+    (["sim.duration_s=1=2"], True)])                            # the key ends at the first "="
 def test_duration_overridden(overrides, expected):
     assert duration_overridden(overrides) is expected
 
@@ -219,9 +220,11 @@ def test_fault_options_are_appended_with_their_origin():
     both = ok(path=p, faults=["id=x,target=actuators.rudder,kind=bias,value=0.01,start_s=1"]).faults
     assert both[:len(own)] == own and len(both) == len(own) + 1 and both[-1].id == "x"
     msg = err(path=p, faults=["id=x,target=actuators.rudder,kind=bias,value=0.01,start_s=1", "id=y,target"])
-    assert msg.startswith(f"--fault: faults[{len(own) + 1}]"), msg
+    assert msg == f"--fault: faults[{len(own) + 1}]: expected key=value, got 'target' (got 'id=y,target')", msg
     msg = err(faults=["id=x,target=actuators.rudder,kind=bias,value=0.01,start_s=200"])
-    assert msg.startswith("--fault: faults[0]"), msg          # checked against the run (10 s): origin --fault
+    # checked against the run (10 s), named by its origin --fault
+    assert msg == ("--fault: faults[0].start_s: fault 'x': starts at or after the end of the run "
+                   "(sim.duration_s = 10.0) (200.0)"), msg
 
 
 def test_fault_options_need_a_faults_list():
@@ -233,7 +236,7 @@ def test_fault_options_need_a_faults_list():
     tree.data["faults"] = {"a": 1}
     with pytest.raises(ConfigError) as ei:
         add_fault_options(tree, ["id=x,target=reel,kind=jam,start_s=1"])
-    assert "faults: must be a list" in str(ei.value)
+    assert str(ei.value) == f"{BASE}: faults: must be a list (got {{'a': 1}})"
     tree.data["faults"] = None
     add_fault_options(tree, ["id=x,target=reel,kind=jam,start_s=1"])
     assert tree.data["faults"] == [{"id": "x", "target": "reel", "kind": "jam", "start_s": 1.0}]
@@ -249,6 +252,23 @@ def test_owned_sections_are_built_by_their_owners_only_when_present():
     assert type(cfg.autopilot).__name__ == "AutopilotConfig"
     msg = err("sensors.rate_gyro.noise=0.002", path=case1)
     assert "sensors.rate_gyro.noise" in msg and "unknown key" in msg, msg
+
+
+def test_a_section_whose_owner_is_missing_from_the_build_is_refused(monkeypatch):
+    import tow_sim.core.config as cfgmod
+    case1 = os.path.join(ROOT, "config", "scenarios", "case1_lateral_maneuver.yaml")
+    monkeypatch.setitem(cfgmod._SECTION_BUILDERS, "sensors", ("tow_sim.core.no_such_module", "SensorsConfig"))
+    msg = err(path=case1)
+    assert msg == (f"{case1}: sensors: section not supported by this build "
+                   "(tow_sim.core.no_such_module.SensorsConfig missing)"), msg
+    monkeypatch.setitem(cfgmod._SECTION_BUILDERS, "sensors", ("tow_sim.core.sensors", "NoSuchConfig"))
+    assert err(path=case1).endswith("(tow_sim.core.sensors.NoSuchConfig missing)")
+
+
+def test_criteria_are_built_with_their_keys_named(tmp_path):
+    case1 = os.path.join(ROOT, "config", "scenarios", "case1_lateral_maneuver.yaml")
+    msg = err("expect=[{id: a, signal: phi_t_deg, max: 1, colour: red}]", path=case1)
+    assert ": expect[0].colour: unknown key (allowed: " in msg and msg.endswith("(got 'red')"), msg
 
 
 def test_a_relative_trim_table_is_relative_to_the_file_that_names_it(tmp_path):
