@@ -255,6 +255,27 @@ def test_profile_file_valid_and_shipped():
         addrs = [a.text for a in root.findall(f".//f:{tag}//f:address", ns)]
         assert addrs == ["127.0.0.1"], tag
     assert root.find(".//f:metatrafficMulticastLocatorList", ns) is None
+    # the reliable repair: every writer (the default data_writer profile) heartbeats every 50 ms
+    # (tests/test_network_faults.py shows what the 3 s default lost); the SHM port queue
+    writer = root.find(".//f:data_writer", ns)
+    assert writer.get("is_default_profile") == "true"
+    hb = writer.find("f:times/f:heartbeatPeriod", ns)
+    assert int(hb.find("f:sec", ns).text) == 0 and int(hb.find("f:nanosec", ns).text) == 50_000_000
+    assert root.find(".//f:port_queue_capacity", ns).text == "2048"
+
+
+def test_shm_port_queue_test_hook():
+    """TOW_SIL_FAULT_SHM_PORT_QUEUE points at a copy of the shipped profile that differs in the
+    port queue only; a bad value names the variable."""
+    e = dds.ros_env(3, base={"TOW_SIL_FAULT_SHM_PORT_QUEUE": "64"})
+    path = e["FASTDDS_DEFAULT_PROFILES_FILE"]
+    assert path == e["FASTRTPS_DEFAULT_PROFILES_FILE"] != dds.profile_path()
+    shipped = pathlib.Path(dds.profile_path()).read_text()
+    assert pathlib.Path(path).read_text() == shipped.replace(
+        "<port_queue_capacity>2048</port_queue_capacity>", "<port_queue_capacity>64</port_queue_capacity>")
+    for bad in ("0", "x", "4096"):
+        with pytest.raises(ValueError, match="TOW_SIL_FAULT_SHM_PORT_QUEUE"):
+            dds.ros_env(3, base={"TOW_SIL_FAULT_SHM_PORT_QUEUE": bad})
 
 
 def test_ros_env_variables():

@@ -34,10 +34,15 @@ def _run_with_fault(out_dir, fault, results):
     # the start; a lockstep run is ~5-10x real time)
     duration = 30 if fault == "stall_recorder" else 60
     bench = fault == "kill_bench"          # network.composition: bench (one process for 4 nodes)
+    # the stalled recorder's shared-memory port holds 64 messages (test hook; shipped: 2048), so
+    # the ~25-35 ticks (~330 messages) in flight during the stop overflow it for certain and the
+    # reliable repair must recover them before the writers' KEEP_LAST 100 histories move on
+    env = dict(os.environ, TOW_SIL_FAULT_SHM_PORT_QUEUE="64") if fault == "stall_recorder" else None
     proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out_dir, "--quiet",
                          "--set", f"sim.duration_s={duration}",
                          # the other faults act on one node's own process
-                         "--set", f"network.composition={'bench' if bench else 'processes'}")
+                         "--set", f"network.composition={'bench' if bench else 'processes'}",
+                         env=env)
     log = out_dir / "logs" / ("bench.log" if bench else "plant.log")
     try:
         info = node_pids(out_dir, timeout=120)
@@ -159,7 +164,13 @@ def test_sigkilled_recorder_leaves_a_readable_bag(faults, tmp_path):
 def test_stalled_recorder_holds_the_plant_back_and_misses_nothing(faults):
     """SIGSTOP the recorder for 2 s: without back-pressure the plant would run hundreds of
     ticks ahead and the writers' KEEP_LAST 100 histories would drop samples the recorder never
-    got.  The lockstep plant waits for the recorder's progress reports instead."""
+    got.  The lockstep plant waits for the recorder's progress reports instead.
+
+    The recorder's port queue is cut to 64 messages here, so samples are dropped during the stop
+    and must be repaired after it: with Fast DDS's default 3 s heartbeat period (before the
+    shipped profile set 50 ms) the repair came after the writers had published 100 more
+    samples, and 2 of 4 such runs lost 1-11 messages (CI once lost a /tug/odom this way with
+    the default 512-message queue); with 50 ms, 4 of 4 complete (load 11)."""
     r = _get(faults, "stall_recorder")
     s = r["summary"]
     assert r["rc"] == 0, r["stderr"]
@@ -200,3 +211,4 @@ def test_node_hung_in_dds_release_after_done_is_ended_and_the_run_is_ok(tmp_path
     assert all(s["nodes"][n]["exit_code"] == 0 for n in ("plant", "autopilot", "recorder"))
     bag = rosbags_read(s["bag"])
     assert len(bag[TP.CLOCK]) == 101 and len(bag[TP.TUG_ODOM]) > 0
+

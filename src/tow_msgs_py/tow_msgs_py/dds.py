@@ -20,6 +20,12 @@ the tests and the bench all use it.  By default DDS stays on this machine:
   * ``ROS_LOCALHOST_ONLY``, ``ROS_STATIC_PEERS``, ``ROS_DISCOVERY_SERVER`` and
     ``ROS_SUPER_CLIENT`` are removed (they would override or extend the profile).
 
+Test hook (fault injection, not a user setting): ``TOW_SIL_FAULT_SHM_PORT_QUEUE=N`` in ``base``
+points the profile variables at a copy of the shipped profile whose shared-memory transport has a
+port queue of N messages (shipped: 2048), written once to the temp directory.  A small queue makes
+the transport drop samples on every burst (as a stalled reader does), so a test can show that the
+reliable repair (heartbeat period in the profile) recovers every one of them.
+
 ``network=True`` (real flight computer on another host): the profile variables are removed and
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``; Fast DDS then uses its default transports.
 """
@@ -37,6 +43,7 @@ __all__ = ["profile_path", "repo_profile_path", "ros_env", "allocate_domain_id",
 PROFILE_FILENAME = "fastdds_loopback.xml"
 DOMAIN_LOCK_DIR = "/tmp/tow-sil-domains"
 DOMAIN_ID_RANGE = range(1, 101)      # 1..100
+FAULT_SHM_QUEUE_VAR = "TOW_SIL_FAULT_SHM_PORT_QUEUE"
 
 _PKG_DIR = os.path.dirname(os.path.abspath(__file__))
 _REMOVE_ALWAYS = ("ROS_LOCALHOST_ONLY", "ROS_DISCOVERY_SERVER", "ROS_SUPER_CLIENT")
@@ -59,6 +66,30 @@ def repo_profile_path() -> str | None:
     return p if os.path.isfile(p) else None
 
 
+def _small_queue_profile(value: str) -> str:
+    """The shipped profile with the SHM port queue set to ``value`` messages (test hook)."""
+    try:
+        n = int(value)
+    except ValueError:
+        n = 0
+    if not 1 <= n <= 2048:
+        raise ValueError(f"{FAULT_SHM_QUEUE_VAR}={value!r}: an integer 1..2048 expected")
+    import tempfile
+    with open(profile_path()) as fh:
+        text = fh.read()
+    import re
+    text, count = re.subn(r"<port_queue_capacity>\d+</port_queue_capacity>",
+                          f"<port_queue_capacity>{n}</port_queue_capacity>", text)
+    if count != 1:
+        raise RuntimeError(f"{profile_path()}: one SHM port_queue_capacity expected")
+    path = os.path.join(tempfile.gettempdir(), f"tow-sil-fastdds-shm-queue-{n}-{os.getuid()}.xml")
+    tmp = f"{path}.{os.getpid()}"
+    with open(tmp, "w") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+    return path
+
+
 def ros_env(domain_id: int, network: bool = False,
             base: Mapping[str, str] | None = None) -> dict[str, str]:
     """The environment (a new dict; ``base`` defaults to ``os.environ``) for a tow-sil process
@@ -79,6 +110,8 @@ def ros_env(domain_id: int, network: bool = False,
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
     else:
         path = profile_path()
+        if env.get(FAULT_SHM_QUEUE_VAR):
+            path = _small_queue_profile(env[FAULT_SHM_QUEUE_VAR])
         for k in _PROFILE_VARS:
             env[k] = path
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
