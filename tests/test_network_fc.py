@@ -98,7 +98,10 @@ def test_out_of_range_command_is_clamped_and_applied(good_and_bad):
 def test_bad_commands_leave_the_state_finite_and_the_run_going(good_and_bad):
     _, r = good_and_bad
     s = r["summary"]
-    assert s["ok"] and s["sim_time_s"] == pytest.approx(0.8)
+    # it flies to its end (on_timeout=continue); not ok only because the flight computer went
+    # silent at tick 75 (below), not for the rejected commands
+    assert s["sim_time_s"] == pytest.approx(0.8)
+    assert not s["ok"] and s["failed_node"] == "flight_computer" and "silent" in s["error"]
     odom = r["bag"][TP.TARGET_ODOM]
     assert len(odom) == 81
     for _t, m in odom:
@@ -112,9 +115,26 @@ def test_stale_flight_computer_triggers_failsafe_and_diagnostic(good_and_bad):
     # exactly the 5 stale ticks 75..79 -- plus, on a loaded machine, ticks that timed out by themselves
     n = s["lockstep_timeouts"]
     assert n >= 5 and s["failsafe_ticks"] == n and s["missed_deadlines"] == n
-    fs = _diag(r["bag"], "failsafe")
+    fs = _diag(r["bag"], "failsafe: no valid")
     assert len(fs) == n and all("'hold'" in m for _l, m, _v in fs)
     assert set(range(75, 80)) <= {int(v["tick"]) for _l, _m, v in fs}
+
+
+def test_flight_computer_that_goes_silent_mid_run_fails_the_run_loudly(good_and_bad):
+    """Guide rule 10: the flight computer stays matched but stops answering at tick 75 and no
+    scheduled fault explains it: the run flies on (on_timeout=continue) but fails -- exit 1, a
+    console line, an ERROR on /diagnostics, summary.json error, failed_node flight_computer,
+    flight_computer_silent (before: ok true with the timeouts only counted)."""
+    _, r = good_and_bad
+    s = r["summary"]
+    assert r["rc"] == 1, r["stderr"][-2000:]
+    assert not s["ok"] and s["failed_node"] == "flight_computer"
+    assert "flight computer silent" in s["error"] and "external flight computer" in s["error"]
+    assert "error: flight computer silent" in r["stderr"]
+    # the first unexplained timeout: tick 75 (earlier only if a tick timed out by itself)
+    assert s["flight_computer_silent"]["tick"] <= 75 and s["lockstep_timeouts_faulted"] == 0
+    errs = [m for lv, m, _v in _diag(r["bag"], "flight computer silent") if lv in (2, b"\x02")]
+    assert len(errs) == 1
 
 
 def test_stale_flight_computer_with_on_timeout_stop_ends_the_run(tmp_path):
@@ -125,6 +145,7 @@ def test_stale_flight_computer_with_on_timeout_stop_ends_the_run(tmp_path):
     s = summary(tmp_path)
     assert r["rc"] == 1
     assert not s["ok"] and "lockstep timeout" in s["error"] and "on_timeout=stop" in s["error"]
+    assert s["failed_node"] == "flight_computer" and "flight computer silent" in s["error"]
     assert s["sim_time_s"] == pytest.approx(0.05)
     bag = rosbags_read(s["bag"])
     assert len(bag[TP.TARGET_ODOM]) == 6 and _diag(bag, "failsafe")

@@ -36,6 +36,9 @@ def test_link_drop_duplicate_delay_act_as_scheduled(link_run):
     assert n_drop > 0
     assert rows["cmd_drop"]["link"]["dropped"] == n_drop and rows["cmd_drop"]["link"]["seen"] == 20
     assert s["lockstep_timeouts"] == n_drop and s["failsafe_ticks"] == n_drop
+    # the scheduled drop explains every one of them: counted apart, the run stays ok (the
+    # verdict judges the flight computer's response), no silent flight computer
+    assert s["ok"] and s["lockstep_timeouts_faulted"] == n_drop and s["flight_computer_silent"] is None
     # duplicate: 10 ticks, each second copy rejected by the plant as a past stamp
     assert rows["cmd_dup"]["link"]["duplicated"] == 10
     assert s["rejected_by_reason"].get("bad_stamp_past") == 10
@@ -96,6 +99,8 @@ def test_scheduled_autopilot_kill_is_the_fault_and_the_failsafe_takes_over(tmp_p
         # the planned death is not a crash: the rest of the run flies on the failsafe, ok
         assert r.returncode == 0 and s["ok"], (r.stderr[-2000:], s["error"])
         assert s["sim_time_s"] == pytest.approx(1.0) and s["failsafe_ticks"] == 50
+        assert s["lockstep_timeouts_faulted"] == s["lockstep_timeouts"] == 50
+        assert s["flight_computer_silent"] is None
     else:
         # network.on_timeout=stop: the first tick without a command ends the run, not ok
         assert r.returncode == 1 and not s["ok"] and "on_timeout=stop" in s["error"], s["error"]

@@ -90,6 +90,59 @@ def test_nothing_in_time_is_a_timeout_with_the_failsafe(failsafe, expect):
     assert c["lockstep_timeouts"] == 1 and c["missing"] == 1 and c["failsafe_ticks"] == 1
 
 
+def _faults(*specs):
+    from tow_sim.core.faults import FaultConfig, parse_fault_option
+    return [FaultConfig(**parse_fault_option(t)) for t in specs]
+
+
+def test_silence_explainer_names_the_command_path_faults_that_cover_a_tick():
+    """Link drop/delay on the command path (the command, the sensor topics, the truth the
+    sensors node senses; /clock without sensors) inside their windows, a node.autopilot kill
+    from its tick on; a duplicate, a fault off the path or outside its window explains nothing."""
+    from tow_sim.core.faults import SilenceExplainer, command_path_topics
+    assert "/tow/autopilot/surface_cmd" in command_path_topics(True)
+    assert "/tow/sensors/imu" in command_path_topics(True) and "/tow/target/odom" in command_path_topics(True)
+    assert "/clock" not in command_path_topics(True) and "/clock" in command_path_topics(False)
+    assert "/tow/autopilot/command" not in command_path_topics(True)
+    f = _faults("id=d,target=link./tow/autopilot/surface_cmd,kind=drop,probability=0.5,start_s=0.2,end_s=0.3",
+                "id=dup,target=link./tow/autopilot/surface_cmd,kind=duplicate,start_s=0.4,end_s=0.5",
+                "id=st,target=link./tow/autopilot/status,kind=drop,probability=1,start_s=0.4,end_s=0.5",
+                "id=imu,target=link./tow/sensors/imu,kind=delay,ticks=3,start_s=0.6,end_s=0.61",
+                "id=k,target=node.autopilot,kind=kill,start_s=0.9",
+                "id=tdrop,target=sensors.tension,kind=dropout,start_s=0.7,end_s=0.72",
+                "id=tbias,target=sensors.tension,kind=bias,value=1,start_s=0.8,end_s=0.85")
+    ex = SilenceExplainer(f, 100.0, sensors=True)
+    got = {k: ex(k) for k in range(100)}
+    assert {k for k, v in got.items() if v == "d"} == set(range(20, 30))
+    assert got[60] == "imu" and got[61] is None
+    assert {k for k, v in got.items() if v == "k"} == set(range(90, 100))
+    assert got[70] == got[71] == "tdrop" and got[72] is None
+    assert all(got[k] is None for k in (0, 19, 30, 40, 45, 49, 80, 84, 89))
+    assert not SilenceExplainer(_faults("id=st,target=link./tow/autopilot/status,kind=drop,"
+                                        "probability=1,start_s=0.4"), 100.0, True)
+
+
+def test_a_timeout_nothing_explains_is_a_silent_flight_computer():
+    from tow_sim.core.faults import SilenceExplainer
+    ex = SilenceExplainer(_faults("id=d,target=link./tow/autopilot/surface_cmd,kind=drop,probability=1,"
+                                  "start_s=0.02,end_s=0.04"), 100.0, True)
+    g = CommandGate(LIM, TRIM, "hold", True, 100.0, explain=ex)
+    for k in (2, 3):                       # inside the drop's window: the fault, counted apart
+        g.begin_tick(k * NS)
+        assert g.lockstep_command()[1] == "failsafe"
+    assert g.silent is None and g.counts()["lockstep_timeouts_faulted"] == 2
+    for k in (5, 6):                       # outside it: the flight computer went silent
+        g.begin_tick(k * NS)
+        g.lockstep_command()
+    c = g.counts()
+    assert c["lockstep_timeouts"] == 4 and c["lockstep_timeouts_faulted"] == 2 and c["failsafe_ticks"] == 4
+    assert c["silent"] == {"t_s": 0.05, "tick": 5}
+    from tow_sim.runsummary import command_summary
+    s = command_summary(c)
+    assert s["lockstep_timeouts_faulted"] == 2 and s["flight_computer_silent"]["tick"] == 5
+    assert command_summary(None)["flight_computer_silent"] is None
+
+
 def test_realtime_takes_late_commands_as_the_newest_valid_one():
     g, _ = gate(failsafe="hold", lockstep=False)
     g.begin_tick(2 * NS)

@@ -94,6 +94,16 @@ class FcLost(Event):
 
 
 @dataclass
+class FcSilent(Event):
+    """The plant's first lockstep timeout that no scheduled fault explains (a matched flight
+    computer that does not answer): the run fails."""
+    NAME: ClassVar[str] = "fc_silent"
+    t: float = 0.0
+    tick: int = 0
+    message: str = ""
+
+
+@dataclass
 class Done(Event):
     """The node's run is over; its results (then it waits for ``exit``).
 
@@ -141,7 +151,7 @@ class Done(Event):
         return (self.physics or {}).get("sim_time_s")
 
 
-EVENTS: dict[str, type] = {c.NAME: c for c in (Ready, Started, Progress, Error, FaultKill, FcLost, Done)}
+EVENTS: dict[str, type] = {c.NAME: c for c in (Ready, Started, Progress, Error, FaultKill, FcLost, FcSilent, Done)}
 
 
 class ProtocolError(ValueError):

@@ -714,6 +714,9 @@ def run_network(cfg, args) -> dict:
             elif isinstance(ev, P.FcLost):
                 status["fc_lost"] = ev
                 print(f"tow-sil: error: {ev.message}", file=sys.stderr, flush=True)
+            elif isinstance(ev, P.FcSilent):
+                status["fc_silent"] = ev
+                print(f"tow-sil: error: {ev.message}", file=sys.stderr, flush=True)
             elif isinstance(ev, (P.Progress, P.Started)) and role == "plant":
                 beat[0] = time.perf_counter()
                 beat[1] = getattr(ev, "t", beat[1])
@@ -864,10 +867,26 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
     lost = plant.flight_computer_lost or (
         {"t": fc_ev.t, "tick": fc_ev.tick, "message": fc_ev.message} if fc_ev is not None else None)
     killed = {r: procs[r].planned_kill for r in roles if procs[r].planned_kill is not None}
+    failed = status["failed_node"]
     if lost and error is None and "autopilot" not in killed:
         # the run may have gone on (network.on_timeout=continue), but without its controller
         error = (f"flight computer lost at t = {lost.get('t_s', lost.get('t', 0.0)):.2f} s (no "
                  f"writer of {TP.SURFACE_CMD}); the rest of the run flew on the failsafe")
+        failed = failed or "flight_computer"
+    # a lockstep timeout no scheduled fault explains: the flight computer went silent (rule:
+    # a run with a silent flight computer is never ok, whatever network.on_timeout says)
+    sil_ev = status.get("fc_silent")
+    silent = (plant.commands or {}).get("silent") or (
+        {"t_s": sil_ev.t, "tick": sil_ev.tick} if sil_ev is not None else None)
+    if silent and failed is None and not status["interrupted"] and (error is None or error == plant.error):
+        who = "the external flight computer" if external else "the autopilot node"
+        n = (plant.commands or {}).get("lockstep_timeouts", 0) - \
+            (plant.commands or {}).get("lockstep_timeouts_faulted", 0)
+        error = (f"flight computer silent: {who} sent no surface command for t = "
+                 f"{silent['t_s']:.2f} s (tick {silent['tick']}) within network.lockstep_timeout_s, "
+                 f"and no scheduled fault explains it ({max(n, 1)} such lockstep timeout(s))"
+                 + (f"; {plant.error}" if plant.error else ""))
+        failed = "flight_computer"
     warnings = []
     if "recorder" in procs and procs["recorder"].done is not None and not rec.complete \
             and error is None:
@@ -877,7 +896,6 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
             warnings.append(f"recorder incomplete (real-time mode does not wait for it): "
                             f"{rec.missing}")
             print(f"tow-sil: warning: {warnings[-1]}", file=sys.stderr)
-    failed = status["failed_node"]
     # A node that reported 'done' (its counts and results are in, the recorder's bag closed)
     # and then had to be ended by a signal at shutdown (the launcher's SIGINT/SIGKILL, or its
     # own SIGALRM backstop, when rclpy/Fast DDS hung in the DDS release) has lost nothing: that
@@ -969,6 +987,7 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "real_time_factor": phys.get("real_time_factor"),
         **command_summary(plant.commands),     # tow_sim.runsummary: the headless keys
         "flight_computer_lost": plant.flight_computer_lost,
+        "flight_computer_silent": silent,
         "tug_trajectory": plant.tug_trajectory,
         "timing": plant.timing,
         "messages": rec.received, "recorder_complete": rec.complete,

@@ -36,7 +36,7 @@ class CommandGate:
     ``report(level, message, values)``: a /diagnostics status (the node's ``Runtime.diag``)."""
 
     def __init__(self, limits_rad, trim_cmd, failsafe: str, lockstep: bool, rate_hz: float,
-                 report=None):
+                 report=None, explain=None):
         if failsafe not in ("neutral", "hold"):
             raise ValueError(f"failsafe: neutral or hold (got {failsafe!r})")
         self.lim = np.asarray(limits_rad, float)
@@ -45,6 +45,10 @@ class CommandGate:
         self.lockstep = bool(lockstep)
         self.rate = float(rate_hz)
         self._report = report or (lambda level, message, values: None)
+        #: k -> the id of the scheduled fault that explains a timeout at tick k, or None
+        #: (tow_sim.core.faults.SilenceExplainer); a timeout nothing explains is a silent
+        #: flight computer (``silent``: the first one)
+        self.explain = explain or (lambda k: None)
         self.tick_ns = 0
         self.cmd = None              # the valid command stamped t_k (None: none yet)
         self.answered = False        # lockstep: the tick got its answer (valid or rejected)
@@ -57,6 +61,8 @@ class CommandGate:
         self.late = 0
         self.missing = 0
         self.timeouts = 0
+        self.timeouts_faulted = 0
+        self.silent = None           # {"t_s", "tick"} of the first unexplained timeout
         self.failsafe_ticks = 0
         self.held_ticks = 0
         self._reported: dict = {}
@@ -150,10 +156,20 @@ class CommandGate:
         self.timeout()
         return self.failsafe_cmd(), "failsafe"
 
-    def timeout(self) -> None:
+    def timeout(self) -> bool:
+        """Tick k got no answer in time: counted; True if a scheduled fault on the command path
+        explains it (``timeouts_faulted``), False for a silent flight computer (the first such
+        tick in ``silent``)."""
         self.timeouts += 1
         self.missing += 1
         self.failsafe_ticks += 1
+        k = self.tick()
+        if self.explain(k) is not None:
+            self.timeouts_faulted += 1
+            return True
+        if self.silent is None:
+            self.silent = {"t_s": k / self.rate, "tick": k}
+        return False
 
     def realtime_command(self) -> np.ndarray:
         """At the end of a real-time period: the tick's command, else the newest valid one
@@ -173,6 +189,7 @@ class CommandGate:
                              "bad_stamp_future": self.stamp_future},
                 "rejected_total": sum(self.rejected.values()), "out_of_range": self.clamped,
                 "late": self.late, "missing": self.missing, "lockstep_timeouts": self.timeouts,
+                "lockstep_timeouts_faulted": self.timeouts_faulted, "silent": self.silent,
                 "failsafe_ticks": self.failsafe_ticks, "held_ticks": self.held_ticks}
 
     def diag_values(self) -> dict:

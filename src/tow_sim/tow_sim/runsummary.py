@@ -10,7 +10,8 @@ the same keys with the same meaning in every mode.
                     cable statistics of tow_sim.runstats, final_phi_t_deg, final_theta_t_deg,
                     final_vehicle_pos_ned_m, trim (+ faults / fault_warnings when scheduled)
   command_summary   missed_deadlines, rejected_commands, rejected_by_reason, clamped_commands,
-                    late_commands, lockstep_timeouts, failsafe_ticks, held_command_ticks (a
+                    late_commands, lockstep_timeouts, lockstep_timeouts_faulted,
+                    flight_computer_silent, failsafe_ticks, held_command_ticks (a
                     headless run: no network, all zero)
 """
 from __future__ import annotations
@@ -64,6 +65,10 @@ def command_summary(counts: dict | None) -> dict:
         "clamped_commands": int(c.get("out_of_range", 0)),
         "late_commands": int(c.get("late", 0)),
         "lockstep_timeouts": int(c.get("lockstep_timeouts", 0)),
+        # of which explained by a scheduled fault on the command path (link drop/delay, a
+        # node.autopilot kill): those do not fail the run; any other timeout does
+        "lockstep_timeouts_faulted": int(c.get("lockstep_timeouts_faulted", 0)),
+        "flight_computer_silent": c.get("silent"),
         "failsafe_ticks": int(c.get("failsafe_ticks", 0)),
         "held_command_ticks": int(c.get("held_ticks", 0)),
     }

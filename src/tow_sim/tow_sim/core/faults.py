@@ -244,6 +244,52 @@ def kill_tick(faults, target: str, rate_hz: float) -> tuple[int, str]:
     return -1, ""
 
 
+#: link-fault kinds that can keep a message from its reader at its tick (a duplicate cannot)
+SILENCING_LINK_KINDS = ("drop", "delay")
+
+
+def command_path_topics(sensors: bool) -> tuple[str, ...]:
+    """The topics a lockstep tick's surface command depends on: the command itself, what the
+    flight-computer slot waits for (the four sensor topics, or /clock without a sensors
+    section) and, with sensors, the truth topics the sensors node waits for (from the
+    contract's tables: tow_msgs_py.topics.subscribed_by)."""
+    from tow_msgs_py import topics as TP
+    path = [TP.SURFACE_CMD, *TP.subscribed_by("autopilot", sensors=sensors)]
+    if sensors:
+        path += TP.subscribed_by("sensors")
+    return tuple(dict.fromkeys(t for t in path if t != TP.AUTOPILOT_COMMAND))
+
+
+class SilenceExplainer:
+    """Which scheduled fault explains that lockstep tick k got no surface command in time
+    (docs/network.md, failure table): a ``link./<topic>`` drop or delay on the command path
+    (:func:`command_path_topics`) whose window holds tick k, a sensor ``dropout`` (a flight
+    computer that waits for the missing topic), or a ``node.autopilot`` / ``node.sensors`` kill
+    at or before tick k.  A timeout nothing explains is a flight computer gone silent: the run
+    fails.  ``__call__(k)``: the fault's id, or None."""
+
+    def __init__(self, faults, rate_hz: float, sensors: bool):
+        path = set(command_path_topics(sensors))
+        sched = FaultSchedule(faults, rate_hz)
+        self.windows = [(sched.k_on[i], sched.k_off[i], f.id) for i, f in enumerate(sched.faults)
+                        if (group_of(f.target) == "link" and f.kind in SILENCING_LINK_KINDS
+                            and f.target[len("link."):] in path)
+                        or (f.target in SENSOR_TARGETS and f.kind == "dropout")]
+        for node in ("node.autopilot", "node.sensors"):
+            k_kill, kid = kill_tick(sched.faults, node, rate_hz)
+            if k_kill >= 0:
+                self.windows.append((k_kill, FaultSchedule.OPEN, kid))
+
+    def __bool__(self):
+        return bool(self.windows)
+
+    def __call__(self, k: int):
+        for k_on, k_off, fid in self.windows:
+            if k_on <= k < k_off:
+                return fid
+        return None
+
+
 # ----------------------------------------------------------------------------- schedule
 def tick_on(t_s: float, rate_hz: float) -> int:
     """First tick k with k / rate >= t_s (up to 1e-9 s of round-off)."""

@@ -44,6 +44,7 @@ from tow_runtime.process import emit, fail
 from tow_runtime.timing import Every
 
 from ..closedloop import ClosedLoop
+from ..core.faults import SilenceExplainer
 from ..plantloop import CommandGate, LockstepWait, RealtimePacer, RecorderBackpressure
 from ..runstats import RunStats
 from ..runsummary import physics_summary
@@ -139,7 +140,8 @@ class PlantNode(TowNode):
         for t in TP.published_by("plant", faults=loop.faults is not None):
             rt.publisher(t)
         self.gate = CommandGate(cfg.actuator.limits_rad, self.trim_cmd, net.failsafe, rt.lockstep,
-                                rate, report=rt.diag)
+                                rate, report=rt.diag,
+                                explain=SilenceExplainer(cfg.faults, rate, cfg.sensors is not None))
         self.traj = None
         self.traj_missing = 0
         self.traj_mismatch = 0
@@ -251,6 +253,17 @@ class PlantNode(TowNode):
         self.rt.diag("ERROR", msg, {"tick": k})
         emit("fc_lost", node=self.rt.name, t=k / rate, tick=k, message=msg)
 
+    def fc_silent(self, k: int, wait_limit: float) -> None:
+        """Tick k timed out and no scheduled fault explains it: the flight computer went silent
+        (matched, not answering): loud, once; the run fails (the launcher), on_timeout decides
+        whether it flies on."""
+        net = self.net
+        msg = (f"flight computer silent: no surface command stamped t={k / self.rate:.3f} s within "
+               f"{wait_limit:g} s (network.lockstep_timeout_s) and no scheduled fault explains it; "
+               f"the run fails (failsafe '{net.failsafe}', network.on_timeout={net.on_timeout})")
+        self.rt.diag("ERROR", msg, {"tick": k})
+        emit("fc_silent", node=self.rt.name, t=k / self.rate, tick=k, message=msg)
+
     # -- publishing
     def publish_truth(self, k: int, t_ns: int, out) -> None:
         rt, loop = self.rt, self.loop
@@ -298,6 +311,8 @@ class PlantNode(TowNode):
             rt.diag("WARN", f"failsafe: no valid surface command stamped t={k / self.rate:.3f} s "
                             f"within {wait_limit} s; applying '{net.failsafe}'",
                     {"tick": k, "timeouts": gate.timeouts, "failsafe": net.failsafe})
+            if gate.silent is not None and gate.silent["tick"] == k and waiter.lost is None:
+                self.fc_silent(k, wait_limit)
             if net.on_timeout == "stop":
                 self.error = (f"lockstep timeout at t={k / self.rate:.3f} s (no surface command); "
                               f"stopped (network.on_timeout=stop)")
