@@ -251,7 +251,7 @@ BAD = [
     ({"id": "x", "target": "link./tow/nope", "kind": "duplicate", "start_s": 1}, "faults[0].target", "contract topic"),
     ({"id": "x", "target": "link./tow/sensors/imu", "kind": "drop", "probability": 1.5, "start_s": 1}, "faults[0].probability", "<="),
     ({"id": "x", "target": "node.autopilot", "kind": "kill", "start_s": 1, "end_s": 2}, "faults[0].end_s", "stays dead"),
-    ({"id": "x", "target": "node.tug", "kind": "kill", "start_s": 1}, "faults[0].kind", "not implemented"),
+    ({"id": "x", "target": "node.tug", "kind": "kill", "start_s": 1, "end_s": 2}, "faults[0].end_s", "stays dead"),
 ]
 
 
@@ -271,10 +271,10 @@ def test_bad_fault_specs_exit_2_with_one_line(capsys):
     assert rc == 2 and "\n" not in err and "faults[1].id" in err and "used twice" in err and "--fault" in err
     rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault", "id=a,target"])
     assert rc == 2 and "faults[0]" in capsys.readouterr().err
-    # a fault this build does not implement (node.tug, node.sensors kill) is refused, not ignored
+    # a node kill in a headless run (no nodes there): refused, not ignored
     rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault",
                "id=d,target=node.tug,kind=kill,start_s=1"])
-    assert rc == 2 and "not implemented in this build" in capsys.readouterr().err
+    assert rc == 2 and "SIL node network only" in capsys.readouterr().err
     # a link fault in a headless run (no links there): refused, not ignored
     rc = main(["run", CASE1, "--mode", "headless", "--out", "/nonexistent/never", "--fault",
                "id=d,target=link./tow/sensors/imu,kind=drop,probability=0.1,start_s=1"])
@@ -290,6 +290,11 @@ def test_bad_fault_specs_exit_2_with_one_line(capsys):
     with pytest.raises(ConfigError, match="no sensors section"):
         load_scenario("config/scenarios/towed_trim.yaml", [],
                       ["id=s,target=sensors.tension,kind=nan,start_s=0"])
+    # a sensors-node kill in a scenario without a sensors node
+    with pytest.raises(ConfigError, match=r"faults\[0\].target.*no sensors section"):
+        load_scenario("config/scenarios/towed_trim.yaml", [], ["id=s,target=node.sensors,kind=kill,start_s=1"])
+    load_scenario(CASE1, [], ["id=s,target=node.sensors,kind=kill,start_s=1",
+                              "id=t,target=node.tug,kind=kill,start_s=1"])
 
 
 def test_fault_option_syntax_and_schedule_ticks():

@@ -105,3 +105,62 @@ def test_scheduled_autopilot_kill_is_the_fault_and_the_failsafe_takes_over(tmp_p
         # network.on_timeout=stop: the first tick without a command ends the run, not ok
         assert r.returncode == 1 and not s["ok"] and "on_timeout=stop" in s["error"], s["error"]
         assert s["sim_time_s"] == pytest.approx(0.5, abs=0.011)
+
+
+S_KILL = "id=s_kill,target=node.sensors,kind=kill,start_s=0.5"
+T_KILL = "id=t_kill,target=node.tug,kind=kill,start_s=0.5"
+
+
+def _ticks(bag, topic):
+    return [int(round(lt / 1e7)) for _t, _ty, lt, _pt, _d in read_raw(str(bag), [topic])]
+
+
+def test_scheduled_sensors_kill_starves_the_flight_computer_and_the_failsafe_flies_on(tmp_path):
+    """node.sensors kill at 0.5 s (Case 1, 1 s, default composition bench, default 2 s lockstep
+    timeout): the sensors node runs in its own process (out of the composed bench process, which
+    the kill would take down) and SIGKILLs itself before tick 50's samples; no sensor data ->
+    no command (the flight computer answers sensor data only): ticks 50..99 fly on the failsafe,
+    explained by the kill (the run is ok, no silent flight computer), and the plant does not
+    wait 2 s per tick for a command that cannot come."""
+    r = run_tow_sil("run", CASE1, "--mode", "lockstep", "--out", tmp_path, "--quiet",
+                    "--set", "sim.duration_s=1.0", "--fault", S_KILL)
+    s = summary(tmp_path)
+    assert r.returncode == 0 and s["ok"], (r.stderr[-2000:], s["error"])
+    assert [(k["fault"], k["node"], k["tick"], k["exit_code"]) for k in s["node_kills"]] == \
+        [("s_kill", "sensors", 50, -9)]
+    assert s["nodes"]["sensors"]["process"] == "sensors" and s["nodes"]["plant"]["process"] == "bench"
+    assert s["failed_node"] is None and s["flight_computer_silent"] is None
+    assert s["sim_time_s"] == pytest.approx(1.0)
+    assert s["failsafe_ticks"] == s["lockstep_timeouts"] == s["lockstep_timeouts_faulted"] == 50
+    assert s["timing"]["lockstep_wait_s"] < 30          # 50 x 2 s if the plant had waited
+    for topic in TP.SENSOR_TOPICS:
+        assert _ticks(tmp_path / "run.mcap", topic) == list(range(50)), topic
+    assert _ticks(tmp_path / "run.mcap", TP.SURFACE_CMD) == list(range(50))
+    assert {f["id"]: f for f in s["faults"]}["s_kill"]["killed_at_s"] == pytest.approx(0.5)
+
+
+def test_scheduled_tug_kill_ends_the_tug_telemetry_and_the_plant_flies_the_prescribed_tug(tmp_path):
+    """node.tug kill at 0.5 s: /tug/odom and the tow-point trajectory end at tick 49; the tug's
+    motion is prescribed, so the plant flies it on its own tug core (the one it cross-checks the
+    trajectory against) without waiting for the trajectory: the physics is that of the run
+    without the kill (the headless run's final state, bit for bit), the flight computer answers
+    every tick, the run is ok."""
+    r = run_tow_sil("run", CASE1, "--mode", "lockstep", "--out", tmp_path / "k", "--quiet",
+                    "--set", "sim.duration_s=1.0", "--fault", T_KILL)
+    s = summary(tmp_path / "k")
+    assert r.returncode == 0 and s["ok"], (r.stderr[-2000:], s["error"])
+    assert [(k["fault"], k["node"], k["tick"], k["exit_code"]) for k in s["node_kills"]] == \
+        [("t_kill", "tug", 50, -9)]
+    assert s["nodes"]["tug"]["process"] == "tug"
+    assert s["lockstep_timeouts"] == 0 and s["failsafe_ticks"] == 0
+    assert s["tug_trajectory"]["missing"] == 50 and s["tug_trajectory"]["mismatch"] == 0
+    assert s["timing"]["lockstep_wait_s"] < 30
+    assert _ticks(tmp_path / "k" / "run.mcap", TP.TUG_TRAJECTORY) == list(range(50))
+    assert max(_ticks(tmp_path / "k" / "run.mcap", TP.TUG_ODOM)) < 50
+    assert _ticks(tmp_path / "k" / "run.mcap", TP.SURFACE_CMD) == list(range(100))
+    h = run_tow_sil("run", CASE1, "--mode", "headless", "--out", tmp_path / "h", "--quiet",
+                    "--set", "sim.duration_s=1.0")
+    assert h.returncode == 0, h.stderr[-2000:]
+    sh = summary(tmp_path / "h")
+    assert s["final_vehicle_pos_ned_m"] == sh["final_vehicle_pos_ned_m"]
+    assert s["final_phi_t_deg"] == sh["final_phi_t_deg"] and s["final_theta_t_deg"] == sh["final_theta_t_deg"]

@@ -33,6 +33,19 @@ def emit(event: str, node: str | None = None, **fields) -> None:
         pass
 
 
+def die_by_fault(fault: str, tick: int, t_s: float, sent: dict, node: str | None = None) -> None:
+    """A scheduled ``node.<name>`` kill fault (docs/faults.md): tell the launcher (the
+    ``fault_kill`` line, so that it takes this death as the fault, not as a crash), then die as
+    a crashed node does: SIGKILL, no ``done``.  The node is alone in its process (the launcher
+    takes a node with a scheduled kill out of a composed process)."""
+    emit("fault_kill", node=node, fault=fault, tick=tick, t_s=t_s, sent=sent)
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        pass
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
 def log(msg: str) -> None:
     try:
         sys.stderr.write(msg.rstrip("\n") + "\n")

@@ -591,6 +591,9 @@ def run_network(cfg, args) -> dict:
               "link_faults_json": json.dumps(link_fault_windows(cfg, seed)),
               # realtime: the tick chain's processes lock their memory at go (not the recorder)
               "memlock": bool(mode == "realtime" and net.realtime_memlock)}
+    # scheduled node.<name> kills: the tick and fault id each killed node gets (kill_at_tick,
+    # kill_fault_id; -1 = none)
+    kills = {r: kill_tick(cfg.faults, f"node.{r}", rate) for r in ("autopilot", "sensors", "tug")}
     extra = {
         "plant": {"tug_node": True, "truth_every_tick": sensors, "external_fc": external,
                   "recorder_lag_ticks": net.recorder_lag_ticks, "end_timeout_s": net.end_timeout_s},
@@ -602,9 +605,13 @@ def run_network(cfg, args) -> dict:
                       "trim_json": trim_json, "sensors": sensors,
                       "status_rate_hz": net.status_rate_hz,
                       "dropouts_json": json.dumps(dropout_windows(cfg)),
-                      "kill_at_tick": kill_tick(cfg.faults, "node.autopilot", rate)[0],
-                      "kill_fault_id": kill_tick(cfg.faults, "node.autopilot", rate)[1]},
+                      "kill_at_tick": kills["autopilot"][0], "kill_fault_id": kills["autopilot"][1]},
+        "sensors": {"kill_at_tick": kills["sensors"][0], "kill_fault_id": kills["sensors"][1]},
+        "tug": {"kill_at_tick": kills["tug"][0], "kill_fault_id": kills["tug"][1]},
     }
+    # a node with a scheduled kill dies by SIGKILL, a real crash: it runs in its own process,
+    # out of the composed bench process (which holds the plant and the recorder)
+    own_process = [r for r in ("sensors", "tug") if r in topo and kills[r][0] >= 0]
     roles = [r for r in ROLES if r in topo]
     events: queue.Queue = queue.Queue()
     procs: dict[str, NodeProc] = {}
@@ -628,10 +635,13 @@ def run_network(cfg, args) -> dict:
                                   **extra.get(role, {})})
         say(f"{mode} network on ROS_DOMAIN_ID={domain} ({'network' if getattr(args, 'network', False) else 'loopback only'}): "
             + ", ".join(roles) + (" + external flight computer" if external else "")
-            + (f" (composition bench: {', '.join(r for r in BENCH_ROLES if r in roles)} in one process)"
+            + (f" (composition bench: {', '.join(r for r in BENCH_ROLES if r in roles and r not in own_process)}"
+               f" in one process" + (f"; {', '.join(own_process)} in its own: a scheduled kill"
+                                     if own_process else "") + ")"
                if net.composition == "bench" else ""))
         prio = net.realtime_priority if mode == "realtime" else 0
-        bench = [r for r in BENCH_ROLES if r in roles] if net.composition == "bench" else []
+        bench = [r for r in BENCH_ROLES if r in roles and r not in own_process] \
+            if net.composition == "bench" else []
         if bench:
             # one process, one section per node (the same values as the per-node files)
             pfile = os.path.join(out_dir, "params", "bench.yaml")
@@ -800,6 +810,11 @@ def run_network(cfg, args) -> dict:
             for r in others:
                 if procs[r].poll() is None:
                     procs[r].send(P.STOP)          # ends its loop; it reports 'done', waits for 'exit'
+        elif procs.get("sensors") is not None and procs["sensors"].planned_kill is not None \
+                and "autopilot" in procs and procs["autopilot"].poll() is None:
+            # a scheduled node.sensors kill: the autopilot node waits for sensor data that no
+            # longer comes (its last ticks cannot complete): stopped, not waited for
+            procs["autopilot"].send(P.STOP)
         end = time.perf_counter() + net.end_timeout_s
         while time.perf_counter() < end and not all(
                 procs[r].done is not None or procs[r].poll() is not None for r in others):

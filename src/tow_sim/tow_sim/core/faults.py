@@ -73,7 +73,7 @@ SIL_ONLY_GROUPS = ("link", "node")
 #: groups implemented in this build (a valid entry of another group is refused with exit 2)
 IMPLEMENTED_GROUPS = ("sensors", "actuators", "reel", "cable", "link")
 #: node.<name> kills implemented in this build (the launcher's kill_at_tick parameter)
-IMPLEMENTED_KILLS = ("node.autopilot",)
+IMPLEMENTED_KILLS = ("node.autopilot", "node.sensors", "node.tug")
 
 
 def group_of(target: str) -> str:
@@ -206,6 +206,9 @@ def check_schedule(faults, cfg) -> list[tuple[int, str, str]]:
         grp = group_of(f.target)
         if grp == "sensors" and cfg.sensors is None:
             errs.append((i, "target", f"{who}: the scenario has no sensors section ({f.target})"))
+        if f.target == "node.sensors" and cfg.sensors is None:
+            errs.append((i, "target", f"{who}: the scenario has no sensors section (no sensors node to kill) "
+                                      f"({f.target})"))
         if grp == "cable" and not cfg.cable.attached:
             errs.append((i, "target", f"{who}: the run has no cable (cable.attached = false) ({f.target})"))
         if grp == "actuators" and f.kind == "stuck" and f.position_rad is not None:

@@ -44,7 +44,7 @@ from tow_runtime.process import emit, fail
 from tow_runtime.timing import Every
 
 from ..closedloop import ClosedLoop
-from ..core.faults import SilenceExplainer
+from ..core.faults import SilenceExplainer, kill_tick
 from ..plantloop import CommandGate, LockstepWait, RealtimePacer, RecorderBackpressure
 from ..runstats import RunStats
 from ..runsummary import physics_summary
@@ -163,6 +163,13 @@ class PlantNode(TowNode):
         if rt.p["tug_node"]:
             rt.subscription(TP.TUG_TRAJECTORY, self.on_traj, raw=True)
         self.cmd_sub = rt.subs[TP.SURFACE_CMD]
+        # scheduled kills (docs/faults.md): from a node.tug kill's tick on no trajectory comes
+        # (the plant flies the prescribed tug on its own core, as it checks it anyway); from a
+        # node.sensors kill's tick no command can (the flight computer answers sensor data
+        # only): the plant does not wait for what a scheduled fault has removed
+        k_tug, k_sens = (kill_tick(cfg.faults, f"node.{r}", rate)[0] for r in ("tug", "sensors"))
+        self.no_traj_from = k_tug if k_tug >= 0 else 1 << 62
+        self.no_cmd_from = k_sens if k_sens >= 0 else 1 << 62
         self.waiter = LockstepWait(rt.spin_until, self.cmd_writers, lambda: rt.stopping, self.fc_lost)
         self.pacer = RealtimePacer(1.0 / (rate * net.realtime_speed), rt.spin_until)
 
@@ -290,12 +297,12 @@ class PlantNode(TowNode):
     def lockstep_command(self, k: int):
         """Wait for tick k's answer; the command to apply, or None to end the run."""
         rt, net, gate, waiter = self.rt, self.net, self.gate, self.waiter
-        need_traj = bool(rt.p["tug_node"])
+        need_traj = bool(rt.p["tug_node"]) and k < self.no_traj_from
         # tick 0: the flight computer (and the tug) matched, but may still be finishing its
         # start-up (imports, first-call caches) -- wait up to the start-up timeout once
         wait_limit = (net.lockstep_timeout_s if k > 0
                       else max(net.lockstep_timeout_s, net.startup_timeout_s))
-        gone = waiter.still_lost()      # still lost: no wait for it
+        gone = waiter.still_lost() or k >= self.no_cmd_from      # still lost: no wait for it
         ok = waiter.wait(k, lambda gone: (gate.answered or gone) and (self.traj is not None or not need_traj),
                          wait_limit, gone)
         if rt.stopping and not ok:

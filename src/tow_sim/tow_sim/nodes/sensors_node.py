@@ -23,7 +23,7 @@ import numpy as np
 from tow_msgs_py import fastcdr_decode as D
 from tow_msgs_py import topics as TP
 from tow_runtime.node import TowNode
-from tow_runtime.process import fail, log
+from tow_runtime.process import die_by_fault, fail, log
 from tow_runtime.timing import Every, tick_index
 
 from ..core.atmosphere import G0
@@ -39,6 +39,8 @@ _UNSENSED_SURF = {"defl": _NAN3}
 
 class SensorsNode(TowNode):
     ROLE = "sensors"
+    #: a scheduled node.sensors kill (docs/faults.md): its tick (-1 = none) and fault id
+    PARAMS = {"kill_at_tick": -1, "kill_fault_id": ""}
 
     def configure(self) -> None:
         rt = self.rt
@@ -56,6 +58,7 @@ class SensorsNode(TowNode):
         self.next_k = 0
         self.buf: dict = {}
         self.dropped = 0
+        self.kill_at = int(rt.p["kill_at_tick"])
         for t in TP.published_by("sensors"):
             rt.publisher(t)
         # the four truth topics the sensor models read (attitude, rates, acceleration, tension at
@@ -109,6 +112,8 @@ class SensorsNode(TowNode):
     def on_tick(self, k: int, t_ns: int, slot: dict) -> None:
         rt = self.rt
         rt.sim_ns = t_ns
+        if 0 <= self.kill_at <= k:       # the scheduled kill: before tick k's samples
+            die_by_fault(rt.p["kill_fault_id"], k, k / self.rate, rt.sent)
         t = plant_time(self.cfg, k)
         truth = truth_from_messages(t, self.tug.state(t), slot[TP.TARGET_ODOM], slot[TP.TARGET_ACCEL],
                                     slot[TP.CABLE_TENSION], slot[TP.CABLE_POINTS],

@@ -21,6 +21,7 @@ from tow_msgs_py import fastcdr as X
 from tow_msgs_py import fastcdr_decode as D
 from tow_msgs_py import topics as TP
 from tow_runtime.node import TowNode
+from tow_runtime.process import die_by_fault
 from tow_runtime.timing import Every, tick_index
 
 from ..core.atmosphere import G0
@@ -30,6 +31,8 @@ from .common import load_cfg, n_ticks, network_cfg, plant_time, tug_cdr, tug_sam
 
 class TugNode(TowNode):
     ROLE = "tug"
+    #: a scheduled node.tug kill (docs/faults.md): its tick (-1 = none) and fault id
+    PARAMS = {"kill_at_tick": -1, "kill_fault_id": ""}
 
     def configure(self) -> None:
         rt = self.rt
@@ -42,6 +45,7 @@ class TugNode(TowNode):
         self.every_diag = Every(net.diagnostics_rate_hz, self.rate)
         self.next_k = 0
         self.skipped = 0
+        self.kill_at = int(rt.p["kill_at_tick"])
         for t in TP.published_by("tug"):
             rt.publisher(t)
         rt.subscription(TP.CLOCK, self.on_clock, raw=True)
@@ -63,6 +67,8 @@ class TugNode(TowNode):
         rt, cfg = self.rt, self.cfg
         self.skipped += k - self.next_k
         rt.sim_ns = t_ns
+        if 0 <= self.kill_at <= k:       # the scheduled kill: before tick k's odometry and trajectory
+            die_by_fault(rt.p["kill_fault_id"], k, k / self.rate, rt.sent)
         if self.every_state(k):
             for topic, data in tug_cdr(self.tug.state(plant_time(cfg, k)), t_ns):
                 rt.publish(topic, data)
