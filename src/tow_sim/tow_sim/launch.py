@@ -591,6 +591,9 @@ def run_network(cfg, args) -> dict:
               "link_faults_json": json.dumps(link_fault_windows(cfg, seed)),
               # realtime: the tick chain's processes lock their memory at go (not the recorder)
               "memlock": bool(mode == "realtime" and net.realtime_memlock)}
+    # scheduled node.<name> kills: the tick and fault id each killed node gets (kill_at_tick,
+    # kill_fault_id; -1 = none)
+    kills = {r: kill_tick(cfg.faults, f"node.{r}", rate) for r in ("autopilot", "sensors", "tug")}
     extra = {
         "plant": {"tug_node": True, "truth_every_tick": sensors, "external_fc": external,
                   "recorder_lag_ticks": net.recorder_lag_ticks, "end_timeout_s": net.end_timeout_s},
@@ -602,9 +605,13 @@ def run_network(cfg, args) -> dict:
                       "trim_json": trim_json, "sensors": sensors,
                       "status_rate_hz": net.status_rate_hz,
                       "dropouts_json": json.dumps(dropout_windows(cfg)),
-                      "kill_at_tick": kill_tick(cfg.faults, "node.autopilot", rate)[0],
-                      "kill_fault_id": kill_tick(cfg.faults, "node.autopilot", rate)[1]},
+                      "kill_at_tick": kills["autopilot"][0], "kill_fault_id": kills["autopilot"][1]},
+        "sensors": {"kill_at_tick": kills["sensors"][0], "kill_fault_id": kills["sensors"][1]},
+        "tug": {"kill_at_tick": kills["tug"][0], "kill_fault_id": kills["tug"][1]},
     }
+    # a node with a scheduled kill dies by SIGKILL, a real crash: it runs in its own process,
+    # out of the composed bench process (which holds the plant and the recorder)
+    own_process = [r for r in ("sensors", "tug") if r in topo and kills[r][0] >= 0]
     roles = [r for r in ROLES if r in topo]
     events: queue.Queue = queue.Queue()
     procs: dict[str, NodeProc] = {}
@@ -628,10 +635,13 @@ def run_network(cfg, args) -> dict:
                                   **extra.get(role, {})})
         say(f"{mode} network on ROS_DOMAIN_ID={domain} ({'network' if getattr(args, 'network', False) else 'loopback only'}): "
             + ", ".join(roles) + (" + external flight computer" if external else "")
-            + (f" (composition bench: {', '.join(r for r in BENCH_ROLES if r in roles)} in one process)"
+            + (f" (composition bench: {', '.join(r for r in BENCH_ROLES if r in roles and r not in own_process)}"
+               f" in one process" + (f"; {', '.join(own_process)} in its own: a scheduled kill"
+                                     if own_process else "") + ")"
                if net.composition == "bench" else ""))
         prio = net.realtime_priority if mode == "realtime" else 0
-        bench = [r for r in BENCH_ROLES if r in roles] if net.composition == "bench" else []
+        bench = [r for r in BENCH_ROLES if r in roles and r not in own_process] \
+            if net.composition == "bench" else []
         if bench:
             # one process, one section per node (the same values as the per-node files)
             pfile = os.path.join(out_dir, "params", "bench.yaml")
@@ -713,6 +723,9 @@ def run_network(cfg, args) -> dict:
                     f"t = {ev.t_s:.2f} s (tick {ev.tick})")
             elif isinstance(ev, P.FcLost):
                 status["fc_lost"] = ev
+                print(f"tow-sil: error: {ev.message}", file=sys.stderr, flush=True)
+            elif isinstance(ev, P.FcSilent):
+                status["fc_silent"] = ev
                 print(f"tow-sil: error: {ev.message}", file=sys.stderr, flush=True)
             elif isinstance(ev, (P.Progress, P.Started)) and role == "plant":
                 beat[0] = time.perf_counter()
@@ -797,6 +810,11 @@ def run_network(cfg, args) -> dict:
             for r in others:
                 if procs[r].poll() is None:
                     procs[r].send(P.STOP)          # ends its loop; it reports 'done', waits for 'exit'
+        elif procs.get("sensors") is not None and procs["sensors"].planned_kill is not None \
+                and "autopilot" in procs and procs["autopilot"].poll() is None:
+            # a scheduled node.sensors kill: the autopilot node waits for sensor data that no
+            # longer comes (its last ticks cannot complete): stopped, not waited for
+            procs["autopilot"].send(P.STOP)
         end = time.perf_counter() + net.end_timeout_s
         while time.perf_counter() < end and not all(
                 procs[r].done is not None or procs[r].poll() is not None for r in others):
@@ -864,10 +882,26 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
     lost = plant.flight_computer_lost or (
         {"t": fc_ev.t, "tick": fc_ev.tick, "message": fc_ev.message} if fc_ev is not None else None)
     killed = {r: procs[r].planned_kill for r in roles if procs[r].planned_kill is not None}
+    failed = status["failed_node"]
     if lost and error is None and "autopilot" not in killed:
         # the run may have gone on (network.on_timeout=continue), but without its controller
         error = (f"flight computer lost at t = {lost.get('t_s', lost.get('t', 0.0)):.2f} s (no "
                  f"writer of {TP.SURFACE_CMD}); the rest of the run flew on the failsafe")
+        failed = failed or "flight_computer"
+    # a lockstep timeout no scheduled fault explains: the flight computer went silent (rule:
+    # a run with a silent flight computer is never ok, whatever network.on_timeout says)
+    sil_ev = status.get("fc_silent")
+    silent = (plant.commands or {}).get("silent") or (
+        {"t_s": sil_ev.t, "tick": sil_ev.tick} if sil_ev is not None else None)
+    if silent and failed is None and not status["interrupted"] and (error is None or error == plant.error):
+        who = "the external flight computer" if external else "the autopilot node"
+        n = (plant.commands or {}).get("lockstep_timeouts", 0) - \
+            (plant.commands or {}).get("lockstep_timeouts_faulted", 0)
+        error = (f"flight computer silent: {who} sent no surface command for t = "
+                 f"{silent['t_s']:.2f} s (tick {silent['tick']}) within network.lockstep_timeout_s, "
+                 f"and no scheduled fault explains it ({max(n, 1)} such lockstep timeout(s))"
+                 + (f"; {plant.error}" if plant.error else ""))
+        failed = "flight_computer"
     warnings = []
     if "recorder" in procs and procs["recorder"].done is not None and not rec.complete \
             and error is None:
@@ -877,7 +911,6 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
             warnings.append(f"recorder incomplete (real-time mode does not wait for it): "
                             f"{rec.missing}")
             print(f"tow-sil: warning: {warnings[-1]}", file=sys.stderr)
-    failed = status["failed_node"]
     # A node that reported 'done' (its counts and results are in, the recorder's bag closed)
     # and then had to be ended by a signal at shutdown (the launcher's SIGINT/SIGKILL, or its
     # own SIGALRM backstop, when rclpy/Fast DDS hung in the DDS release) has lost nothing: that
@@ -969,6 +1002,7 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "real_time_factor": phys.get("real_time_factor"),
         **command_summary(plant.commands),     # tow_sim.runsummary: the headless keys
         "flight_computer_lost": plant.flight_computer_lost,
+        "flight_computer_silent": silent,
         "tug_trajectory": plant.tug_trajectory,
         "timing": plant.timing,
         "messages": rec.received, "recorder_complete": rec.complete,
