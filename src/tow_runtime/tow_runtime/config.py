@@ -43,7 +43,18 @@ __all__ = [
     "load_config",
     "to_dict",
     "assumptions",
+    "yaml_load",
 ]
+
+# libyaml's parser (PyYAML's C binding, in every PyYAML wheel) with PyYAML's own safe resolver and
+# constructor: the same Python objects as yaml.safe_load (every shipped YAML file compared), ~10x
+# faster to parse (~25 ms of a `tow-sil run` start-up; docs/performance.md, "Start-up").
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def yaml_load(stream: Any) -> Any:
+    """``yaml.safe_load`` of a string or file, through libyaml when PyYAML has it."""
+    return yaml.load(stream, Loader=_LOADER)
 
 
 class ConfigError(ValueError):
@@ -102,7 +113,7 @@ def _read_yaml(path: str, key_prefix: str, origins: dict, stack: tuple) -> Any:
                           path)
     try:
         with open(path, "r", encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
+            data = yaml_load(fh)
     except FileNotFoundError:
         raise ConfigError(where_from, key_prefix or "<root>", "file not found", path) from None
     except UnicodeDecodeError as exc:
@@ -114,6 +125,8 @@ def _read_yaml(path: str, key_prefix: str, origins: dict, stack: tuple) -> Any:
         raise ConfigError(where_from, key_prefix or "<root>",
                           f"cannot read: {exc.strerror or exc}", path) from None
     except yaml.YAMLError as exc:
+        if "maximum nesting depth" in str(getattr(exc, "problem", "")):   # libyaml's own limit
+            raise ConfigError(path, "<parse>", "YAML nested too deeply") from None
         line = getattr(getattr(exc, "problem_mark", None), "line", None)
         where = f"line {line + 1}" if line is not None else "<parse>"
         raise ConfigError(path, where, f"invalid YAML: {getattr(exc, 'problem', exc)}") from None
@@ -211,10 +224,12 @@ def apply_overrides(tree: Tree, overrides: list[str] | None) -> Tree:
             raise ConfigError("--set", key or item, "empty key")
         parts = split_key(key)
         try:
-            value = yaml.safe_load(raw) if raw.strip() != "" else ""
+            value = yaml_load(raw) if raw.strip() != "" else ""
         except RecursionError:
             raise ConfigError("--set", key, "value nested too deeply") from None
-        except yaml.YAMLError:
+        except yaml.YAMLError as exc:
+            if "maximum nesting depth" in str(getattr(exc, "problem", "")):
+                raise ConfigError("--set", key, "value nested too deeply") from None
             raise ConfigError("--set", key, "value is not valid YAML", raw) from None
         node = tree.data
         for j, p in enumerate(parts[:-1]):

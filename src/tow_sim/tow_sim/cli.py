@@ -8,7 +8,16 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+
+# One BLAS thread, set before anything imports numpy (an explicit setting is kept). Our matrices
+# are small (OpenBLAS runs such sizes on one thread anyway), but numpy's and scipy's
+# OpenBLAS copies each start a thread pool at load, and its threads spin: ~0.3 s of CPU of a
+# `tow-sil run` start-up on 2 cores (docs/performance.md, "Start-up"). The launcher passes it
+# to the node processes (they inherit this environment); Dask's nanny sets the same for its
+# workers (distributed.nanny.pre-spawn-environ).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 COMMANDS = ["run", "check", "test", "replay", "trim", "trim_table", "linearize", "margins", "report", "stability_boundary",
             "play", "demo", "campaign", "campaign_report"]

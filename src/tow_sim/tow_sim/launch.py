@@ -559,6 +559,7 @@ def run_network(cfg, args) -> dict:
     env.setdefault("NUMBA_CACHE_DIR", os.environ.get("NUMBA_CACHE_DIR",
                                                      os.path.join(sys.prefix, "numba_cache")))
     env["PYTHONUNBUFFERED"] = "1"
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")    # as tow_sim.cli: no spinning BLAS pools at start-up
 
     topo = topology(sensors, not external, faults=bool(cfg.faults))
     expect = expectations(topo, external, sensors, use_sim_time=bool(net.use_sim_time))

@@ -1,5 +1,8 @@
 """Fill the numba cache once (``python -m tow_sim.warmup``) so that the first test or node
-process does not compile the kernels (~7 s) while a lockstep handshake waits on it.
+process does not compile the kernels (~7 s) while a lockstep handshake waits on it; and
+byte-compile tow-sil's own packages, so that every process reads their ``__pycache__`` also where
+``PYTHONDONTWRITEBYTECODE`` is set (then Python never writes it: each process would compile the
+~70 modules of a run from source again, ~0.14 s of its start-up; docs/performance.md, "Start-up").
 
 Runs a few ticks of a closed-loop scenario headless in memory (no files) and exits 0."""
 from __future__ import annotations
@@ -34,7 +37,28 @@ def warm() -> float:
     return time.perf_counter() - t0
 
 
+PACKAGES = ("tow_msgs_py", "tow_runtime", "tow_autopilot", "tow_sim")
+
+
+def compile_sources() -> bool:
+    """Byte-compile the four packages in place (compileall writes regardless of
+    PYTHONDONTWRITEBYTECODE; a module edited later is recompiled in memory until the next warm-up:
+    its cache file no longer matches the source's time stamp and size)."""
+    import compileall
+    import importlib.util
+
+    ok = True
+    for pkg in PACKAGES:
+        spec = importlib.util.find_spec(pkg)
+        if spec is None or not spec.submodule_search_locations:
+            continue
+        for d in spec.submodule_search_locations:
+            ok = bool(compileall.compile_dir(d, quiet=1)) and ok
+    return ok
+
+
 def main() -> int:
+    compile_sources()
     print(f"tow_sim.warmup: numba kernels ready in {warm():.1f} s", file=sys.stderr)
     return 0
 

@@ -260,7 +260,7 @@ def find_bag(path: str) -> str:
 
 def read_bag_custom_data(path: str) -> dict:
     """``custom_data`` of the last rosbag2 metadata record of an MCAP ({} if none/unreadable)."""
-    import yaml
+    from tow_runtime.config import yaml_load
     recs = []
     try:
         from mcap.reader import make_reader
@@ -277,7 +277,7 @@ def read_bag_custom_data(path: str) -> dict:
             pass
     for rec in reversed(recs):
         try:
-            meta = yaml.safe_load(rec.metadata.get("serialized_metadata", "")) or {}
+            meta = yaml_load(rec.metadata.get("serialized_metadata", "")) or {}
             cd = meta.get("custom_data") or {}
             if isinstance(cd, dict):
                 return {str(k): str(v) for k, v in cd.items()}

@@ -163,6 +163,8 @@ def parse_fault_option(text: str) -> dict:
     Syntax: comma-separated ``key=value`` pairs, values parsed as YAML scalars, e.g.
     ``id=vg,target=sensors.vertical_gyro,kind=bias,axis=phi,value=0.0175,start_s=2``."""
     import yaml
+
+    from tow_runtime.config import yaml_load
     out: dict = {}
     for part in text.split(","):
         part = part.strip()
@@ -177,7 +179,7 @@ def parse_fault_option(text: str) -> dict:
         if k in out:
             raise ValueError(f"key {k!r} given twice")
         try:
-            val = yaml.safe_load(v) if v.strip() else ""
+            val = yaml_load(v) if v.strip() else ""
         except yaml.YAMLError:
             raise ValueError(f"value of {k!r} is not a YAML scalar ({v!r})") from None
         if isinstance(val, (dict, list)):
