@@ -15,6 +15,13 @@ def crash_one(task):
     return run_one(task)
 
 
+def crash_first(task):
+    """Run i, except that run 0 kills its worker process."""
+    if task["index"] == 0:
+        os._exit(3)
+    return run_one(task)
+
+
 def hang_one(task):
     """Run CRASH_INDEX hangs where the per-tick wall-clock check cannot see it."""
     if task["index"] == CRASH_INDEX:

@@ -207,6 +207,24 @@ def test_same_rows_on_a_local_cluster_with_a_crash_row(small, tmp_path):
     assert s["counts"]["crash"] == 1 and s["counts"]["pass"] == 3
 
 
+def test_a_crash_inside_a_batch_is_the_crash_row_of_its_run_alone(small, tmp_path):
+    """One worker, so the first task is a batch of two runs (batch_size(4, 1) = 2); its first run
+    kills the worker: that run is run again on its own (and is the crash row), the batch's other
+    run goes back to the queue and gives the serial row."""
+    import cloudpickle
+
+    import campaign_helpers as H
+
+    assert E.batch_size(4, 1) == 2 and E.batch_size(100, 2) == E.BATCH_MAX and E.batch_size(3, 2) == 1
+    cloudpickle.register_pickle_by_value(H)
+    out = str(tmp_path / "b")
+    s = E.run_campaign(load_campaign(small[0]), out, workers=1, progress=False, run_fn=H.crash_first)
+    rows = _table(out)
+    _same_rows(small[2], rows, skip={0})
+    assert rows[0]["status"] == "crash" and "worker" in rows[0]["error"], rows[0]
+    assert s["counts"]["crash"] == 1 and s["counts"]["pass"] == 3
+
+
 def test_same_rows_on_a_hand_started_cluster(small, tmp_path):
     """`dask scheduler` + `dask worker` started by hand on 127.0.0.1, --scheduler ADDRESS."""
     env = dict(os.environ, DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES="0")
@@ -417,19 +435,20 @@ def test_local_cluster_listens_on_loopback_only():
 
 def test_a_run_stuck_where_the_tick_check_cannot_see_it_is_a_timeout_row(tmp_path):
     """The watchdog: a run stuck (in compiled code, here a sleep) past 2 x timeout_s + grace has
-    its worker restarted and becomes a 'timeout' row; the other run is unaffected."""
+    its worker restarted and becomes a 'timeout' row; the other runs are unaffected (run 1 is the
+    second of a batch of two: the watchdog times each run, not the batch)."""
     import cloudpickle
 
     import campaign_helpers as H
 
     cloudpickle.register_pickle_by_value(H)
-    text = CAMPAIGN.replace("runs: 2", "runs: 1").replace("timeout_s: 60", "timeout_s: 3")
+    text = CAMPAIGN.replace("timeout_s: 60", "timeout_s: 3")
     c = load_campaign(_write(tmp_path, text))
     out = str(tmp_path / "o")
     t0 = time.monotonic()
     s = E.run_campaign(c, out, workers=1, progress=False, run_fn=H.hang_one, watchdog_grace_s=2.0)
     rows = _table(out)
-    assert [r["status"] for r in rows] == ["pass", "timeout"], rows
+    assert [r["status"] for r in rows] == ["pass", "timeout", "pass", "pass"], rows
     assert "its worker was restarted" in rows[1]["error"]
     assert s["counts"]["timeout"] == 1 and time.monotonic() - t0 < 120
 

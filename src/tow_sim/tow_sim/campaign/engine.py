@@ -1,8 +1,10 @@
 """Running a campaign on Dask: a ``LocalCluster`` of worker processes, or any cluster by address.
 
-* One task per run (:func:`tow_sim.campaign.runner.run_one`), many runs per worker process: every
-  worker warms the numba kernels once (:class:`tow_sim.campaign.plugin.WarmUp`, a worker plugin, also on a worker the
-  nanny restarted) and then runs headless runs in-process.
+* One task per batch of runs (:func:`tow_sim.campaign.runner.run_batch` of ``run_one``; up to
+  ``BATCH_MAX`` runs, fewer as the campaign nears its end: :func:`batch_size`), many runs per
+  worker process: every worker warms the numba kernels once (:class:`tow_sim.campaign.plugin.WarmUp`,
+  a worker plugin, also on a worker the nanny restarted) and then runs headless runs in-process.
+  Each row comes back as a Dask event as soon as its run ends, not with the batch.
 * Every finished row is appended to ``DIR/results.jsonl`` at once (flushed and fsynced), so a
   campaign killed at any point loses no finished run: ``--resume`` reads it and submits only the
   missing indices.  At the end ``DIR/results.parquet`` and ``DIR/results.csv`` are written from it
@@ -25,7 +27,7 @@ import os
 import sys
 import time
 
-from .runner import STATUSES, run_dir_name, run_one
+from .runner import STATUSES, plain_row, run_batch, run_dir_name, run_one
 from .spec import Campaign
 
 __all__ = ["cluster", "map_unordered", "run_campaign", "run_serial", "make_task", "read_journal",
@@ -35,6 +37,8 @@ RESULTS_JSONL = "results.jsonl"
 RESULTS_PARQUET = "results.parquet"
 RESULTS_CSV = "results.csv"
 META_JSON = "campaign.json"
+#: the most runs in one Dask task (a batch is at most 1/(2 x threads) of the runs left: batch_size)
+BATCH_MAX = 16
 
 
 class CampaignError(RuntimeError):
@@ -216,23 +220,12 @@ def _crash_row(camp: Campaign, task: dict, status: str, error: str) -> dict:
     return row
 
 
-def _jsonable(row: dict) -> dict:
-    import numpy as np
-
-    out = {}
-    for k, v in row.items():
-        if isinstance(v, np.generic):
-            v = v.item()
-        out[k] = v
-    return out
-
-
 class _Journal:
     def __init__(self, out_dir: str):
         self.fh = open(os.path.join(out_dir, RESULTS_JSONL), "a", encoding="utf-8")
 
     def add(self, row: dict) -> None:
-        self.fh.write(json.dumps(_jsonable(row)) + "\n")
+        self.fh.write(json.dumps(plain_row(row)) + "\n")
         self.fh.flush()
         os.fsync(self.fh.fileno())
 
@@ -335,10 +328,11 @@ def run_serial(camp: Campaign, out_dir: str, indices, run_fn=run_one, progress=N
 
 def run_campaign(camp: Campaign, out_dir: str, workers: int | None = None, scheduler: str | None = None,
                  resume: bool = False, limit: int | None = None, progress: bool = True, run_fn=run_one,
-                 watchdog_grace_s: float = 10.0, log=None) -> dict:
+                 watchdog_grace_s: float = 10.0, log=None, batch_max: int = BATCH_MAX) -> dict:
     """Run the missing rows of the campaign into ``out_dir``; returns a summary dict.
 
-    ``workers=0`` runs in this process without Dask.  ``run_fn`` (tests) replaces the run."""
+    ``workers=0`` runs in this process without Dask.  ``run_fn`` (tests) replaces the run;
+    ``batch_max``: the most runs in one Dask task (:func:`batch_size`)."""
     log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     done = _prepare(camp, out_dir, resume)
     todo = _todo(camp, done, limit)
@@ -361,7 +355,8 @@ def run_campaign(camp: Campaign, out_dir: str, workers: int | None = None, sched
                 nw = len(info.get("workers", {}))
                 log(f"{camp.name}: {len(todo)} runs ({len(done)} already done) on "
                     f"{'scheduler ' + scheduler if scheduler else 'a local cluster'}, {nw} worker(s)")
-                new_rows = _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, watchdog_grace_s)
+                new_rows = _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, watchdog_grace_s,
+                                     batch_max)
     except KeyboardInterrupt:
         interrupted = "interrupted"
     finally:
@@ -385,82 +380,155 @@ def _threads(client) -> int:
         return 1
 
 
-def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s) -> list[dict]:
-    """Submit as many runs as the cluster has threads, one more as each finishes: a worker holds
-    only the run it executes (a crash or a restart by the watchdog touches no other run; the
-    scheduler would otherwise assign a short campaign's tasks to the workers all at once)."""
+def batch_size(left: int, slots: int, largest: int = BATCH_MAX) -> int:
+    """Runs in the next task: guided self-scheduling, ceil(left / (2 x slots)) capped at
+    ``largest``: large tasks while many runs are left (one Dask round trip for many runs), single
+    runs at the end (the last tasks finish together)."""
+    return max(1, min(int(largest), -(-int(left) // (2 * max(1, int(slots))))))
+
+
+def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_max: int = BATCH_MAX) -> list[dict]:
+    """Submit as many tasks as the cluster has threads, one more as each finishes: a worker holds
+    only the task it executes (a crash or a restart by the watchdog touches no other task; the
+    scheduler would otherwise assign a short campaign's tasks to the workers all at once).
+
+    A task is a batch of runs (:func:`batch_size`, :func:`tow_sim.campaign.runner.run_batch`): the
+    worker sends each row as a Dask event as soon as it exists and the client journals it at
+    once.  When a batch's worker dies, its rows received so far stand; the run that was executing
+    (the first without a row) is run again alone, and gets the crash row if it kills its worker
+    again; the batch's other runs go back to the queue.  The watchdog times each run (the time
+    since the batch's last row), so a stuck run is a timeout row whatever its batch."""
+    import collections
+
     from distributed import as_completed
 
     tasks = {}
     token = f"{os.getpid()}-{time.time_ns()}"
+    topic = f"tow-sil-rows-{token}"
+    inbox: collections.deque = collections.deque()
+    client.subscribe_topic(topic, lambda ev: inbox.append(ev[1]))
     queue = list(todo)
     queue.reverse()
+    alone: list = []                 # runs to execute as a task of their own (after a crash)
     ac = as_completed()
     rows = []
-    seen: dict = {}
+    got: set = set()                 # indices with a row
+    seen: dict = {}                  # key -> time of the last sign of progress while processing
     killed: set = set()
     hard = 2.0 * camp.cfg.timeout_s + grace_s
     last_poll = 0.0
     slots = _threads(client)
+    n_sub = 0
+    task_of: dict = {}
+
+    def add_row(row: dict, t: dict | None = None) -> None:
+        i = row["index"]
+        if i in got:
+            return
+        if "exception" in row and set(row) == {"index", "exception"}:
+            row = _crash_row(camp, t if t is not None else make_task(camp, i, out_dir), "error", row["exception"])
+        got.add(i)
+        row = _finish_row(camp, row, out_dir)
+        journal.add(row)
+        pr.update(row)
+        rows.append(row)
+
+    def submit(idx: list) -> None:
+        nonlocal n_sub
+        ts = [make_task(camp, i, out_dir) for i in idx]
+        n_sub += 1
+        key = f"tow-runs-{idx[0]}-{len(idx)}-{n_sub}-{token}"
+        f = client.submit(run_batch, ts, run_fn, topic, pure=False, key=key)
+        tasks[f.key] = (ts, f)
+        for i in idx:
+            task_of[i] = f.key
+        ac.add(f)
 
     def top_up():
-        while queue and len(tasks) < slots:
-            i = queue.pop()
-            t = make_task(camp, i, out_dir)
-            f = client.submit(run_fn, t, pure=False, key=f"tow-run-{i}-{token}")
-            tasks[f.key] = (t, f)
-            ac.add(f)
+        while (alone or queue) and len(tasks) < slots:
+            if alone:
+                submit([alone.pop()])
+                continue
+            k = batch_size(len(queue), slots, batch_max)
+            submit([queue.pop() for _ in range(min(k, len(queue)))])
+
+    def drain() -> None:
+        while inbox:
+            row = inbox.popleft()
+            if not isinstance(row, dict) or "index" not in row:
+                continue
+            key = task_of.get(row["index"])
+            if key in tasks:
+                t = next((x for x in tasks[key][0] if x["index"] == row["index"]), None)
+                seen[key] = time.monotonic()
+                add_row(dict(row), t)
 
     top_up()
-    while tasks:
-        batch = ac.next_batch(block=False) if ac.has_ready() else []
-        if not batch:
-            time.sleep(0.01)
-        for f in batch:
-            t, _ = tasks.pop(f.key)
-            seen.pop(f.key, None)
-            if f.status == "finished":
-                row = f.result()
-            elif f.status == "cancelled":
-                # lost with the scheduler or cancelled by it: not the run's doing, no row (--resume reruns it)
-                f.release()
-                continue
-            else:
+    try:
+        while tasks:
+            batch = ac.next_batch(block=False) if ac.has_ready() else []
+            if not batch:
+                time.sleep(0.01)
+            drain()
+            for f in batch:
+                ts, _ = tasks.pop(f.key)
+                seen.pop(f.key, None)
+                if f.status == "finished":
+                    by_index = {t["index"]: t for t in ts}
+                    for row in f.result():
+                        add_row(row, by_index.get(row["index"]))
+                    f.release()
+                    continue
+                if f.status == "cancelled":
+                    # lost with the scheduler or cancelled by it: not the runs' doing, no row (--resume reruns them)
+                    f.release()
+                    continue
+                drain()                               # rows sent before the worker went
                 exc = f.exception()
                 name = type(exc).__name__
+                left = [t for t in ts if t["index"] not in got]
+                if not left:
+                    f.release()
+                    continue
+                first, rest = left[0], left[1:]
                 if f.key in killed:
-                    row = _crash_row(camp, t, "timeout", f"stuck past {hard:.0f} s (2 x timeout_s + {grace_s:g} s): "
-                                     "its worker was restarted")
+                    add_row(_crash_row(camp, first, "timeout", f"stuck past {hard:.0f} s (2 x timeout_s + {grace_s:g} s): "
+                                       "its worker was restarted"))
+                elif name == "KilledWorker" and len(ts) > 1:
+                    alone.append(first["index"])      # the run that was executing, once more on its own
                 elif name == "KilledWorker":
-                    row = _crash_row(camp, t, "crash", f"the worker process died running this run ({name}: {exc})")
+                    add_row(_crash_row(camp, first, "crash", f"the worker process died running this run ({name}: {exc})"))
                 else:
-                    row = _crash_row(camp, t, "error", f"{name}: {exc}")
-            row = _finish_row(camp, row, out_dir)
-            journal.add(row)
-            pr.update(row)
-            rows.append(row)
-            f.release()
-        now = time.monotonic()
-        if now - last_poll > 1.0:
-            last_poll = now
-            slots = _threads(client)
-            try:
-                proc = client.processing()
-            except Exception:  # noqa: BLE001
-                proc = {}
-            current = set()
-            for addr, keys in proc.items():
-                for k in keys:
-                    current.add(k)
-                    if k not in tasks:
-                        continue
-                    t_seen = seen.setdefault(k, now)
-                    if now - t_seen > hard and k not in killed:
-                        killed.add(k)
-                        with contextlib.suppress(Exception):
-                            client.restart_workers([addr], timeout=60)
-            for k in list(seen):
-                if k not in current:
-                    seen.pop(k)
-        top_up()
+                    add_row(_crash_row(camp, first, "error", f"{name}: {exc}"))
+                    for t in rest:
+                        add_row(_crash_row(camp, t, "error", f"{name}: {exc}"))
+                    rest = []
+                queue.extend(t["index"] for t in reversed(rest))
+                f.release()
+            now = time.monotonic()
+            if now - last_poll > 1.0:
+                last_poll = now
+                slots = _threads(client)
+                try:
+                    proc = client.processing()
+                except Exception:  # noqa: BLE001
+                    proc = {}
+                current = set()
+                for addr, keys in proc.items():
+                    for k in keys:
+                        current.add(k)
+                        if k not in tasks:
+                            continue
+                        t_seen = seen.setdefault(k, now)
+                        if now - t_seen > hard and k not in killed:
+                            killed.add(k)
+                            with contextlib.suppress(Exception):
+                                client.restart_workers([addr], timeout=60)
+                for k in list(seen):
+                    if k not in current:
+                        seen.pop(k)
+            top_up()
+    finally:
+        with contextlib.suppress(Exception):
+            client.unsubscribe_topic(topic)
     return rows

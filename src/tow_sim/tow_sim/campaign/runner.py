@@ -17,7 +17,7 @@ import shutil
 import tempfile
 import time
 
-__all__ = ["run_one", "STATUSES", "run_dir_name"]
+__all__ = ["run_one", "run_batch", "STATUSES", "run_dir_name", "plain_row"]
 
 #: pass: ran to the end, every criterion met; fail: ran to the end, a criterion failed;
 #: error: the run raised (config, plant, autopilot, non-finite state) or its metrics could not be read;
@@ -170,3 +170,39 @@ def run_one(task: dict) -> dict:
         row["worker"] = _worker_name()
         row["rss_MB"] = _rss_mb()
     return row
+
+
+def plain_row(row: dict) -> dict:
+    """The row with numpy scalars as Python numbers (the same values: ``.item()``), for JSON and
+    for a Dask event (msgpack)."""
+    import numpy as np
+
+    return {k: (v.item() if isinstance(v, np.generic) else v) for k, v in row.items()}
+
+
+def run_batch(tasks: list, run_fn=run_one, topic: str | None = None) -> list:
+    """Run several tasks one after another in this worker (one Dask task, one round trip for all).
+
+    Each row is sent to the client as soon as it exists, as a Dask event on ``topic`` (the
+    client journals it at once, as with one task per run); the list of all rows is the task's
+    result as well, so a late or lost event loses nothing.  A ``run_fn`` that raises (``run_one``
+    never does) gives ``{"index": i, "exception": "Name: message"}``, which the client makes an
+    error row."""
+    send = None
+    if topic:
+        try:
+            from distributed import get_worker
+
+            send = get_worker().log_event
+        except Exception:  # noqa: BLE001 - not in a Dask worker: the result alone
+            send = None
+    rows = []
+    for t in tasks:
+        try:
+            row = plain_row(run_fn(t))
+        except Exception as exc:  # noqa: BLE001 - the client makes it a row
+            row = {"index": t["index"], "exception": f"{type(exc).__name__}: {exc}"}
+        rows.append(row)
+        if send is not None:
+            send(topic, row)
+    return rows
