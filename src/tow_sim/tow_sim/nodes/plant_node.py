@@ -44,6 +44,7 @@ from tow_runtime.process import emit, fail
 from tow_runtime.timing import Every
 
 from ..closedloop import ClosedLoop
+from ..core.faults import SilenceExplainer, kill_tick
 from ..plantloop import CommandGate, LockstepWait, RealtimePacer, RecorderBackpressure
 from ..runstats import RunStats
 from ..runsummary import physics_summary
@@ -139,7 +140,8 @@ class PlantNode(TowNode):
         for t in TP.published_by("plant", faults=loop.faults is not None):
             rt.publisher(t)
         self.gate = CommandGate(cfg.actuator.limits_rad, self.trim_cmd, net.failsafe, rt.lockstep,
-                                rate, report=rt.diag)
+                                rate, report=rt.diag,
+                                explain=SilenceExplainer(cfg.faults, rate, cfg.sensors is not None))
         self.traj = None
         self.traj_missing = 0
         self.traj_mismatch = 0
@@ -161,6 +163,13 @@ class PlantNode(TowNode):
         if rt.p["tug_node"]:
             rt.subscription(TP.TUG_TRAJECTORY, self.on_traj, raw=True)
         self.cmd_sub = rt.subs[TP.SURFACE_CMD]
+        # scheduled kills (docs/faults.md): from a node.tug kill's tick on no trajectory comes
+        # (the plant flies the prescribed tug on its own core, as it checks it anyway); from a
+        # node.sensors kill's tick no command can (the flight computer answers sensor data
+        # only): the plant does not wait for what a scheduled fault has removed
+        k_tug, k_sens = (kill_tick(cfg.faults, f"node.{r}", rate)[0] for r in ("tug", "sensors"))
+        self.no_traj_from = k_tug if k_tug >= 0 else 1 << 62
+        self.no_cmd_from = k_sens if k_sens >= 0 else 1 << 62
         self.waiter = LockstepWait(rt.spin_until, self.cmd_writers, lambda: rt.stopping, self.fc_lost)
         self.pacer = RealtimePacer(1.0 / (rate * net.realtime_speed), rt.spin_until)
 
@@ -251,6 +260,17 @@ class PlantNode(TowNode):
         self.rt.diag("ERROR", msg, {"tick": k})
         emit("fc_lost", node=self.rt.name, t=k / rate, tick=k, message=msg)
 
+    def fc_silent(self, k: int, wait_limit: float) -> None:
+        """Tick k timed out and no scheduled fault explains it: the flight computer went silent
+        (matched, not answering): loud, once; the run fails (the launcher), on_timeout decides
+        whether it flies on."""
+        net = self.net
+        msg = (f"flight computer silent: no surface command stamped t={k / self.rate:.3f} s within "
+               f"{wait_limit:g} s (network.lockstep_timeout_s) and no scheduled fault explains it; "
+               f"the run fails (failsafe '{net.failsafe}', network.on_timeout={net.on_timeout})")
+        self.rt.diag("ERROR", msg, {"tick": k})
+        emit("fc_silent", node=self.rt.name, t=k / self.rate, tick=k, message=msg)
+
     # -- publishing
     def publish_truth(self, k: int, t_ns: int, out) -> None:
         rt, loop = self.rt, self.loop
@@ -277,12 +297,12 @@ class PlantNode(TowNode):
     def lockstep_command(self, k: int):
         """Wait for tick k's answer; the command to apply, or None to end the run."""
         rt, net, gate, waiter = self.rt, self.net, self.gate, self.waiter
-        need_traj = bool(rt.p["tug_node"])
+        need_traj = bool(rt.p["tug_node"]) and k < self.no_traj_from
         # tick 0: the flight computer (and the tug) matched, but may still be finishing its
         # start-up (imports, first-call caches) -- wait up to the start-up timeout once
         wait_limit = (net.lockstep_timeout_s if k > 0
                       else max(net.lockstep_timeout_s, net.startup_timeout_s))
-        gone = waiter.still_lost()      # still lost: no wait for it
+        gone = waiter.still_lost() or k >= self.no_cmd_from      # still lost: no wait for it
         ok = waiter.wait(k, lambda gone: (gate.answered or gone) and (self.traj is not None or not need_traj),
                          wait_limit, gone)
         if rt.stopping and not ok:
@@ -298,6 +318,8 @@ class PlantNode(TowNode):
             rt.diag("WARN", f"failsafe: no valid surface command stamped t={k / self.rate:.3f} s "
                             f"within {wait_limit} s; applying '{net.failsafe}'",
                     {"tick": k, "timeouts": gate.timeouts, "failsafe": net.failsafe})
+            if gate.silent is not None and gate.silent["tick"] == k and waiter.lost is None:
+                self.fc_silent(k, wait_limit)
             if net.on_timeout == "stop":
                 self.error = (f"lockstep timeout at t={k / self.rate:.3f} s (no surface command); "
                               f"stopped (network.on_timeout=stop)")
