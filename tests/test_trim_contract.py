@@ -125,38 +125,84 @@ def test_trim_with_wake_strips_rolls_to_an_equilibrium():
 def test_trim_for_cable_angles_puts_the_cable_there(phi_t, theta_t, roll):
     plant = plant_of(*SHORT)
     res = trim_for_cable_angles(plant, phi_t * D, theta_t * D, roll * D)
+    assert plant.t == 0.0
     out, _ = check_equilibrium(plant, res, res.alpha, res.beta, roll * D)
     assert (out.cable_phi_t, out.cable_theta_t) == pytest.approx((phi_t * D, theta_t * D), abs=1e-9)
 
 
+def test_trim_later_in_steady_flight_and_with_one_segment_and_an_integer_guess():
+    """At t = 2 s of straight flight the same equilibrium, moved with the tug; a one-segment
+    cable; a guess given as integers."""
+    p0, p2 = plant_of(*SHORT), plant_of(*SHORT)
+    r0 = trim_for_cable_angles(p0, 30.0 * D, 40.0 * D)
+    r2 = trim_for_cable_angles(p2, 30.0 * D, 40.0 * D, t=2.0, guess=(0, 0))
+    assert p2.t == 2.0 and (r2.alpha, r2.beta) == pytest.approx((r0.alpha, r0.beta), abs=1e-12)
+    shift = p2.tug.raw(2.0)[18:21] - p0.tug.raw(0.0)[18:21]
+    assert np.allclose(r2.positions, r0.positions + shift, atol=1e-9)
+    check_equilibrium(p2, r2, r2.alpha, r2.beta, 0.0)
+    p1 = plant_of("cable.n_segments=1", "cable.length_m=20")
+    r1 = trim_for_cable_angles(p1, -20.0 * D, 35.0 * D)
+    out, _ = check_equilibrium(p1, r1, r1.alpha, r1.beta, 0.0)
+    assert (out.cable_phi_t, out.cable_theta_t) == pytest.approx((-20.0 * D, 35.0 * D), abs=1e-9)
+
+
 def test_trim_for_cable_angles_in_the_wake_from_a_guess():
     plant = plant_of(*SHORT, "flow.model=wake", "flow.wake_core_radius_m=0.8")
-    res = trim_for_cable_angles(plant, 20.0 * D, 30.0 * D, guess=(0.01, -0.01))
-    out, _ = check_equilibrium(plant, res, res.alpha, res.beta, 0.0)
+    res = trim_for_cable_angles(plant, 20.0 * D, 30.0 * D, 4.0 * D, guess=(0.01, -0.01))
+    out, _ = check_equilibrium(plant, res, res.alpha, res.beta, 4.0 * D)
     assert (out.cable_phi_t, out.cable_theta_t) == pytest.approx((20.0 * D, 30.0 * D), abs=1e-9)
 
 
-def test_free_flight_trim_is_steady_straight_flight():
-    plant = plant_of(path=FREE)
-    res = trim_free_flight(plant)
+@pytest.mark.parametrize("sets, climbs", [
+    (["vehicle.thrust_N=0.0"], -1),                                   # unpowered: a glide
+    (["vehicle.thrust_N=150.0", "actuator.scale_error=0.05", "actuator.gain=0.9"], 1),   # a climb
+    (["vehicle.thrust_N=0.0", "vehicle.aero_model=nonlinear"], -1),
+])
+def test_free_flight_trim_is_steady_straight_flight(sets, climbs):
+    """X + thrust = m g sin(theta), Z = -m g cos(theta), M = 0 with theta = alpha + gamma: checked
+    on the plant's own equations of motion (no acceleration, no rotation), the flight path
+    along the velocity, and the glide angle of an unpowered vehicle: tan(-gamma) = D / L."""
+    plant = plant_of(*sets, path=FREE)
+    res = trim_free_flight(plant, t=1.0)
+    assert plant.t == 1.0
     n = plant.n
     dy = plant.derivative(plant.t, plant.y)
-    V = plant.tug.raw(0.0)[3:6]
-    assert np.max(np.abs(dy[3:6])) < 1e-6 and np.max(np.abs(dy[4 + 6 * n:7 + 6 * n])) < 1e-8
+    V = float(np.linalg.norm(plant.tug.raw(1.0)[3:6]))
+    assert np.max(np.abs(dy[3:6])) < 1e-9 and np.max(np.abs(dy[4 + 6 * n:7 + 6 * n])) < 1e-9, dy
     assert np.max(np.abs(dy[6 * n + 7:])) < 1e-9
     out = plant.outputs()
     gam = res.extra["flight_path_angle_rad"]
-    assert out.alpha == pytest.approx(res.alpha, abs=1e-10) and out.airspeed == pytest.approx(np.linalg.norm(V))
-    assert res.euler[1] == pytest.approx(res.alpha + gam, abs=1e-14)
-    # unpowered: gliding, the flight path angle is -atan(D/L)
-    assert gam < 0.0
-    assert res.deflections[0] == 0.0 and res.deflections[2] == 0.0
+    assert out.alpha == pytest.approx(res.alpha, abs=1e-10) and out.beta == pytest.approx(0.0, abs=1e-12)
+    assert out.airspeed == pytest.approx(V, rel=1e-12)
+    assert res.euler[1] == pytest.approx(res.alpha + gam, abs=1e-14) and res.euler[0] == res.euler[2] == 0.0
+    assert np.allclose(plant.V[0], V * np.array([math.cos(gam), 0.0, -math.sin(gam)]), rtol=1e-12)
+    assert gam * climbs > 0.005                                    # glides down, climbs up
+    if climbs < 0:
+        L = -out.aero_force_body[2] * math.cos(res.alpha) + out.aero_force_body[0] * math.sin(res.alpha)
+        Dr = -out.aero_force_body[0] * math.cos(res.alpha) - out.aero_force_body[2] * math.sin(res.alpha)
+        assert math.tan(-gam) == pytest.approx(Dr / L, rel=1e-8)
+    act = plant.cfg.actuator
+    assert res.deflections[0] == 0.0 and res.deflections[2] == 0.0 and res.deflections[1] != 0.0
+    assert np.allclose(res.commands * (act.gain + act.scale_error), res.deflections, rtol=1e-14)
+    assert np.array_equal(plant.cmd, res.commands)
     assert np.allclose(out.surfaces, res.deflections, atol=1e-12)
-    # starts one cable length behind P
-    P = plant.tug.raw(0.0)[18:21]
+    # the result: no cable, one mass one cable length behind P, the state set in the plant
+    P = plant.tug.raw(1.0)[18:21]
     assert np.allclose(plant.X[0], P - [plant.cfg.cable.length_m, 0.0, 0.0])
-    with pytest.raises(TrimError, match="cable.attached=false"):
+    assert np.array_equal(res.positions, plant.X) and np.array_equal(res.velocities, plant.V)
+    assert np.allclose(res.quat, plant.quat, atol=1e-15)
+    assert (res.beta, res.roll, res.tension_vehicle_N, res.tension_tug_N, res.phi_t, res.theta_t) == (0.0,) * 6
+    assert np.array_equal(res.tensions, [0.0]) and np.array_equal(res.vehicle_rel_P_tug_axes, [0.0] * 3)
+    assert res.iterations == 1 and 0.0 <= res.residual < 1e-8
+    assert res.to_json()["n_masses"] == 1
+
+
+def test_free_flight_trim_errors():
+    with pytest.raises(TrimError, match="^free-flight trim needs cable.attached=false$"):
         trim_free_flight(plant_of(*SHORT))
+    # no elevator: the pitching moment vanishes only at alpha = 0, where there is no lift
+    with pytest.raises(TrimError, match="^free-flight trim failed: "):
+        trim_free_flight(plant_of("vehicle.Cm_de=0.0", "vehicle.CL_de=0.0", path=FREE))
 
 
 def test_attitude_from_wind_gives_the_body_those_angles():
@@ -198,6 +244,13 @@ def test_trim_errors_say_why():
     p = plant_of(*SHORT, "actuator.max_deflection_rad=0.002")
     with pytest.raises(TrimError, match="exceed the actuator limits"):
         trim_by_angles(p, 5.0 * D, 0.0)
+    # a vehicle without aerodynamics: the cable angles do not depend on (alpha, beta)
+    no_aero = ["cable.aerodynamics=false", "vehicle.CD0=0.0", "vehicle.CL_alpha=0.0", "vehicle.CL_de=0.0",
+               "vehicle.CY_beta=0.0", "vehicle.CY_dr=0.0", "vehicle.Cm_alpha=0.0", "vehicle.Cm_q=0.0",
+               "vehicle.Cm_de=0.0", "vehicle.Cn_beta=0.0", "vehicle.Cn_r=0.0", "vehicle.Cn_dr=0.0",
+               "vehicle.Cl_p=0.0", "vehicle.Cl_da=0.0"]
+    with pytest.raises(TrimError, match="^cable-angle trim: singular Jacobian$"):
+        trim_for_cable_angles(plant_of(*SHORT, *no_aero), 30.0 * D, 40.0 * D)
     # a cable leaning forward from the vehicle (Theta_T > 90 deg): out of the vehicle's reach
     with pytest.raises(TrimError, match="cable-angle trim did not converge"):
         trim_for_cable_angles(plant_of(*SHORT), 0.0, 120.0 * D)
