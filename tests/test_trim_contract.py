@@ -93,6 +93,7 @@ def check_equilibrium(plant, res, alpha, beta, roll, reference=True):
     (SHORT + ["vehicle.attach_point_body_m=[0.3, 0.02, -0.05]", "cable.drag_lumping=midpoint"], 1.0, 0.0, 0.0),
     (SHORT + ["vehicle.aero_model=nonlinear", "actuator.scale_error=0.05"], 3.0, 0.0, -10.0),
     (SHORT + ["flow.wind_ned_mps=[3.0, -2.0, 1.0]"], 1.0, 0.0, 0.0),
+    (SHORT + ["cable.aerodynamics=false"], 1.0, 0.5, 0.0),             # a bare chain below the vehicle
 ])
 def test_trim_by_angles_is_an_equilibrium_of_the_reference_equations(sets, alpha, beta, roll):
     plant = plant_of(*sets)
@@ -101,6 +102,19 @@ def test_trim_by_angles_is_an_equilibrium_of_the_reference_equations(sets, alpha
     check_equilibrium(plant, res, alpha * D, beta * D, roll * D)
     # uniform flow: one march after the first guess (the shape does not change the air)
     assert res.iterations == 2
+
+
+def test_trim_with_unequal_segments_as_after_a_deployment():
+    """The solver takes the plant's segment lengths (and the top one from the reel): 4 + 5 + 6 m
+    inner segments and a 5 m top segment of a 20 m cable."""
+    plant = plant_of(*SHORT)
+    plant.set_state(plant.X, plant.V, plant.quat, plant.omega, seglen=[4.0, 5.0, 6.0, 0.0])
+    assert plant.r_top(0.0) == pytest.approx(5.0)
+    res = trim_for_cable_angles(plant, 10.0 * D, 40.0 * D)
+    check_equilibrium(plant, res, res.alpha, res.beta, 0.0)
+    m = plant.node_masses(0.0)
+    mu = plant.cfg.cable.mass_per_length_kg_per_m
+    assert m[1:] == pytest.approx([mu * 4.5, mu * 5.5, mu * 5.5])
 
 
 def test_trim_in_the_wake_iterates_the_shape_to_an_equilibrium():
