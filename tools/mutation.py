@@ -63,6 +63,7 @@ TESTS = {
     "tow_sim/core/config.py": ["test_scenario_config_checks.py", "test_config_errors.py",
                                "test_autopilot_config_checks.py"],
     "tow_sim/core/trim.py": ["test_trim_contract.py"],
+    "tow_sim/core/plant.py": ["test_plant_contract.py", "test_cable_break.py", "test_plant_components.py"],
     "tow_sim/core/dynamics.py": ["test_wake_biot_savart.py", "test_plant_components.py::test_cable_coefficients_sec_iv",
                                  "test_plant_components.py::test_actuator_second_order_scale_error_and_limits",
                                  "test_core_units.py"],
@@ -73,7 +74,8 @@ MODULES = ["tow_autopilot/core/discrete.py", "tow_autopilot/core/scas.py", "tow_
            "tow_msgs_py/frames.py", "tow_msgs_py/convert.py",
            "tow_sim/core/atmosphere.py", "tow_sim/core/reel.py", "tow_sim/core/tug.py",
            "tow_sim/core/cableangles.py", "tow_sim/core/sensors.py", "tow_sim/core/dynamics.py", "tow_sim/core/linearize.py",
-           "tow_sim/core/types.py", "tow_sim/core/config.py", "tow_sim/core/trim.py"]
+           "tow_sim/core/types.py", "tow_sim/core/config.py", "tow_sim/core/trim.py",
+           "tow_sim/core/plant.py"]
 NJIT = re.compile(r"^\s*@njit(\(.*\))?\s*$")
 
 
