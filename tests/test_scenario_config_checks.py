@@ -237,6 +237,9 @@ def test_fault_options_need_a_faults_list():
     with pytest.raises(ConfigError) as ei:
         add_fault_options(tree, ["id=x,target=reel,kind=jam,start_s=1"])
     assert str(ei.value) == f"{BASE}: faults: must be a list (got {{'a': 1}})"
+    # named by where the faults key came from
+    assert err("faults={a: 1}", faults=["id=x,target=reel,kind=jam,start_s=1"]) == \
+        "--set: faults: must be a list (got {'a': 1})"
     tree.data["faults"] = None
     add_fault_options(tree, ["id=x,target=reel,kind=jam,start_s=1"])
     assert tree.data["faults"] == [{"id": "x", "target": "reel", "kind": "jam", "start_s": 1.0}]
