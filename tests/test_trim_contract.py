@@ -117,8 +117,11 @@ def test_trim_with_unequal_segments_as_after_a_deployment():
     assert m[1:] == pytest.approx([mu * 4.5, mu * 5.5, mu * 5.5])
 
 
-def test_trim_in_the_wake_iterates_the_shape_to_an_equilibrium():
-    plant = plant_of(*SHORT, "flow.model=wake", "flow.wake_core_radius_m=0.8")
+@pytest.mark.parametrize("lumping", ["paper", "midpoint", "node"])
+def test_trim_in_the_wake_iterates_the_shape_to_an_equilibrium(lumping):
+    """In the wake the air differs along a segment: the midpoint and node lumpings evaluate it
+    where their shares act (the segment's midpoint, each end), checked on the reference EOM."""
+    plant = plant_of(*SHORT, "flow.model=wake", "flow.wake_core_radius_m=0.8", f"cable.drag_lumping={lumping}")
     res = trim_by_angles(plant, 1.0 * D, 0.0)
     assert res.iterations > 2                                  # the shape moved the air the masses see
     out, _ = check_equilibrium(plant, res, 1.0 * D, 0.0, 0.0)
