@@ -85,8 +85,14 @@ def check_equilibrium(plant, res, alpha, beta, roll, reference=True):
     return out, T
 
 
+def test_trim_of_the_shipped_cable_is_an_equilibrium_of_the_reference_equations():
+    plant = plant_of()                                                 # the shipped 10-segment cable
+    res = trim_by_angles(plant, 1.0 * D, 0.5 * D)
+    check_equilibrium(plant, res, 1.0 * D, 0.5 * D, 0.0)
+    assert plant.n == 10 and res.iterations == 2
+
+
 @pytest.mark.parametrize("sets, alpha, beta, roll", [
-    ([], 1.0, 0.5, 0.0),                                               # the shipped 10-segment cable
     (SHORT + ["cable.drag_lumping=midpoint"], 2.0, -1.0, 0.0),
     (SHORT + ["cable.drag_lumping=node"], -1.0, 1.5, 0.0),
     (SHORT + ["vehicle.attach_point_body_m=[0.3, 0.02, -0.05]"], 1.5, 1.0, 5.0),    # the tension's moment
@@ -255,7 +261,7 @@ def test_to_json_reports_the_same_numbers_in_degrees():
 def test_trim_errors_say_why():
     # the tug must fly straight and steady at the trim time: not inside a turn's transition
     p = plant_of(*SHORT, "tug.maneuvers=[{t_start_s: 0.0, kind: turn, turn_rate_dps: 3.0, transition_s: 2.0}]")
-    with pytest.raises(TrimError, match="steady straight flight"):
+    with pytest.raises(TrimError, match="^equilibrium needs the tug in steady straight flight at the trim time$"):
         trim_by_angles(p, 1.0 * D, 0.0, t=1.0)
     # deflections beyond the actuator's limits
     p = plant_of(*SHORT, "actuator.max_deflection_rad=0.002")
@@ -268,6 +274,9 @@ def test_trim_errors_say_why():
                "vehicle.Cl_p=0.0", "vehicle.Cl_da=0.0"]
     with pytest.raises(TrimError, match="^cable-angle trim: singular Jacobian$"):
         trim_for_cable_angles(plant_of(*SHORT, *no_aero), 30.0 * D, 40.0 * D)
+
+
+def test_trim_for_an_unreachable_cable_angle_fails():
     # a cable leaning forward from the vehicle (Theta_T > 90 deg): out of the vehicle's reach
-    with pytest.raises(TrimError, match="cable-angle trim did not converge"):
+    with pytest.raises(TrimError, match="^cable-angle trim did not converge$"):
         trim_for_cable_angles(plant_of(*SHORT), 0.0, 120.0 * D)
