@@ -62,17 +62,7 @@ TESTS = {
                               "test_plant_components.py::test_plant_outputs_fields_match_the_state_and_the_python_formulas"],
     "tow_sim/core/config.py": ["test_scenario_config_checks.py", "test_config_errors.py",
                                "test_autopilot_config_checks.py"],
-    # the fast ones (< 0.2 s each; the wake strips, the wake cable-angle trim from a guess, the
-    # shipped 10-segment cable and the unreachable angle, ~3 s together, stay out)
-    "tow_sim/core/trim.py": [f"test_trim_contract.py::{t}" for t in (
-        "test_trim_by_angles_is_an_equilibrium_of_the_reference_equations",
-        "test_trim_with_unequal_segments_as_after_a_deployment",
-        "test_trim_in_the_wake_iterates_the_shape_to_an_equilibrium",
-        "test_trim_for_cable_angles_puts_the_cable_there",
-        "test_trim_later_in_steady_flight_and_with_one_segment_and_an_integer_guess",
-        "test_free_flight_trim_is_steady_straight_flight", "test_free_flight_trim_errors",
-        "test_attitude_from_wind_gives_the_body_those_angles", "test_to_json_reports_the_same_numbers_in_degrees",
-        "test_trim_errors_say_why")],
+    "tow_sim/core/trim.py": ["test_trim_contract.py"],
     "tow_sim/core/plant.py": ["test_plant_contract.py", "test_cable_break.py", "test_plant_components.py"],
     "tow_sim/core/dynamics.py": ["test_wake_biot_savart.py", "test_plant_components.py::test_cable_coefficients_sec_iv",
                                  "test_plant_components.py::test_actuator_second_order_scale_error_and_limits",
