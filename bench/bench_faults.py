@@ -107,7 +107,8 @@ class compiled_out:
 
 def cost(repeat: int, compiled: bool = True) -> None:
     """Case 1 headless 20 s (run_headless, bag and summary written), CPU real-time factor, the
-    variants interleaved ``repeat`` times and pinned to one CPU; best of the repeats."""
+    variants interleaved ``repeat`` times (the order reversed every other repeat) and pinned to
+    one CPU; best of the repeats, and the median of the per-repeat (paired) ratios."""
     from tow_sim.core.config import load_scenario
     from tow_sim import headless
     try:
@@ -126,20 +127,30 @@ def cost(repeat: int, compiled: bool = True) -> None:
         with (compiled_out() if out else _nullctx()):
             one(cfgs[c])
     rtf: dict = {v[0]: [] for v in variants}
-    for _ in range(repeat):
-        for name, c, out in variants:
+    for r in range(repeat):
+        # alternate the order (ABC, CBA, ...): no variant always runs first or last in a repeat
+        for name, c, out in (variants if r % 2 == 0 else variants[::-1]):
             with (compiled_out() if out else _nullctx()) as co:
                 rtf[name].append(one(cfgs[c]))
+                if out:
+                    cut = co.cut
     for name, vals in rtf.items():
         print(f"  Case 1 headless 20 s, {name:38s}: real-time factor (CPU) best {max(vals):6.1f}  "
               f"(runs: {' '.join(f'{v:.0f}' for v in vals)})", flush=True)
     nf, ten = max(rtf["no fault"]), max(rtf["10 faults"])
     half = max(1, repeat // 2)
     a, b = max(rtf["no fault"][:half]), max(rtf["no fault"][half:] or rtf["no fault"])
-    print(f"  10 active faults cost {100 * (nf / ten - 1):+.1f} % CPU time of the no-fault run (issue 12: < 5 %)")
+    print(f"  10 active faults cost {100 * (nf / ten - 1):+.1f} % CPU time of the no-fault run, best of "
+          f"{repeat} each (issue 12: < 5 %)")
+    # paired: each repeat's 10-fault run against the no-fault run just before it (the same
+    # load), the median and quartiles of those ratios: robust to the load changing between repeats
+    pr = np.array([n / t - 1 for n, t in zip(rtf["no fault"], rtf["10 faults"])]) * 100
+    q1, med, q3 = np.percentile(pr, [25, 50, 75])
+    print(f"  paired (each repeat's runs side by side): median {med:+.1f} %, quartiles {q1:+.1f} / {q3:+.1f} %, "
+          f"{int(np.sum(pr < 5.0))} of {repeat} repeats below +5 %")
     if compiled:
         off = max(rtf["no fault, fault machinery compiled out"])
-        print(f"  compiled out: {'; '.join(co.cut)}")
+        print(f"  compiled out: {'; '.join(cut)}")
         print(f"  fault machinery with no fault scheduled: {100 * (off / nf - 1):+.1f} % CPU against compiled out")
     print(f"  run-to-run noise of the same no-fault run (best of each half of the repeats): {100 * abs(a / b - 1):.1f} %")
 

@@ -257,4 +257,10 @@ def test_faulted_surface_command_equals_the_array_reference():
             else:
                 ref[s] = hold
         got = pf.command(0, cmd)
-        assert got.dtype == np.float64 and got.tobytes() == ref.tobytes()
+        assert all(x.__class__ is float for x in got) and np.array(got).tobytes() == ref.tobytes()
+    # a non-finite command is not hidden by a clipping bias (np.clip keeps a NaN): the plant
+    # refuses it, as without the fault
+    got = pf.command(0, np.array([math.nan, 0.0, math.inf]))
+    assert math.isnan(got[0])
+    with pytest.raises(ValueError, match="3 finite numbers"):
+        loop.plant.set_command(got)

@@ -124,7 +124,21 @@ class ClosedLoop:
             self.faults = FaultSchedule(cfg.faults, self.rate)
             pf = PlantFaults(cfg.faults, self.rate, self.plant)
             self.plant_faults = pf if pf else None
+        #: the faulted surface command (PlantFaults.command), None without command faults
+        self._fault_cmd = self.plant_faults.command if (self.plant_faults is not None
+                                                         and self.plant_faults.has_cmd) else None
         self.faults_every = max(1, int(round(self.rate / FAULTS_RATE_HZ)))
+        #: /tow/faults is due at tick k when _faults_due[k] (every faults_every ticks and every
+        #: change): one index into 2 kB per tick (a set of the due ticks spans 64 kB of hash
+        #: table, a cache miss per tick); None without faults
+        self._faults_due = None
+        if self.faults is not None:
+            due = bytearray(self.n_ticks + 1)
+            due[::self.faults_every] = b"\x01" * len(range(0, self.n_ticks + 1, self.faults_every))
+            for k in self.faults.change_ticks:
+                if k <= self.n_ticks:
+                    due[k] = 1
+            self._faults_due = bytes(due)
 
     @property
     def t(self) -> float:
@@ -150,13 +164,13 @@ class ClosedLoop:
         """The /tow/faults statuses due at this tick (``FaultSchedule.statuses``), or None:
         every ``faults_every`` ticks (FAULTS_RATE_HZ) and at every tick where a fault starts or
         ends."""
-        f = self.faults
-        if f is None:
+        due = self._faults_due
+        if due is None:
             return None
         k = self.k
-        if k % self.faults_every and k not in f.change_ticks:
+        if k >= len(due) or not due[k]:
             return None
-        return f.statuses(k)
+        return self.faults.statuses(k)
 
     def observe(self):
         self.apply_schedule()
@@ -181,8 +195,9 @@ class ClosedLoop:
     def advance(self, cmd) -> None:
         if self.faults is not None:
             self.faults.last_tick = self.k          # the summary's times (FaultSchedule.note)
-            if self.plant_faults is not None:
-                cmd = self.plant_faults.command(self.k, cmd)
+            fc = self._fault_cmd
+            if fc is not None:
+                cmd = fc(self.k, cmd)
         self.plant.step(self.nsub, cmd)
         self.k += 1
         if abs(self.plant.t - self.t) > 1e-9:

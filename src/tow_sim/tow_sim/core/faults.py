@@ -423,7 +423,8 @@ class SensorFaults:
             ch_name, axes, topic = SENSOR_TARGETS[f.target]
             ch = CHANNELS.index(ch_name)
             idx = tuple(range(len(axes))) if f.axis is None else (axes.index(f.axis),)
-            st = [fault_rng(seed, f.id), [], 0] if f.kind == "noise" else []
+            # noise: [generator, iterator over the rows of the current block of draws]
+            st = [fault_rng(seed, f.id), iter(())] if f.kind == "noise" else []
             self.items.append((i, f, ch, idx, topic, len(self.state)))
             self.state.append(st)
             if f.kind == "delay":
@@ -435,6 +436,8 @@ class SensorFaults:
         self.fn = None           # the compiled stage of the active set (None: not built yet)
         self.missing = ()
         self._cache: dict = {}
+        #: the ticks to (re)build the stage at: the first tick of a run and every change
+        self.rebuild_ticks = self.sched.change_ticks | {0}
 
     def __bool__(self):
         return bool(self.items)
@@ -477,15 +480,29 @@ class SensorFaults:
         names = ("w", "f", "v", "T", "an")
         sizes = (3, 3, 2, 4, 2)
         body = [f"H[{h}].append({names[ch]})" for h, ch in enumerate(self.hist_ch)]
+        uid = iter(range(1 << 30))           # unique names of the temporaries
         for ch in range(len(CHANNELS)):
             mine = [it for it in active if it[2] == ch and it[1].kind != "dropout"]
             if not mine:
                 continue
-            p = f"x{ch}_"
-            xs = [f"{p}{j}" for j in range(sizes[ch])]
-            body.append(f"{', '.join(xs)} = {names[ch]}")
+            # the arithmetic is folded into one expression per axis, evaluated when the
+            # channel's tuple is built ((x + a) * b is the float operations x += a; x *= b in
+            # that order: the same bits); values read more than once are materialised in
+            # locals first, every temporary has its own name (no later statement reuses it)
+            nm = names[ch]
+            init = [f"{nm}[{j}]" for j in range(sizes[ch])]
+            e = list(init)
+            xs = [f"x{ch}_{j}" for j in range(sizes[ch])]
+
+            def materialise():
+                if e == init:
+                    body.append(f"{', '.join(xs)} = {nm}")
+                else:
+                    body.extend(f"{xs[j]} = {e[j]}" for j in range(len(e)) if e[j] != xs[j])
+                e[:] = xs
             for i, f, _ch, idx, _topic, slot in mine:
                 kind = f.kind
+                n = next(uid)
                 if kind in ("bias", "drift"):
                     if kind == "bias":
                         off = c(f.value)
@@ -493,47 +510,64 @@ class SensorFaults:
                         off = c(0.0)
                     else:
                         t_on = self.sched.k_on[i] / self.rate
-                        body.append(f"off = {c(f.rate)} * (k / {c(self.rate)} - {c(t_on)})")
-                        off = "off"
+                        off = f"off{n}"
+                        body.append(f"{off} = {c(f.rate)} * (k / {c(self.rate)} - {c(t_on)})")
                     if ch == _TENSION and f.axis is None:     # a load-cell offset along the force
+                        materialise()
                         a, b_, d = xs[:3]
                         body += [f"mag = sqrt({a} * {a} + {b_} * {b_} + {d} * {d})",
                                  "if mag > 0:",
                                  *(f"    {x} += {off} * {x} / mag" for x in (a, b_, d))]
                     else:
-                        body += [f"{xs[j]} += {off}" for j in idx]
+                        for j in idx:
+                            e[j] = f"({e[j]} + {off})"
                 elif kind == "scale":
                     fac = c(f.factor)
-                    body += [f"{xs[j]} *= {fac}" for j in idx]
+                    for j in idx:
+                        e[j] = f"({e[j]} * {fac})"
                 elif kind == "stuck":
+                    materialise()
                     body += [f"st = S[{slot}]",
                              "if not st:",
                              f"    st.append(({', '.join(xs)},))",
-                             "h = st[0]",
-                             *(f"{xs[j]} = h[{j}]" for j in idx)]
+                             f"h{n} = st[0]"]
+                    for j in idx:
+                        e[j] = f"h{n}[{j}]"
                 elif kind == "noise":
+                    # the rows of a block of 256 draws, one per tick, then the next block
                     body += [f"st = S[{slot}]",
-                             "buf = st[1]",
-                             "pos = st[2]",
-                             "if pos >= len(buf):",
-                             f"    buf = st[1] = (st[0].standard_normal((256, {len(idx)})) * {c(f.sigma)}).tolist()",
-                             "    pos = 0",
-                             "st[2] = pos + 1",
-                             "row = buf[pos]",
-                             *(f"{xs[j]} += row[{n}]" for n, j in enumerate(idx))]
+                             f"row{n} = next(st[1], None)",
+                             f"if row{n} is None:",
+                             f"    st[1] = it = iter((st[0].standard_normal((256, {len(idx)})) * {c(f.sigma)}).tolist())",
+                             f"    row{n} = next(it)"]
+                    for m, j in enumerate(idx):
+                        e[j] = f"({e[j]} + row{n}[{m}])"
                 elif kind == "delay":
                     h = self.hist_ch.index(ch)
-                    body += [f"dq = H[{h}]",
-                             f"n = len(dq) - {1 + int(f.ticks)}",
-                             "old = dq[n if n > 0 else 0]",            # the first one until there is history
-                             *(f"{xs[j]} = old[{j}]" for j in idx)]
+                    if self.hist[h].maxlen == 1 + int(f.ticks):
+                        # the channel's longest delay: its history holds exactly ticks + 1
+                        # outputs, the oldest is the one ticks periods back (the first one
+                        # until there is history)
+                        body.append(f"old{n} = H[{h}][0]")
+                    else:
+                        body += [f"dq = H[{h}]",
+                                 f"n = len(dq) - {1 + int(f.ticks)}",
+                                 f"old{n} = dq[n if n > 0 else 0]"]    # the first one until there is history
+                    for j in idx:
+                        e[j] = f"old{n}[{j}]"
                 elif kind == "nan":
-                    body += [f"{xs[j]} = NAN" for j in idx]
+                    for j in idx:
+                        e[j] = "NAN"
                 else:                                          # pragma: no cover - KINDS
                     raise AssertionError(kind)
             if ch == _TENSION:
-                body.append(f"{xs[3]} = sqrt({xs[0]} * {xs[0]} + {xs[1]} * {xs[1]} + {xs[2]} * {xs[2]})")
-            body.append(f"{names[ch]} = ({', '.join(xs)},)")
+                # the magnitude of the faulted components (x3: the sensor's, unused from here)
+                e[3] = xs[3]
+                body.extend(f"{xs[j]} = {e[j]}" for j in range(3) if e[j] != xs[j])
+                body.append(f"{nm} = ({xs[0]}, {xs[1]}, {xs[2]}, "
+                            f"sqrt({xs[0]} * {xs[0]} + {xs[1]} * {xs[1]} + {xs[2]} * {xs[2]}))")
+            elif e != init:
+                body.append(f"{nm} = ({', '.join(e)},)")
         body.append("return w, f, v, T, an")
         src = "def _stage(k, w, f, v, T, an, S, H):\n" + "".join(f"    {ln}\n" for ln in body)
         exec(compile(src, "<tow_sim.core.faults sensor stage>", "exec"), ns)
@@ -593,8 +627,10 @@ class PlantFaults:
         # the position limit of each surface (the aileron has its own: actuator.limits_rad)
         self.lims = (float(plant.actp[dyn.A_MAXA]), self.lim, self.lim)
         self.has_cmd = any(f.kind in ("stuck", "hardover", "bias") for _i, f, _s, _h in self.act)
-        self._cmd_act = None          # the compiled command stage of the active set (False: none)
+        self._cmd_act = False         # the compiled command stage of the active set (False: none)
         self._cmd_fns: dict = {}
+        if self.has_cmd:
+            self._select_command(0)
 
     def __bool__(self):
         return bool(self.act or self.reel or self.cable)
@@ -605,6 +641,8 @@ class PlantFaults:
         if k not in sched.change_ticks:
             return
         from . import dynamics as dyn
+        if self.has_cmd:
+            self._select_command(k)
         eff = [1.0, 1.0, 1.0]
         for it in self.act:
             i, f, s, _ = it
@@ -655,26 +693,30 @@ class PlantFaults:
             if k == sched.k_on[i]:
                 plant.break_cable()          # permanent (no end_s)
 
-    def command(self, k: int, cmd: np.ndarray) -> np.ndarray:
+    def command(self, k: int, cmd):
         """The command into the actuator model at tick k (the FC's command, faulted):
         in list order, ``bias`` c_s = clip(c_s + value, -lim_s, lim_s), ``hardover`` c_s =
         direction lim_s, ``stuck`` c_s = the holding command.  Compiled per active set like
         the sensor stage (one straight-line function on Python floats: the values of the same
-        operations on a float64 array; tests/test_faults_compiled.py)."""
-        if not self.has_cmd:
-            return cmd
-        if self._cmd_act is None or k in self.sched.change_ticks:
-            sched = self.sched
-            act = tuple(j for j, it in enumerate(self.act)
-                        if it[1].kind != "effectiveness" and sched.active(it[0], k))
-            self._cmd_act = self._cmd_fns.get(act)
-            if self._cmd_act is None:
-                self._cmd_act = self._cmd_fns[act] = self._compile_command(act) if act else False
+        operations on a float64 array, np.clip's for a NaN too; tests/test_faults_compiled.py),
+        selected by :meth:`apply` at the ticks where the set changes (it runs first at every
+        tick: ``ClosedLoop.observe``).  Returns ``cmd`` itself when no command fault is active,
+        else a tuple of 3 floats (``Plant.set_command`` takes it without building an array
+        twice)."""
         fn = self._cmd_act
         return fn(cmd, self.act) if fn else cmd
 
+    def _select_command(self, k: int) -> None:
+        sched = self.sched
+        act = tuple(j for j, it in enumerate(self.act)
+                    if it[1].kind != "effectiveness" and sched.active(it[0], k))
+        fn = self._cmd_fns.get(act)
+        if fn is None:
+            fn = self._cmd_fns[act] = self._compile_command(act) if act else False
+        self._cmd_act = fn
+
     def _compile_command(self, act):
-        ns = {"array": np.array, "asarray": np.asarray, "ndarray": np.ndarray, "f64": np.float64}
+        ns = {"asarray": np.asarray, "ndarray": np.ndarray, "f64": np.float64}
         body = ["if cmd.__class__ is ndarray and cmd.dtype == f64:",
                 "    c0, c1, c2 = cmd.tolist()",
                 "else:",
@@ -683,14 +725,16 @@ class PlantFaults:
             _i, f, s, _hold = self.act[j]
             lim = self.lims[s]
             if f.kind == "bias":
+                # clip as np.clip does (a NaN stays NaN: the plant refuses it as without a fault)
                 ns[f"hi{j}"], ns[f"lo{j}"], ns[f"v{j}"] = lim, -lim, f.value
-                body.append(f"c{s} = max(lo{j}, min(hi{j}, c{s} + v{j}))")
+                body += [f"c{s} = c{s} + v{j}",
+                         f"c{s} = lo{j} if c{s} < lo{j} else (hi{j} if c{s} > hi{j} else c{s})"]
             elif f.kind == "hardover":
                 ns[f"h{j}"] = float(f.direction * lim)
                 body.append(f"c{s} = h{j}")
             else:                                    # stuck: the holding command (set by apply)
                 body.append(f"c{s} = float(A[{j}][3])")
-        body.append("return array((c0, c1, c2))")
+        body.append("return (c0, c1, c2)")
         src = "def _command(cmd, A):\n" + "".join(f"    {ln}\n" for ln in body)
         exec(compile(src, "<tow_sim.core.faults command stage>", "exec"), ns)
         return ns["_command"]

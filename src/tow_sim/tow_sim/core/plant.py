@@ -310,6 +310,12 @@ class Plant:
             if math.isfinite(a) and math.isfinite(b) and math.isfinite(d):
                 self.cmd = cmd.copy()
                 return
+        elif cmd.__class__ is tuple and len(cmd) == 3:     # 3 floats (faults.PlantFaults.command)
+            a, b, d = cmd
+            if a.__class__ is float and b.__class__ is float and d.__class__ is float \
+                    and math.isfinite(a) and math.isfinite(b) and math.isfinite(d):
+                self.cmd = np.array(cmd)
+                return
         c = np.asarray(cmd, dtype=float)
         if c.shape != (3,) or not np.all(np.isfinite(c)):
             raise ValueError(f"surface command must be 3 finite numbers, got {cmd!r}")

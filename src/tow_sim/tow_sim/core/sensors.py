@@ -287,7 +287,7 @@ class Sensors:
             # the sensor faults active at tick k (faults.SensorFaults: one compiled function of
             # the active set, rebuilt where it changes); a dropped-out sensor's values are NaN
             # and its topic key is in Measurements.missing
-            if fx.fn is None or k in fx.sched.change_ticks:
+            if k in fx.rebuild_ticks:
                 fx.build(k)
             w, f, v, T, an = fx.fn(k, w, f, v, T, an, fx.state, fx.hist)     # faults.CHANNELS order
             missing = fx.missing
