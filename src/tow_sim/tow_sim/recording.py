@@ -75,6 +75,7 @@ class Recorder:
         self._raw: list = []                     # (channel, t_ns, offset) of buffered others
         self._no_meas = np.zeros(len(B.MEAS))
         self._fault_bodies: dict = {}            # /tow/faults: status set -> CDR after the stamp
+        self._fault_last: tuple = (None, b"")    # the last statuses list and its body
 
     def _cid(self, topic: str) -> int:
         cid = self.writer.channel_id(topic)
@@ -167,11 +168,15 @@ class Recorder:
         depend on it (the header's frame_id starts 8-aligned), so the body is encoded once per
         distinct status set (~180 us for 10 faults, 1 Hz: 2 % of a Case 1 run) and the stamp
         prefixed at each tick."""
-        key = tuple((s["name"], s.get("level", "OK"), s.get("message", ""), s.get("hardware_id", ""),
-                     tuple((s.get("values") or {}).items())) for s in statuses)
-        body = self._fault_bodies.get(key)
-        if body is None:
-            body = self._fault_bodies[key] = X.diagnostic_array_cdr(0, statuses)[_STAMP_HEAD.size:]
+        if statuses is self._fault_last[0]:          # FaultSchedule.statuses: the same list
+            body = self._fault_last[1]
+        else:
+            key = tuple((s["name"], s.get("level", "OK"), s.get("message", ""), s.get("hardware_id", ""),
+                         tuple((s.get("values") or {}).items())) for s in statuses)
+            body = self._fault_bodies.get(key)
+            if body is None:
+                body = self._fault_bodies[key] = X.diagnostic_array_cdr(0, statuses)[_STAMP_HEAD.size:]
+            self._fault_last = (statuses, body)
         data = _STAMP_HEAD.pack(X.ENCAPSULATION, *X.stamp_parts(t_ns)) + body
         self._write(((TP.FAULTS, data),), t_ns)
 

@@ -299,6 +299,10 @@ def tick_on(t_s: float, rate_hz: float) -> int:
     return max(0, int(math.ceil(t_s * rate_hz - 1e-6)))
 
 
+#: a fault's phase (before, in, after its window) -> DiagnosticStatus level and message
+_PHASES = (("OK", "scheduled"), ("WARN", "active"), ("OK", "ended"))
+
+
 class FaultSchedule:
     """The active windows of a fault list in control ticks: fault i is active on the ticks
     ``k_on[i] <= k < k_off[i]`` (k_off = a huge number for an open-ended fault)."""
@@ -314,6 +318,7 @@ class FaultSchedule:
         #: the ticks where some fault starts or ends (O(1) test per tick)
         self.change_ticks = frozenset(self.k_on) | frozenset(k for k in self.k_off if k != self.OPEN)
         self.last_tick = None          # the last tick that ran (note): the summary's times
+        self._status_lists: dict = {}  # phases of the faults -> the statuses (statuses())
 
     def __len__(self):
         return len(self.faults)
@@ -331,17 +336,16 @@ class FaultSchedule:
     # -- /tow/faults (due: ClosedLoop.fault_statuses)
     def statuses(self, k: int) -> list[dict]:
         """One DiagnosticStatus per fault (tow_msgs_py.fastcdr.diagnostic_array_cdr dicts):
-        WARN while active, OK before ('scheduled') and after ('ended')."""
-        out = []
-        for i, f in enumerate(self.faults):
-            if k < self.k_on[i]:
-                lvl, msg = "OK", "scheduled"
-            elif k < self.k_off[i]:
-                lvl, msg = "WARN", "active"
-            else:
-                lvl, msg = "OK", "ended"
-            out.append({"name": f.id, "level": lvl, "message": msg, "hardware_id": f.target,
-                        "values": dict(self._desc[i])})
+        WARN while active, OK before ('scheduled') and after ('ended').  The list is built once
+        per distinct set of phases and the same object returned for it (callers read it only;
+        Recorder.faults then reuses its encoding)."""
+        phases = tuple(0 if k < on else (1 if k < off else 2) for on, off in zip(self.k_on, self.k_off))
+        out = self._status_lists.get(phases)
+        if out is None:
+            out = self._status_lists[phases] = [
+                {"name": f.id, "level": _PHASES[ph][0], "message": _PHASES[ph][1],
+                 "hardware_id": f.target, "values": dict(self._desc[i])}
+                for i, (f, ph) in enumerate(zip(self.faults, phases))]
         return out
 
     def summary(self) -> tuple[list[dict], list[str]]:
