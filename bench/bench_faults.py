@@ -9,7 +9,11 @@
              tick) against the same scenario without its faults, and the figures docs/faults.md
              quotes
 
-    python bench/bench_faults.py [--repeat 3] [--only cost|scenarios]
+  split      the same loop timed stage by stage and tick by tick: the per-tick minimum over
+             --repeat interleaved runs (no fault, 10 faults, 10 faults with the sensor stage
+             the identity): where the 10 faults' cost goes
+
+    python bench/bench_faults.py [--repeat 3] [--only cost|split|scenarios|turbulence|reel_jam]
 """
 from __future__ import annotations
 
@@ -49,7 +53,7 @@ HOOKS = [
     ("tow_sim.closedloop", "ClosedLoop", "apply_schedule", [r"^\s*pf = self\.plant_faults$", r"^\s*if pf is not None"]),
     ("tow_sim.closedloop", "ClosedLoop", "advance", [r"^\s*if self\.faults is not None:"]),
     ("tow_sim.core.sensors", "Sensors", "sample", [r"^\s*fx = self\._fx$", r"^\s*if fx is not None:"]),
-    ("tow_sim.headless", None, "run_headless", [r"^\s*fst = loop\.fault_statuses\(\)", r"^\s*if fst is not None:"]),
+    ("tow_sim.headless", None, "run_headless", [r"^\s*fdue = loop\.faults_due", r"^\s*if fdue is not None and fdue\[k\]:"]),
 ]
 
 
@@ -153,6 +157,106 @@ def cost(repeat: int, compiled: bool = True) -> None:
         print(f"  compiled out: {'; '.join(cut)}")
         print(f"  fault machinery with no fault scheduled: {100 * (off / nf - 1):+.1f} % CPU against compiled out")
     print(f"  run-to-run noise of the same no-fault run (best of each half of the repeats): {100 * abs(a / b - 1):.1f} %")
+
+
+def split(repeat: int) -> None:
+    """Where the 10 faults' cost goes, per tick: the headless loop of Case 1 20 s (observe,
+    sense, control, record, /tow/faults, advance: run_headless's calls) timed stage by stage at
+    every tick, and each tick's time the minimum over ``repeat`` interleaved runs.  A
+    preemption or a busy neighbour inflates single ticks, not the same tick in every run, so on a
+    loaded machine the per-tick minimum is the cost of the code where best-of whole runs still
+    varies by percents.  Variants: no fault, 10 faults, 10 faults with the sensor stage
+    replaced by the identity (what the stage's arithmetic costs in the loop)."""
+    from tow_msgs_py.bag import BagWriter
+    from tow_msgs_py.convert import tick_ns
+    from tow_sim.closedloop import ClosedLoop
+    from tow_sim.core import faults as FM
+    from tow_sim.core.config import load_scenario
+    from tow_sim.recording import Recorder
+    from tow_runtime.timing import Every
+    try:
+        os.sched_setaffinity(0, {max(os.sched_getaffinity(0))})
+    except (AttributeError, OSError):
+        pass
+    clk = time.perf_counter_ns
+    stages = ("observe", "sense", "control", "record", "faults", "advance")
+    compile_real = FM.SensorFaults._compile
+
+    def identity(_self, _active):
+        from tow_runtime.types import Measurements
+
+        def _stage(k, w, f, v, T, an, S, H):
+            return w, f, v, T, an
+
+        def _meas(k, t, w, f, v, T, an, S, H):        # Sensors.sample's own end, no fault
+            return Measurements(t, w[0], w[1], w[2], f[0], f[1], f[2], v[0], v[1], np.array(T[:3]),
+                                T[3], an[0], an[1], ())
+        _stage.meas = _meas
+        return _stage
+
+    variants = [("no fault", [], False), ("10 faults", TEN, False),
+                ("10 faults, sensor stage = identity", TEN, True)]
+    cfgs = {name: load_scenario(CASE1, [], fl) for name, fl, _i in variants}
+
+    def one(name, ident):
+        FM.SensorFaults._compile = identity if ident else compile_real
+        try:
+            loop = ClosedLoop(cfgs[name], None)
+            rate = loop.rate
+            fdue = loop.faults_due
+            rc = cfgs[name].record          # run_headless's recording rates
+            ev_clock, ev_state, ev_cable = (Every(rc.clock_rate_hz, rate), Every(rc.state_rate_hz, rate),
+                                            Every(rc.cable_rate_hz, rate))
+            with tempfile.TemporaryDirectory() as d:
+                rec = Recorder(BagWriter(os.path.join(d, "run.mcap"), custom_data={}))
+                T = np.zeros((loop.n_ticks, len(stages)), np.int64)
+                k = 0
+                while True:
+                    t_ns = tick_ns(k, rate)
+                    t0 = clk()
+                    out = loop.observe()
+                    t1 = clk()
+                    if loop.done():
+                        break
+                    meas = loop.sense(out)
+                    t2 = clk()
+                    cmd, _st = loop.control(meas)
+                    t3 = clk()
+                    rec.tick(out, meas, cmd, t_ns, clock=ev_clock(k), state=ev_state(k), cable=ev_cable(k))
+                    t4 = clk()
+                    if fdue is not None and fdue[k]:          # run_headless's test
+                        rec.faults(loop.faults.statuses(k), t_ns)
+                    t5 = clk()
+                    loop.advance(cmd)
+                    T[k] = (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, clk() - t5)
+                    k += 1
+                rec.close()
+            return T
+        finally:
+            FM.SensorFaults._compile = compile_real
+
+    for name, _fl, ident in variants:          # warm
+        one(name, ident)
+    best: dict = {}
+    for r in range(repeat):
+        for name, _fl, ident in (variants if r % 2 == 0 else variants[::-1]):
+            T = one(name, ident)
+            best[name] = T if name not in best else np.minimum(best[name], T)
+    n = len(best["no fault"])
+    print(f"  per tick, us (the minimum of each tick over {repeat} runs, summed / {n} ticks):")
+    print(f"  {'':10s}" + "".join(f"{v[0]:>38s}" for v in variants))
+    base = best["no fault"]
+    for j, st in enumerate(stages + ("total",)):
+        col = (lambda T: T[:, j].sum()) if st != "total" else (lambda T: T.sum())
+        b = col(base) / n / 1e3
+        row = f"  {st:10s}{b:38.2f}"
+        for name, _fl, _i in variants[1:]:
+            row += f"{col(best[name]) / n / 1e3 - b:+38.2f}"
+        print(row)
+    tot = base.sum()
+    print(f"  10 faults: {100 * (best['10 faults'].sum() / tot - 1):+.1f} % of the per-tick cost "
+          f"({tot / n / 1e3:.1f} us/tick; its sensor-stage arithmetic: "
+          f"{(best['10 faults'].sum() - best[variants[2][0]].sum()) / n / 1e3:+.2f} us)")
 
 
 class _nullctx:
@@ -358,13 +462,16 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--no-compiled-out", action="store_true",
                     help="leave out the compiled-out variant (e.g. on an older tree, whose hooks differ)")
-    ap.add_argument("--only", choices=["cost", "scenarios", "turbulence", "reel_jam"])
+    ap.add_argument("--only", choices=["cost", "split", "scenarios", "turbulence", "reel_jam"])
     a = ap.parse_args()
     sys.path.insert(0, ROOT)
     t0 = time.perf_counter()
     if a.only in (None, "cost"):
         print("cost of the fault machinery")
         cost(a.repeat, not a.no_compiled_out)
+    if a.only in (None, "split"):
+        print("where the cost of 10 faults goes (per-tick minimum over interleaved runs)")
+        split(max(a.repeat, 5))
     if a.only in (None, "scenarios"):
         print("shipped fault scenarios (headless, faulted vs the same scenario without faults)")
         scenarios()

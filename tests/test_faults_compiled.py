@@ -264,3 +264,31 @@ def test_faulted_surface_command_equals_the_array_reference():
     assert math.isnan(got[0])
     with pytest.raises(ValueError, match="3 finite numbers"):
         loop.plant.set_command(got)
+
+
+@pytest.mark.parametrize("case", range(40))
+def test_the_measurements_end_equals_the_tuples_end(case):
+    """Sensors.sample takes the Measurements straight from the compiled stage (its ``meas`` end):
+    the same bits as the five tuples of the same body (``fn``, checked above against the
+    reference) with a dropped-out topic's values NaN (sensors._dropped), its ``missing``."""
+    from tow_sim.core.sensors import _dropped
+    frng = np.random.default_rng(500 + case)
+    faults = _random_faults(frng, int(frng.integers(1, 12)))
+    # two objects of the same schedule and seed, one driven by each end
+    rng = np.random.default_rng(900 + case)
+    x, y = SensorFaults(faults, 100.0, case), SensorFaults(faults, 100.0, case)
+    for k in range(100):
+        vals = [tuple(rng.normal(size=n).tolist()) for n in (3, 3, 2, 3, 2)]
+        T = vals[3]
+        vals[3] = (*T, math.sqrt(T[0] * T[0] + T[1] * T[1] + T[2] * T[2]))
+        tv = list(vals)
+        miss = x.apply(k, tv)
+        w, f, v, T4, an = _dropped(miss, *tv) if miss else tv
+        if y.fn is None or k in y.rebuild_ticks:
+            y.build(k)
+        m = y.meas(k, 0.5, *vals, y.state, y.hist)
+        want = [*w, *f, *v, *T4[:3], T4[3], *an]
+        got = [m.p, m.q, m.r, m.fx, m.fy, m.fz, m.phi, m.theta, *m.tension_body_N.tolist(),
+               m.tension_N, m.phi_t, m.theta_t]
+        assert struct.pack("<14d", *got) == struct.pack("<14d", *want), (k, y.fn.source)
+        assert m.missing == miss and m.tension_body_N.dtype == np.float64

@@ -128,17 +128,17 @@ class ClosedLoop:
         self._fault_cmd = self.plant_faults.command if (self.plant_faults is not None
                                                          and self.plant_faults.has_cmd) else None
         self.faults_every = max(1, int(round(self.rate / FAULTS_RATE_HZ)))
-        #: /tow/faults is due at tick k when _faults_due[k] (every faults_every ticks and every
+        #: /tow/faults is due at tick k when faults_due[k] (every faults_every ticks and every
         #: change): one index into 2 kB per tick (a set of the due ticks spans 64 kB of hash
         #: table, a cache miss per tick); None without faults
-        self._faults_due = None
+        self.faults_due = None
         if self.faults is not None:
             due = bytearray(self.n_ticks + 1)
             due[::self.faults_every] = b"\x01" * len(range(0, self.n_ticks + 1, self.faults_every))
             for k in self.faults.change_ticks:
                 if k <= self.n_ticks:
                     due[k] = 1
-            self._faults_due = bytes(due)
+            self.faults_due = bytes(due)
 
     @property
     def t(self) -> float:
@@ -164,7 +164,7 @@ class ClosedLoop:
         """The /tow/faults statuses due at this tick (``FaultSchedule.statuses``), or None:
         every ``faults_every`` ticks (FAULTS_RATE_HZ) and at every tick where a fault starts or
         ends."""
-        due = self._faults_due
+        due = self.faults_due
         if due is None:
             return None
         k = self.k

@@ -51,6 +51,7 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
     else:
         rec = Recorder(writer)
     every_status = Every(10.0, rate)      # /tow/autopilot/status: 10 Hz (contract)
+    fdue = loop.faults_due                # /tow/faults is due at tick k when fdue[k] (None: no faults)
     try:
         def record_truth(k, out, t_ns):
             rec.truth(out, t_ns, clock=every_clock(k), state=every_state(k), cable=every_cable(k))
@@ -71,9 +72,8 @@ def run_headless(cfg, out_dir: str, seed: int | None = None, progress: bool = Tr
                 raise
             rec.tick(out, meas, cmd, t_ns, clock=every_clock(k), state=every_state(k),
                      cable=every_cable(k))
-            fst = loop.fault_statuses()
-            if fst is not None:
-                rec.faults(fst, t_ns)
+            if fdue is not None and fdue[k]:          # = loop.fault_statuses(), inlined
+                rec.faults(loop.faults.statuses(k), t_ns)
             if status is not None and every_status(k):
                 rec.status(status, t_ns)
             loop.advance(cmd)

@@ -397,6 +397,15 @@ CHANNELS = ("rate_gyro", "accelerometer", "vertical_gyro", "tension", "cable_ang
 _TENSION = CHANNELS.index("tension")
 
 
+#: the sensor topic key of each channel of CHANNELS (a dropout removes the topic's channels)
+_TOPIC_OF_CHANNEL = tuple(next(t for _c, _a, t in SENSOR_TARGETS.values() if _c == ch) for ch in CHANNELS)
+
+
+def _measurements_class():
+    from tow_runtime.types import Measurements
+    return Measurements
+
+
 class SensorFaults:
     """Sensor faults on the outputs of the sensor pipeline (``Sensors.sample``), tick by tick.
 
@@ -462,6 +471,7 @@ class SensorFaults:
                     missing.append(it[4])
             hit = self._cache[act] = (self._compile([self.items[j] for j in act]), tuple(missing))
         self.fn, self.missing = hit
+        self.meas = self.fn.meas
 
     def _compile(self, active):
         """One function (k, w, f, v, T, an, S, H) -> (w, f, v, T, an) for the active faults.
@@ -487,6 +497,7 @@ class SensorFaults:
         sizes = (3, 3, 2, 4, 2)
         body = [f"H[{h}].append({names[ch]})" for h, ch in enumerate(self.hist_ch)]
         uid = iter(range(1 << 30))           # unique names of the temporaries
+        final: list = [None] * len(CHANNELS)  # per channel: the expressions of its faulted values
         for ch in range(len(CHANNELS)):
             mine = [it for it in active if it[2] == ch and it[1].kind != "dropout"]
             if not mine:
@@ -567,18 +578,34 @@ class SensorFaults:
                 else:                                          # pragma: no cover - KINDS
                     raise AssertionError(kind)
             if ch == _TENSION:
-                # the magnitude of the faulted components (x3: the sensor's, unused from here)
-                e[3] = xs[3]
+                # the magnitude of the faulted components (x3: the sensor's, replaced here)
                 body.extend(f"{xs[j]} = {e[j]}" for j in range(3) if e[j] != xs[j])
-                body.append(f"{nm} = ({xs[0]}, {xs[1]}, {xs[2]}, "
-                            f"sqrt({xs[0]} * {xs[0]} + {xs[1]} * {xs[1]} + {xs[2]} * {xs[2]}))")
-            elif e != init:
-                body.append(f"{nm} = ({', '.join(e)},)")
-        body.append("return w, f, v, T, an")
-        src = "def _stage(k, w, f, v, T, an, S, H):\n" + "".join(f"    {ln}\n" for ln in body)
+                body.append(f"{xs[3]} = sqrt({xs[0]} * {xs[0]} + {xs[1]} * {xs[1]} + {xs[2]} * {xs[2]})")
+                e[:] = xs
+            final[ch] = e
+        # the two ends of the same body: the five tuples (apply, the tests) and the sensor
+        # model's Measurements directly (Sensors.sample: no tuples built and taken apart again;
+        # a dropped-out topic's values NaN, Measurements.missing the dropped topics)
+        tup = [f"({', '.join(e)},)" if e is not None else names[ch] for ch, e in enumerate(final)]
+        missing = tuple(dict.fromkeys(it[4] for it in active if it[1].kind == "dropout"))
+        gone = {c for c in range(len(CHANNELS)) if _TOPIC_OF_CHANNEL[c] in missing}
+        fe = [["NAN"] * sizes[ch] if ch in gone else
+              (final[ch] if final[ch] is not None else [f"{names[ch]}[{j}]" for j in range(sizes[ch])])
+              for ch in range(len(CHANNELS))]
+        ns["MISSING"] = missing
+        ns["Measurements"] = _measurements_class()
+        ns["array"] = np.array
+        w_, f_, v_, T_, an_ = fe
+        meas = (f"return Measurements(t, {w_[0]}, {w_[1]}, {w_[2]}, {f_[0]}, {f_[1]}, {f_[2]}, "
+                f"{v_[0]}, {v_[1]}, array(({T_[0]}, {T_[1]}, {T_[2]})), {T_[3]}, {an_[0]}, {an_[1]}, MISSING)")
+        src = ("def _stage(k, w, f, v, T, an, S, H):\n" + "".join(f"    {ln}\n" for ln in body)
+               + f"    return {', '.join(tup)}\n"
+               + "def _meas(k, t, w, f, v, T, an, S, H):\n" + "".join(f"    {ln}\n" for ln in body)
+               + f"    {meas}\n")
         exec(compile(src, "<tow_sim.core.faults sensor stage>", "exec"), ns)
         fn = ns["_stage"]
         fn.source = src                       # for debugging and the tests
+        fn.meas = ns["_meas"]
         return fn
 
     def apply(self, k: int, vals: list) -> tuple:

@@ -281,23 +281,19 @@ class Sensors:
         an = cc.push(self._cable, self._c, out)
         k = self.k
         self.k = k + 1
-        missing = ()
         fx = self._fx
         if fx is not None:
             # the sensor faults active at tick k (faults.SensorFaults: one compiled function of
-            # the active set, rebuilt where it changes); a dropped-out sensor's values are NaN
-            # and its topic key is in Measurements.missing
+            # the active set, rebuilt where it changes, that returns the Measurements); a
+            # dropped-out sensor's values are NaN and its topic key is in Measurements.missing
             if k in fx.rebuild_ticks:
                 fx.build(k)
-            w, f, v, T, an = fx.fn(k, w, f, v, T, an, fx.state, fx.hist)     # faults.CHANNELS order
-            missing = fx.missing
-            if missing:
-                w, f, v, T, an = _dropped(missing, w, f, v, T, an)
+            return fx.meas(k, float(out.t), w, f, v, T, an, fx.state, fx.hist)   # faults.CHANNELS order
         return _Measurements(t=float(out.t), p=w[0], q=w[1], r=w[2],
                              fx=f[0], fy=f[1], fz=f[2],
                              phi=v[0], theta=v[1],
                              tension_body_N=np.array(T[:3]), tension_N=T[3],
-                             phi_t=an[0], theta_t=an[1], missing=missing)
+                             phi_t=an[0], theta_t=an[1], missing=())
 
 
 def _dropped(missing, w, f, v, T, an):
