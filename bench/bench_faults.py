@@ -203,7 +203,8 @@ def split(repeat: int) -> None:
         try:
             loop = ClosedLoop(cfgs[name], None)
             rate = loop.rate
-            fdue = loop.faults_due
+            fdue = getattr(loop, "faults_due", None)
+            old_tree = fdue is None and loop.faults is not None   # before the due map: the method
             rc = cfgs[name].record          # run_headless's recording rates
             ev_clock, ev_state, ev_cable = (Every(rc.clock_rate_hz, rate), Every(rc.state_rate_hz, rate),
                                             Every(rc.cable_rate_hz, rate))
@@ -226,6 +227,10 @@ def split(repeat: int) -> None:
                     t4 = clk()
                     if fdue is not None and fdue[k]:          # run_headless's test
                         rec.faults(loop.faults.statuses(k), t_ns)
+                    elif old_tree:
+                        fst = loop.fault_statuses()
+                        if fst is not None:
+                            rec.faults(fst, t_ns)
                     t5 = clk()
                     loop.advance(cmd)
                     T[k] = (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, clk() - t5)
