@@ -51,8 +51,9 @@ seed: {seed}
     return load_campaign(p)
 
 
-def dask_rows(camp, out, workers):
-    """(rows, seconds) of the campaign's runs on a warm LocalCluster (start and warm-up not timed)."""
+def dask_rows(camp, out, workers, batch_max=None):
+    """(rows, seconds) of the campaign's runs on a warm LocalCluster (start and warm-up not timed).
+    ``batch_max``: the engine's largest batch of runs per task (1: one task per run)."""
     from tow_sim.campaign import engine as E
 
     os.makedirs(out, exist_ok=True)
@@ -62,8 +63,11 @@ def dask_rows(camp, out, workers):
         j = E._Journal(out)
         pr = E.Progress(len(camp), camp.name, enabled=False)
         t0 = time.perf_counter()
-        rows = E._run_dask(client, camp, out, list(range(len(camp))), E.run_one, pr, j, 10.0)
+        p0 = time.process_time()
+        rows = E._run_dask(client, camp, out, list(range(len(camp))), E.run_one, pr, j, 10.0,
+                           E.BATCH_MAX if batch_max is None else batch_max)
         dt = time.perf_counter() - t0
+        dask_rows.client_cpu = time.process_time() - p0   # this process: client loop + the LocalCluster's scheduler
         c1 = client.run(_cpu)
         j.close()
     dask_rows.cpu = sum(c1[w] - c0[w] for w in c1 if w in c0)     # the workers' CPU over the runs only
@@ -99,6 +103,8 @@ def main() -> int:
     ap.add_argument("--memory-runs", type=int, default=500)
     ap.add_argument("--quick", action="store_true", help="10 runs of 5 s, 60 memory runs")
     ap.add_argument("--only", default="1234", help="sections to run, e.g. 3 or 124 (default all)")
+    ap.add_argument("--batched-only", action="store_true",
+                    help="2.: only the shipped batches (not also one Dask task per run)")
     a = ap.parse_args()
     if a.quick:
         a.runs, a.duration, a.memory_runs = 10, 5.0, 60
@@ -158,18 +164,26 @@ def throughput(tmp, a):
     c = campaign(tmp, "throughput", a.runs, a.duration)
     rs, ts = serial_rows(c, os.path.join(tmp, "t_serial"))
     one = st.median(r["wall_time_s"] for r in rs)
-    cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    rd, td = dask_rows(c, os.path.join(tmp, "t_dask"), 2)
-    cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    same = all(x["status"] == y["status"] and x.get("peak_tension_tug_N") == y.get("peak_tension_tug_N")
-               for x, y in zip(sorted(rs, key=lambda r: r["index"]), sorted(rd, key=lambda r: r["index"])))
+    ref = {r["index"]: r for r in rs}
+
+    def same(rows):
+        return len(rows) == len(ref) and all(
+            r["status"] == ref[r["index"]]["status"]
+            and r.get("peak_tension_tug_N") == ref[r["index"]].get("peak_tension_tug_N") for r in rows)
+
     print(f"\n2. throughput, {a.runs} Case 1 runs of {a.duration:g} s (one warm run: median {one:.2f} s)")
     print(f"   serial, one process: {ts:7.1f} s  ({a.runs / ts:.3f} runs/s), CPU {serial_rows.cpu:.1f} s")
-    print(f"   LocalCluster 2 workers: {td:7.1f} s  ({a.runs / td:.3f} runs/s), worker processes' CPU "
-          f"{cpu1.ru_utime - cpu0.ru_utime + cpu1.ru_stime - cpu0.ru_stime:.1f} s over their life (start, imports, "
-          f"numba warm-up, nannies), {dask_rows.cpu:.1f} s while the runs ran (serial: {serial_rows.cpu:.1f} s)")
-    print(f"   speed-up {ts / td:.2f} x (issue: >= 1.6 x); vs 2 / one warm run: "
-          f"{(a.runs / td) / (2.0 / one):.2f}; rows identical to serial: {same}")
+    for label, bm in (("batches (shipped)", None), ("one task per run", 1))[: 1 if a.batched_only else 2]:
+        cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        rd, td = dask_rows(c, os.path.join(tmp, f"t_dask{bm}"), 2, bm)
+        cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        life = cpu1.ru_utime - cpu0.ru_utime + cpu1.ru_stime - cpu0.ru_stime
+        print(f"   LocalCluster 2 workers, {label}: {td:7.1f} s ({a.runs / td:.3f} runs/s); CPU: workers "
+              f"{dask_rows.cpu:.1f} s while the runs ran (serial {serial_rows.cpu:.1f} s), client + scheduler "
+              f"{dask_rows.client_cpu:.1f} s, worker and nanny processes over their life {life:.1f} s "
+              f"(start, imports, numba warm-up)")
+        print(f"      speed-up {ts / td:.2f} x (issue: >= 1.6 x); vs 2 / one warm run: "
+              f"{(a.runs / td) / (2.0 / one):.2f} (issue: >= 0.8); rows identical to serial: {same(rd)}")
 
 
 

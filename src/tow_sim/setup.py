@@ -18,7 +18,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "tow-sil = tow_sim.cli:main",
+            "tow-sil = tow_sim.cli:entry",
             "tow_tug_node = tow_sim.nodes.tug_node:main",
             "tow_plant_node = tow_sim.nodes.plant_node:main",
             "tow_sensors_node = tow_sim.nodes.sensors_node:main",

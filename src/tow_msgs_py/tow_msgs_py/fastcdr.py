@@ -493,6 +493,11 @@ def diagnostic_array_cdr(t_ns: int, statuses) -> bytes:
 # Chunks are cached: keys by the (exact str) key; values by the str, or for an exact float by
 # the float itself (never 0.0, which would also match -0.0; NaN never matches).
 _CACHE_MAX = 1 << 16
+# Floats: a status's constants repeat every message (the hits), its states are new values each
+# time and only fill the cache (Case 1: ~87 new values per simulated second, about half the
+# values).  4096 entries (~0.5 MB) keep every constant; 65536 (~8 MB) grew a campaign worker's
+# memory over its first ~1000 short runs (docs/campaigns.md, "Memory").
+_FLT_CACHE_MAX = 1 << 12
 _KEYC: dict = {}
 _STRC: dict = {}
 _FLTC: dict = {}
@@ -525,7 +530,7 @@ def _str_chunk(s: str) -> str:
 def _float_chunk(v: float) -> str:
     c = _chunk_txt(_enc(v))
     if v != 0.0:
-        if len(_FLTC) >= _CACHE_MAX:
+        if len(_FLTC) >= _FLT_CACHE_MAX:
             _FLTC.clear()
         _FLTC[v] = c
     return c

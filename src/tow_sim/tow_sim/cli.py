@@ -82,5 +82,22 @@ def main(argv=None) -> int:
         return 1
 
 
+def entry() -> int:
+    """The ``tow-sil`` program (console script and ``python -m tow_sim.cli``): :func:`main` in a
+    process of its own, which may set process-wide things that an in-process caller of ``main``
+    (a test) must not get.
+
+    numba imports ``coverage``, when installed (colcon-core pulls it in), for its plugin that
+    reports the lines of jitted functions to a *running* coverage measurement: ~30 ms of every
+    start-up (docs/performance.md, "Start-up").  A process measured by coverage has imported it
+    before (``coverage run``, the COVERAGE_PROCESS_START hook of coverage's .pth file): then it is
+    left alone.  Otherwise nothing in tow-sil uses it, and None in sys.modules makes ``import
+    coverage`` an ImportError, which numba takes as "not installed"."""
+    if "coverage" not in sys.modules and not (os.environ.get("COVERAGE_PROCESS_START")
+                                              or os.environ.get("COVERAGE_PROCESS_CONFIG")):
+        sys.modules["coverage"] = None
+    return main()
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry())

@@ -579,7 +579,10 @@ def run_network(cfg, args) -> dict:
                               f"fault {f.id!r}: no node of this run's bench publishes "
                               f"{f.target[len('link.'):]} (link faults act in the bench's publishing node"
                               f"{'; the flight computer is external' if external else ''})", f.target)
-    trim_json = trim_json_parameter(cfg) if (not external and cfg.controls.mode in ("trim", "autopilot")) else ""
+    # the autopilot's trim is computed once the bench's processes are started (their start-up,
+    # ~1 s of imports and kernel loading, overlaps the launcher's trim): see the start-up below
+    need_trim = not external and cfg.controls.mode in ("trim", "autopilot")
+    trim_json = ""
     common = {"scenario": scenario, "overrides_json": json.dumps(overrides), "seed": seed,
               "mode": mode, "control": "stdio", "executor": net.executor, "out_dir": out_dir,
               "lockstep_timeout_s": net.lockstep_timeout_s,
@@ -623,10 +626,13 @@ def run_network(cfg, args) -> dict:
             old_handlers[sig] = signal.signal(sig, on_signal)
     t_start = t_go = t_end = None
     try:
+        def role_params(role: str) -> None:
+            write_params(os.path.join(out_dir, "params", f"{role}.yaml"),
+                         {**common, "expect_json": json.dumps(expect[role]), **extra.get(role, {})})
+
         for role in roles:
-            pfile = os.path.join(out_dir, "params", f"{role}.yaml")
-            write_params(pfile, {**common, "expect_json": json.dumps(expect[role]),
-                                  **extra.get(role, {})})
+            if not (role == "autopilot" and need_trim):
+                role_params(role)
         say(f"{mode} network on ROS_DOMAIN_ID={domain} ({'network' if getattr(args, 'network', False) else 'loopback only'}): "
             + ", ".join(roles) + (" + external flight computer" if external else "")
             + (f" (composition bench: {', '.join(r for r in BENCH_ROLES if r in roles)} in one process)"
@@ -644,6 +650,9 @@ def run_network(cfg, args) -> dict:
             for r in bench:
                 procs[r] = RoleProc(r, proc)
         for role in roles:
+            if role == "autopilot" and need_trim:
+                extra["autopilot"]["trim_json"] = trim_json_parameter(cfg)
+                role_params(role)
             if role not in bench:
                 procs[role] = NodeProc(role, os.path.join(out_dir, "params", f"{role}.yaml"),
                                        os.path.join(out_dir, "logs", f"{role}.log"), env, events,
