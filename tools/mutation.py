@@ -73,6 +73,25 @@ MODULES = ["tow_autopilot/core/discrete.py", "tow_autopilot/core/scas.py", "tow_
            "tow_sim/core/atmosphere.py", "tow_sim/core/reel.py", "tow_sim/core/tug.py",
            "tow_sim/core/cableangles.py", "tow_sim/core/sensors.py", "tow_sim/core/dynamics.py", "tow_sim/core/linearize.py",
            "tow_sim/core/types.py", "tow_sim/core/config.py"]
+# issue 15, helper M2's modules (own block: linsim must come before the tow_autopilot/core/* glob)
+TESTS = {"tow_autopilot/core/linsim.py": ["test_autopilot_pitch_fig7.py", "test_autopilot_roll_fig5.py",
+                                          "test_autopilot_discrete.py", "test_linsim.py"],
+         **TESTS,
+         "tow_sim/core/faults.py": ["test_faults_contract.py", "test_faults_compiled.py",
+                                    *(f"test_faults.py::{t}" for t in (
+                                        "test_sensor_fault_changes_exactly_its_target", "test_noise_fault_is_seeded",
+                                        "test_actuator_fault_changes_exactly_its_surface",
+                                        "test_reel_jam_freezes_the_length_then_resumes_shifted",
+                                        "test_reel_runaway_pays_out_at_its_rate_to_the_bound",
+                                        "test_headless_bag_and_summary_with_faults", "test_bad_fault_specs_name_the_entry",
+                                        "test_bad_fault_specs_exit_2_with_one_line", "test_fault_option_syntax_and_schedule_ticks",
+                                        "test_no_faults_no_machinery", "test_docs_table_lists_exactly_the_kinds_of_the_schema",
+                                        "test_a_copy_of_the_faulted_sensors_does_not_touch_the_original")),
+                                    "test_cable_break.py::test_break_schema",
+                                    "test_cable_break.py::test_break_during_deployment_keeps_the_cable_it_had"],
+         "tow_sim/core/turbulence.py": ["test_turbulence.py", "test_turbulence_contract.py"]}
+MODULES += ["tow_sim/core/faults.py", "tow_sim/core/turbulence.py", "tow_autopilot/core/linsim.py"]
+# tow_sim/core/reference.py is a test oracle, not a core (docs/testing.md): never mutated
 NJIT = re.compile(r"^\s*@njit(\(.*\))?\s*$")
 
 
