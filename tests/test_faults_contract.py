@@ -346,3 +346,230 @@ def test_silence_explainer_names_the_fault_that_holds_the_tick():
     # overlapping windows: the first in the list
     ex = F.SilenceExplainer([fs[4], fc(id="ap2", target="node.autopilot", kind="kill", start_s=0.0)], 100.0, True)
     assert (ex(0), ex(60), ex(70)) == ("ap2", "gone", "ap2")
+
+
+# ----------------------------------------------------------------------------- sensor faults
+def _vals(rng):
+    T = rng.normal(size=3) * 100.0
+    return [tuple(rng.normal(size=3)), tuple(rng.normal(size=3) * 9.0), tuple(rng.normal(size=2)),
+            (*T, float(np.sqrt(T @ T))), tuple(rng.normal(size=2))]
+
+
+def _drive(faults, n=60, rate=100.0, seed=5, data_seed=1):
+    """(nominal, faulted, missing) per tick k = 0..n-1 of SensorFaults.apply (as Sensors.sample calls it)."""
+    sf = F.SensorFaults(faults, rate, seed)
+    rng = np.random.default_rng(data_seed)
+    nom, out, miss = [], [], []
+    for k in range(n):
+        v = _vals(rng)
+        nom.append(v)
+        w = list(v)
+        miss.append(sf.apply(k, w))
+        out.append(w)
+    return nom, out, miss
+
+
+def test_sensor_fault_kinds_are_their_definitions():
+    """docs/faults.md: bias adds value, drift rate (t_k - t_on) with t_on the first active tick,
+    scale multiplies, stuck holds the first active tick's output, delay gives the nominal output
+    `ticks` periods earlier (the first one until there is history), nan; only in the window and
+    only on the fault's axis; the tension's magnitude follows its components."""
+    fs = [fc(id="b", target="sensors.imu.gyro", kind="bias", value=0.3, axis="q", start_s=0.1, end_s=0.2),
+          fc(id="d", target="sensors.vertical_gyro", kind="drift", rate=2.0, start_s=0.105, end_s=0.3),
+          fc(id="s", target="sensors.cable_angle", kind="scale", factor=-1.5, start_s=0.2, end_s=0.25),
+          fc(id="h", target="sensors.imu.accel", kind="stuck", axis="z", start_s=0.3, end_s=0.4),
+          fc(id="l", target="sensors.tension", kind="delay", ticks=3, axis="y", start_s=0.0, end_s=0.5),
+          fc(id="n", target="sensors.cable_angle", kind="nan", axis="phi_t", start_s=0.4)]
+    nom, out, miss = _drive(fs)
+    assert all(m == () for m in miss)
+    for k in range(60):
+        w, f, v, T, an = nom[k]
+        ow, of, ov, oT, oan = out[k]
+        assert ow == ((w[0], w[1] + 0.3, w[2]) if 10 <= k < 20 else w), k
+        assert ov == pytest.approx((v[0] + 2.0 * (k / 100 - 0.11), v[1] + 2.0 * (k / 100 - 0.11)), rel=1e-12, abs=1e-15) \
+            if 11 <= k < 30 else ov == v, k
+        assert of == ((f[0], f[1], nom[30][1][2]) if 30 <= k < 40 else f), k
+        back = nom[max(k - 3, 0)][3][1] if k < 50 else T[1]
+        assert oT[:3] == (T[0], back, T[2]), k
+        assert oT[3] == pytest.approx(math.sqrt(T[0] ** 2 + back ** 2 + T[2] ** 2), rel=1e-15), k
+        if 20 <= k < 25:
+            assert oan == (-1.5 * an[0], -1.5 * an[1]), k
+        elif k >= 40:
+            assert math.isnan(oan[0]) and oan[1] == an[1], k
+        else:
+            assert oan == an, k
+
+
+def test_tension_bias_and_drift_without_an_axis_act_along_the_force():
+    fs = [fc(id="b", target="sensors.tension", kind="bias", value=25.0, start_s=0.0, end_s=0.1),
+          fc(id="d", target="sensors.tension", kind="drift", rate=100.0, start_s=0.1, end_s=0.2),
+          fc(id="z", target="sensors.tension", kind="drift", rate=0.0, start_s=0.2, end_s=0.3),
+          fc(id="x", target="sensors.tension", kind="bias", value=-4.0, axis="x", start_s=0.3, end_s=0.4)]
+    nom, out, _ = _drive(fs, n=40)
+    for k in range(40):
+        T, oT = np.array(nom[k][3][:3]), np.array(out[k][3][:3])
+        mag = np.linalg.norm(T)
+        off = 25.0 if k < 10 else 100.0 * (k - 10) / 100.0 if k < 20 else 0.0
+        if k < 30:
+            assert oT == pytest.approx(T * (1 + off / mag), rel=1e-13), k        # along the measured force
+            assert np.linalg.norm(oT) == pytest.approx(mag + off, rel=1e-13), k
+        else:
+            assert oT == pytest.approx(T + [-4.0, 0.0, 0.0], rel=1e-15), k
+        assert out[k][3][3] == pytest.approx(np.linalg.norm(oT), rel=1e-15), k
+        assert out[k][:3] == nom[k][:3] and out[k][4] == nom[k][4]
+    # no force, no direction: a zero reading stays zero
+    sf = F.SensorFaults(fs[:1], 100.0, 0)
+    w = [(0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0), (0.0, 0.0, 0.0, 0.0), (0.0, 0.0)]
+    sf.apply(0, w)
+    assert w[3] == (0.0, 0.0, 0.0, 0.0)
+
+
+def test_noise_fault_adds_sigma_times_its_own_normal_stream():
+    """Per active tick i and axis j: sigma * z[i n + j], z the standard normals of
+    fault_rng(seed, id), n the number of faulted axes; 700 ticks (several of its draws)."""
+    fs = [fc(id="g", target="sensors.imu.gyro", kind="noise", sigma=0.05, start_s=0.02, end_s=6.0),
+          fc(id="c", target="sensors.cable_angle", kind="noise", sigma=0.2, axis="theta_t", start_s=0.0)]
+    nom, out, _ = _drive(fs, n=700, seed=9)
+    zg = F.fault_rng(9, "g").standard_normal(3 * 700)
+    zc = F.fault_rng(9, "c").standard_normal(700)
+    for k in range(700):
+        want = [nom[k][0][j] + (0.05 * zg[3 * (k - 2) + j] if 2 <= k < 600 else 0.0) for j in range(3)]
+        assert out[k][0] == pytest.approx(want, rel=1e-14, abs=1e-15), k
+        assert out[k][4] == pytest.approx((nom[k][4][0], nom[k][4][1] + 0.2 * zc[k]), rel=1e-14), k
+    added = np.array([np.subtract(out[k][0], nom[k][0]) for k in range(2, 600)])
+    assert added.std() == pytest.approx(0.05, rel=0.1)
+
+
+def test_delay_before_the_history_fills_gives_the_first_output():
+    fs = [fc(id="l", target="sensors.imu.gyro", kind="delay", ticks=4, start_s=0.0),
+          fc(id="m", target="sensors.imu.gyro", kind="delay", ticks=1, axis="r", start_s=0.0)]
+    nom, out, _ = _drive(fs, n=12)
+    for k in range(12):
+        p, q, _r = nom[max(k - 4, 0)][0]
+        assert out[k][0] == (p, q, nom[max(k - 1, 0)][0][2]), k      # faults of a channel in list order
+
+
+def test_faults_of_one_channel_act_in_list_order_and_dropout_names_the_topic():
+    a = [fc(id="b", target="sensors.vertical_gyro", kind="bias", value=1.0, start_s=0.0),
+         fc(id="s", target="sensors.vertical_gyro", kind="scale", factor=3.0, start_s=0.0)]
+    nom, out, _ = _drive(a, n=3)
+    assert out[1][2] == pytest.approx([(x + 1.0) * 3.0 for x in nom[1][2]], rel=1e-15)
+    nom, out, _ = _drive(a[::-1], n=3)
+    assert out[1][2] == pytest.approx([x * 3.0 + 1.0 for x in nom[1][2]], rel=1e-15)
+    d = [fc(id="g", target="sensors.imu.gyro", kind="dropout", start_s=0.05, end_s=0.1),
+         fc(id="a", target="sensors.imu.accel", kind="dropout", start_s=0.07, end_s=0.12),
+         fc(id="t", target="sensors.tension", kind="dropout", start_s=0.08, end_s=0.09)]
+    nom, out, miss = _drive(d, n=15)
+    assert miss == [()] * 5 + [("imu",)] * 3 + [("imu", "tension")] + [("imu",)] * 3 + [()] * 3
+    assert out == nom                        # the values are the sensors' (Sensors.sample NaNs them)
+    assert not F.SensorFaults([fc(target="reel", kind="jam")], 100.0, 0)
+    assert F.SensorFaults(d, 100.0, 0)
+
+
+def test_stuck_holds_every_axis_and_is_released_after_the_window():
+    fs = [fc(id="s", target="sensors.imu.gyro", kind="stuck", start_s=0.03, end_s=0.06)]
+    nom, out, _ = _drive(fs, n=10)
+    for k in range(10):
+        assert out[k][0] == (nom[3][0] if 3 <= k < 6 else nom[k][0]), k
+
+
+# ----------------------------------------------------------------------------- actuator faults
+@pytest.fixture
+def plant():
+    from tow_sim.closedloop import ClosedLoop
+    from tow_sim.core.config import load_scenario
+    return ClosedLoop(load_scenario("config/scenarios/case1_lateral_maneuver.yaml")).plant
+
+
+def _lims(plant):
+    from tow_sim.core import dynamics as dyn
+    return float(plant.actp[dyn.A_MAXA]), float(plant.actp[dyn.A_MAX]), float(plant.actp[dyn.A_MAX])
+
+
+def test_actuator_command_faults_are_their_definitions(plant):
+    """docs/faults.md: bias c + value clipped to the surface's own limit (the aileron's is
+    smaller), hardover direction x limit, in list order, only in the window; the command is
+    accepted as any float sequence."""
+    la, le, lr = _lims(plant)
+    assert la < le == lr
+    fs = [fc(id="ab", target="actuators.aileron", kind="bias", value=0.03, start_s=0.1, end_s=0.2),
+          fc(id="eh", target="actuators.elevator", kind="hardover", direction=-1, start_s=0.1, end_s=0.3),
+          fc(id="eb", target="actuators.elevator", kind="bias", value=0.05, start_s=0.2, end_s=0.3),
+          fc(id="rh", target="actuators.rudder", kind="hardover", direction=1, start_s=0.25),
+          fc(id="rb", target="actuators.rudder", kind="bias", value=-0.1, start_s=0.0, end_s=0.26),
+          fc(id="re", target="actuators.rudder", kind="effectiveness", factor=0.5, start_s=0.0)]
+    pf = F.PlantFaults(fs, 100.0, plant)
+    assert pf and pf.has_cmd and pf.lims == (la, le, lr)
+    c = np.array([0.02, 0.1, -0.3])
+    for k in range(40):
+        got = pf.command(k, c)
+        a = min(la, c[0] + 0.03) if 10 <= k < 20 else c[0]
+        e = (max(-le, -le + 0.05) if k >= 20 else -le) if 10 <= k < 30 else c[1]
+        r = c[2]
+        if k < 26:
+            r = max(-lr, r - 0.1)
+        if k >= 25:
+            r = lr if k >= 26 else max(-lr, lr - 0.1)
+        assert got.tolist() == pytest.approx([a, e, r], rel=1e-15), k
+        assert pf.command(k, [0.02, 0.1, -0.3]).tolist() == got.tolist()            # a list
+        assert pf.command(k, c.astype(np.float32)) == pytest.approx(got, rel=1e-6)   # another dtype
+    assert c.tolist() == [0.02, 0.1, -0.3]                                           # not modified
+    # the command of a set without a command fault is the FC's, as given
+    pf = F.PlantFaults([fs[-1]], 100.0, plant)
+    assert pf and not pf.has_cmd and pf.command(5, c) is c
+    pf = F.PlantFaults([fc(id="j", target="reel", kind="jam", start_s=0.1)], 100.0, plant)
+    assert pf and pf.command(20, c) is c
+    assert not F.PlantFaults([fc(id="s", target="sensors.tension", kind="nan", start_s=0.1)], 100.0, plant)
+    assert F.PlantFaults([fc(id="c", target="cable", kind="break", start_s=0.1)], 100.0, plant)
+
+
+def test_stuck_actuator_is_held_at_rest_where_it_is_or_driven_to_its_position(plant):
+    """Without a position: at the first active tick the actuator's filter is put at rest at the
+    current deflection d = x + eps c (clipped to the limit): x = K c_hold, x' = 0, and the
+    holding command c_hold = d / (K + eps) keeps it there.  With one: c_hold = position / (K + eps),
+    the state untouched."""
+    from tow_sim.core import dynamics as dyn
+    la, _le, _lr = _lims(plant)
+    K, eps = float(plant.actp[dyn.A_K]), float(plant.actp[dyn.A_EPS])
+    ia = 6 * plant.n + 7
+    plant.y[ia:ia + 3] = [0.5 * la, 0.2, -0.5]           # the rudder beyond its limit
+    plant.y[ia + 3:ia + 6] = [1.0, -2.0, 3.0]
+    plant.cmd[:] = [0.01, -0.02, 0.03]
+    d = plant.y[ia:ia + 3] + eps * plant.cmd
+    fs = [fc(id="a", target="actuators.aileron", kind="stuck", start_s=0.0),
+          fc(id="e", target="actuators.elevator", kind="stuck", position_rad=0.1, start_s=0.0, end_s=0.5),
+          fc(id="r", target="actuators.rudder", kind="stuck", start_s=0.0)]
+    pf = F.PlantFaults(fs, 100.0, plant)
+    y_e = plant.y[[ia + 1, ia + 4]].copy()
+    pf.apply(0, plant)
+    lim = _lims(plant)
+    for s, want in ((0, d[0]), (2, -lim[2])):
+        c_hold = want / (K + eps)
+        assert plant.y[ia + s] == pytest.approx(K * c_hold, rel=1e-15) and plant.y[ia + 3 + s] == 0.0
+        assert plant.y[ia + s] + eps * c_hold == pytest.approx(want, rel=1e-14)     # the deflection it had
+    assert plant.y[[ia + 1, ia + 4]].tolist() == y_e.tolist()
+    got = pf.command(0, np.array([0.3, 0.3, 0.3]))
+    assert got.tolist() == pytest.approx([d[0] / (K + eps), 0.1 / (K + eps), -lim[2] / (K + eps)], rel=1e-15)
+    assert pf.command(50, np.array([0.3, 0.3, 0.3]))[1] == 0.3                           # released at end_s
+
+
+def test_effectiveness_scales_the_surface_s_derivatives_in_its_window(plant):
+    from tow_sim.core import dynamics as dyn
+    names = {0: ("V_CLDA",), 1: ("V_CLDE", "V_CMDE"), 2: ("V_CYDR", "V_CNDR")}
+    v0 = plant.vehp.copy()
+    fs = [fc(id="a", target="actuators.aileron", kind="effectiveness", factor=0.5, start_s=0.1, end_s=0.3),
+          fc(id="a2", target="actuators.aileron", kind="effectiveness", factor=0.2, start_s=0.2, end_s=0.4),
+          fc(id="e", target="actuators.elevator", kind="effectiveness", factor=-1.0, start_s=0.2),
+          fc(id="r", target="actuators.rudder", kind="bias", value=0.01, start_s=0.0)]
+    pf = F.PlantFaults(fs, 100.0, plant)
+    want = {0: (1.0, 1.0, 1.0), 10: (0.5, 1.0, 1.0), 20: (0.1, -1.0, 1.0), 30: (0.2, -1.0, 1.0), 40: (1.0, -1.0, 1.0)}
+    others = [j for j in range(len(v0)) if j not in {getattr(dyn, n) for ns in names.values() for n in ns}]
+    for k, facs in want.items():
+        pf.apply(k, plant)
+        for s, ns in names.items():
+            for n in ns:
+                j = getattr(dyn, n)
+                assert plant.vehp[j] == pytest.approx(v0[j] * facs[s], rel=1e-15), (k, n)
+        assert plant.vehp[others].tolist() == v0[others].tolist()
+        pf.apply(k + 1, plant)                 # no change between the change ticks
+        assert plant.vehp[getattr(dyn, "V_CLDA")] == pytest.approx(v0[getattr(dyn, "V_CLDA")] * facs[0], rel=1e-15)
