@@ -8,14 +8,16 @@ started, one fault is injected.  Wall time: ~20-30 s on 2 cores.
 import json
 import os
 import signal
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
 
 import pytest
 
-from test_network_support import (TRIM, node_pids, rosbags_read, shared, start_tow_sil, summary,
-                                  wait_for_file_text)
+from test_network_support import (REPO, TRIM, node_pids, rosbags_read, run_tow_sil, shared,
+                                  start_tow_sil, summary, wait_for_file_text)
 from tow_msgs_py import topics as TP
 from tow_msgs_py.bag import read_messages, recover
 
@@ -200,3 +202,35 @@ def test_node_hung_in_dds_release_after_done_is_ended_and_the_run_is_ok(tmp_path
     assert all(s["nodes"][n]["exit_code"] == 0 for n in ("plant", "autopilot", "recorder"))
     bag = rosbags_read(s["bag"])
     assert len(bag[TP.CLOCK]) == 101 and len(bag[TP.TUG_ODOM]) > 0
+
+
+def test_exception_in_a_composed_node_names_that_node(tmp_path):
+    """network.composition: bench - an exception in the tug's callback (injected at its 20th
+    /clock) ends the shared process; the run fails naming the tug, not the process's first node
+    (the plant), and the tug's own error line says why."""
+    env = dict(os.environ, TOW_SIL_FAULT_RAISE_IN_CALLBACK="tow_tug:20")
+    r = run_tow_sil("run", TRIM, "--mode", "lockstep", "--out", tmp_path / "run", "--quiet",
+                    "--set", "sim.duration_s=1.0", "--set", "network.composition=bench", env=env)
+    s = summary(tmp_path / "run")
+    assert r.returncode == 1 and not s["ok"]
+    assert s["failed_node"] == "tug" and s["failed_process"]["name"] == "bench"
+    assert "node tug exited with code 1" in s["error"] and "injected fault: tow_tug" in s["error"]
+    assert "injected fault" in s["nodes"]["tug"]["error"] and s["nodes"]["plant"]["error"] is None
+
+
+def test_fail_in_the_configure_of_a_composed_node_names_that_node(tmp_path):
+    """fail() inside a node of a composed process (here the recorder's configure: no out_dir)
+    is that node's error line, not the plant's (tow_bench_node run by hand, no launcher)."""
+    from tow_sim.launch import write_params
+    from tow_runtime.protocol import NAMES, parse_line
+    p = tmp_path / "bench.yaml"
+    base = {"scenario": TRIM, "seed": 1}
+    write_params(str(p), {}, by_node={NAMES[r]: {**base, **({"out_dir": str(tmp_path)} if r != "recorder" else {})}
+                                      for r in ("plant", "tug", "recorder")})
+    proc = subprocess.run([sys.executable, "-m", "tow_sim.nodes.bench_node", "plant", "tug", "recorder",
+                           "--ros-args", "--params-file", str(p)], capture_output=True, text=True,
+                          timeout=120, cwd=str(REPO))
+    assert proc.returncode == 2, proc.stderr
+    errors = [ev for ev in map(parse_line, proc.stdout.splitlines()) if ev is not None and ev.NAME == "error"]
+    assert len(errors) == 1 and errors[0].node == "tow_recorder", proc.stdout
+    assert "out_dir" in errors[0].message

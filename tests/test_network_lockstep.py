@@ -100,10 +100,31 @@ def test_closed_loop_run_of_five_nodes_completes(runs):
 def test_every_node_clock_is_the_simulation_clock(runs):
     """use_sim_time (the default): each node's ROS time at the end is the last /clock stamp,
     i.e. the simulation time (t_N, or t_(N-1) for a node that stopped reading just before)."""
-    s = runs["summaries"][0]
-    for name, n in s["nodes"].items():
-        assert n["ros_time_s"] is not None, name
-        assert DURATION - 0.0201 <= n["ros_time_s"] <= DURATION + 1e-9, (name, n["ros_time_s"])
+    for s in runs["summaries"]:
+        for name, n in s["nodes"].items():
+            assert n["ros_time_s"] is not None, name
+            assert DURATION - 0.0201 <= n["ros_time_s"] <= DURATION + 1e-9, (name, n["ros_time_s"])
+
+
+def test_each_node_reports_its_own_cpu(runs):
+    """summary.json nodes.<n>.node_cpu_s: a node's own share of its process's main thread
+    (composed: its callbacks; the plant, which drives the loop, the rest), threads_cpu_s: the
+    process's other (DDS) threads.  In the bench process the shares differ per node and add up,
+    with the threads, to the process's CPU; in one-node processes the share is the process's
+    main thread."""
+    a, b = runs["summaries"]
+    for name, n in a["nodes"].items():
+        assert 0 < n["node_cpu_s"] <= n["cpu_run_s"] + 1e-6, name
+        assert n["node_cpu_s"] + n["threads_cpu_s"] == pytest.approx(n["cpu_run_s"], abs=1e-3)
+    bench = {r: n for r, n in b["nodes"].items() if n["process"] == "bench"}
+    assert set(bench) == {"plant", "tug", "sensors", "recorder"}
+    shares = {r: n["node_cpu_s"] for r, n in bench.items()}
+    assert all(v > 0 for v in shares.values()) and len(set(shares.values())) == 4, shares
+    proc = bench["recorder"]["cpu_run_s"]          # the process's last report (its last node)
+    total = sum(shares.values()) + bench["recorder"]["threads_cpu_s"]
+    assert 0.7 * proc <= total <= proc + 1e-3, (shares, proc)
+    # the node's work is its own: the tug's 1 message per tick costs less than the sensors' 4
+    assert shares["tug"] < shares["sensors"], shares
 
 
 def test_bag_holds_every_topic_at_its_rate(runs):

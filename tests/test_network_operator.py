@@ -1,7 +1,8 @@
 """The operator command /tow/autopilot/command over the network (docs/interfaces.md §5).
 
 One lockstep run of the free-flight SCAS scenario (Fig. 7's, 1 g held) on a leased domain.  Once
-the plant has started, an operator node (rclpy, the contract's latched QoS) sends an invalid
+the plant has made progress (and while its process is held: a lockstep run is faster than an
+operator's start-up), an operator node (rclpy, the contract's latched QoS) sends an invalid
 command (unknown mode), then a valid one that switches the pitch SCAS off.  Checked: the invalid
 one is ignored and reported (a WARN on /diagnostics, counted by the autopilot node), the valid
 one is applied (the status shows the pitch loop off; the pitch SCAS stops moving the elevator,
@@ -9,7 +10,9 @@ which stays at its last value while the roll/yaw loops run on) and the command i
 Wall time ~20-30 s.
 """
 import json
+import os
 import re
+import signal
 import threading
 import time
 from pathlib import Path
@@ -17,7 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from test_network_support import SCENARIOS, rosbags_read, shared, start_tow_sil, summary, wait_for_file_text
+from test_network_support import (SCENARIOS, node_pids, rosbags_read, shared, start_tow_sil, summary,
+                                  wait_for_file_text)
 from tow_msgs_py import dds
 from tow_msgs_py import qos as Q
 from tow_msgs_py import topics as TP
@@ -28,7 +32,8 @@ BAD = '{"mode": "fly"}'
 GOOD = '{"mode": "scas", "scas": {"roll": true, "pitch": false, "yaw": true}}'
 
 
-def _operator(domain_id: int, texts, stop: threading.Event, sent: list):
+def _operator(domain_id: int, texts, stop: threading.Event, sent: list, matched: threading.Event,
+              go: threading.Event, all_sent: threading.Event):
     import os
     os.environ.update(dds.ros_env(domain_id))
     import rclpy
@@ -42,10 +47,13 @@ def _operator(domain_id: int, texts, stop: threading.Event, sent: list):
         end = time.monotonic() + 60.0
         while pub.get_subscription_count() < 2 and time.monotonic() < end and not stop.is_set():
             time.sleep(0.02)
+        matched.set()
+        go.wait(60.0)
         for text in texts:
             pub.publish(String(data=text))
             sent.append((time.monotonic(), text))
             time.sleep(0.3)              # two separate samples of a depth-1 latched topic
+        all_sent.set()
         while not stop.is_set():
             time.sleep(0.05)
     finally:
@@ -61,10 +69,23 @@ def _make(base):
                              "--out", out, "--quiet", "--set", "sim.duration_s=30.0")
         # the plant's output: its own log, or the bench process's (network.composition default)
         plant_log = "bench.log" if NetworkConfig().composition == "bench" else "plant.log"
-        assert wait_for_file_text(out / "logs" / plant_log, '"event": "started"', 120, proc), "no start"
+        assert wait_for_file_text(out / "logs" / plant_log, '"event": "progress"', 120, proc), "no start"
         stop, sent = threading.Event(), []
-        th = threading.Thread(target=_operator, args=(lease.domain_id, [BAD, GOOD], stop, sent), daemon=True)
+        matched, go, all_sent = threading.Event(), threading.Event(), threading.Event()
+        th = threading.Thread(target=_operator, args=(lease.domain_id, [BAD, GOOD], stop, sent,
+                                                      matched, go, all_sent), daemon=True)
         th.start()
+        # a lockstep run is faster than the operator's start-up: the plant's process is held
+        # (SIGSTOP) from its first progress line (the pitch SCAS on in the first statuses) until
+        # both commands are out, so that the run goes on long after the switch whatever the speed
+        plant = node_pids(out)["nodes"]["plant"]
+        assert matched.wait(90.0), "operator not matched"
+        os.kill(plant, signal.SIGSTOP)
+        try:
+            go.set()
+            assert all_sent.wait(60.0), "operator did not send"
+        finally:
+            os.kill(plant, signal.SIGCONT)
         o, e = proc.communicate(timeout=240)
         stop.set()
         th.join(timeout=10)

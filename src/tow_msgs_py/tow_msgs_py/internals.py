@@ -24,6 +24,7 @@ Not a core (imports mcap / rclpy only when called).
 from __future__ import annotations
 
 import sys
+import time
 from functools import lru_cache
 from importlib import metadata
 
@@ -94,9 +95,15 @@ class SubscriptionWaitSet:
 
     ``drain(timeout_ns)``: wait (<= timeout) until a subscription has data, then take everything
     every subscription holds, subscription by subscription, message by message in arrival order,
-    calling each callback; returns the number of messages."""
+    calling each callback; returns the number of messages.
 
-    def __init__(self, node):
+    Accounting (a composed process: whose work was it): ``cpu`` {node name: s} gets the main
+    thread's CPU time (``time.thread_time``) of each node's takes and callbacks, one clock read
+    per node with messages per drain; ``current`` (a one-element list) names the node whose
+    callback runs (then back to what it was; left as it is when a callback raises, so the error
+    names that node)."""
+
+    def __init__(self, node, cpu: dict | None = None, current: list | None = None):
         if installed_version("ros-jazzy-rclpy") != PINNED["ros-jazzy-rclpy"]:
             _warn_once("ros-jazzy-rclpy")
         try:
@@ -105,27 +112,40 @@ class SubscriptionWaitSet:
             nodes = list(node) if isinstance(node, (list, tuple)) else [node]
             subs = [s for n in nodes for s in n.subscriptions]
             self._ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, nodes[0].context.handle)
-            self._subs = [(s.handle, s.handle.take_message, s.msg_type, s.raw, s.callback)
-                          for s in subs]
+            self._handles = [s.handle for s in subs]
+            self._groups = [(n.get_name(), [(s.handle.take_message, s.msg_type, s.raw, s.callback)
+                                            for s in n.subscriptions]) for n in nodes]
         except (ImportError, AttributeError, TypeError) as exc:
             raise RuntimeError(
                 f"executor 'waitset' uses rclpy internals (tow_msgs_py/internals.py, checked "
                 f"with rclpy {PINNED['ros-jazzy-rclpy']}) that this rclpy "
                 f"({installed_version('ros-jazzy-rclpy')}) does not have ({exc}); "
                 f"use network.executor: events") from None
+        self.cpu = cpu if cpu is not None else {}
+        for name, _e in self._groups:
+            self.cpu.setdefault(name, 0.0)
+        self.current = current if current is not None else [None]
 
     def drain(self, timeout_ns: int) -> int:
         ws = self._ws
         ws.clear_entities()
-        for h, *_ in self._subs:
+        for h in self._handles:
             ws.add_subscription(h)
         ws.wait(max(0, int(timeout_ns)))
         n = 0
-        for _h, take, msg_type, raw, cb in self._subs:
-            while True:
+        clock, cpu, current = time.thread_time, self.cpu, self.current
+        for name, entries in self._groups:
+            t0 = None
+            for take, msg_type, raw, cb in entries:
                 got = take(msg_type, raw)
-                if got is None:
-                    break
-                cb(got[0])
-                n += 1
+                while got is not None:
+                    if t0 is None:
+                        t0 = clock()
+                        prev, current[0] = current[0], name
+                    cb(got[0])
+                    n += 1
+                    got = take(msg_type, raw)
+            if t0 is not None:
+                cpu[name] += clock() - t0
+                current[0] = prev
         return n

@@ -58,6 +58,10 @@ class Host:
         self.executor = None
         self.kind = None
         self._ws = None
+        #: per node name, the main thread's CPU time (s) in that node's subscription callbacks
+        #: since 'go' (a composed process; the wait set's drain or a wrapper accounts it)
+        self.cpu: dict = {}
+        self.thread_cpu_at_go = time.thread_time()
 
     def _on_signal(self, signum, _frame):
         """Re-entrant safe: plain attribute writes and a setitimer, no lock."""
@@ -100,7 +104,28 @@ class Host:
         # every subscription of every node: ours and rclpy's own (the TimeSource's /clock reader
         # with use_sim_time), so the nodes' ROS clocks follow /clock here too.  rclpy's private
         # wait set API: isolated, version-checked, in tow_msgs_py.internals
-        self._ws = SubscriptionWaitSet([rt.node for rt in self.runtimes])
+        self._ws = SubscriptionWaitSet([rt.node for rt in self.runtimes], cpu=self.cpu,
+                                       current=PR.CURRENT_NODE)
+
+    @property
+    def composed(self) -> bool:
+        return len(self.runtimes) > 1
+
+    def node_cpu(self, rt) -> tuple[float, float]:
+        """(the node's CPU s since 'go', the process's other threads' CPU s since 'go').
+
+        The node's: in a process of one node, the main thread's CPU; in a composed process, the
+        main thread's CPU in the node's own subscription callbacks (with their takes), and for
+        the node driving the loop (the first: the plant) the rest of the main thread (its loop,
+        its publishes, the executor's waits).  The other threads (Fast DDS's receive and event
+        threads, the launcher's control reader) serve every node of the process: no node's."""
+        main = time.thread_time() - self.thread_cpu_at_go
+        other = time.process_time() - rt.cpu_at_go - main
+        if not self.composed:
+            return main, other
+        if rt is self.runtimes[0]:
+            return main - sum(v for k, v in self.cpu.items() if k != rt.name), other
+        return self.cpu.get(rt.name, 0.0), other
 
     @property
     def started(self) -> bool:
@@ -149,6 +174,10 @@ class Host:
                 PR.log(f"note: memory not locked ({why}); real-time periods may wait for page faults")
         for rt in rts:
             rt.went()
+        self.thread_cpu_at_go = time.thread_time()
+        for k in self.cpu:
+            self.cpu[k] = 0.0
+        PR.start_cprofile()
         return ok
 
     def exit_after_done(self, code: int = 0, n_signals: int | None = None) -> int:
@@ -314,6 +343,11 @@ class Runtime:
             raise RuntimeError("executor 'waitset': create every subscription before start()")
         if self.prof is not None:
             callback = self._profiled(callback)
+        fault = os.environ.get("TOW_SIL_FAULT_RAISE_IN_CALLBACK", "")
+        if fault.split(":")[0] == self.name:
+            callback = _raising(callback, self.name, topic, int((fault.split(":") + ["50"])[1]))
+        if self.host.composed and self.host.kind != "waitset":
+            callback = self._accounted(callback)    # the wait set's drain accounts for itself
         sub = self.node.create_subscription(row.msg_class, topic, callback, Q.profile(row.qos),
                                             raw=raw)
         self.subs[topic] = sub
@@ -359,6 +393,20 @@ class Runtime:
                 self._in_cb = False
                 prof["cb_s"] += time.thread_time() - t0
                 prof["cb_n"] += 1
+        return cb
+
+    def _accounted(self, callback):
+        """The callback's main-thread CPU time counted as this node's (a composed process with
+        the events or single-threaded executor), and the node named as the one running."""
+        cpu, name, clock, current = self.host.cpu, self.name, time.thread_time, PR.CURRENT_NODE
+        cpu.setdefault(name, 0.0)
+
+        def cb(msg):
+            t0 = clock()
+            prev, current[0] = current[0], name
+            callback(msg)
+            current[0] = prev
+            cpu[name] += clock() - t0
         return cb
 
     def _spin_once(self, timeout_s: float) -> None:
@@ -461,6 +509,7 @@ class Runtime:
         except Exception:  # noqa: BLE001
             fields["ros_time_s"] = None
         fields["cpu_run_s"] = fields["cpu_s"] - self.cpu_at_go   # ... since 'go'
+        fields["node_cpu_s"], fields["threads_cpu_s"] = self.host.node_cpu(self)
         if self.prof is not None:
             fields["profile"] = {**self.prof, "main_thread_run_s":
                                  time.thread_time() - getattr(self, "thread_cpu_at_go", 0.0),
@@ -474,6 +523,20 @@ class Runtime:
         else:
             acked = self.flush()
             emit("done", node=self.name, sent=self.sent, acked=acked, **fields)
+
+
+def _raising(callback, name: str, topic: str, n: int):
+    """Fault injection for tests/test_network_faults.py (TOW_SIL_FAULT_RAISE_IN_CALLBACK=<node
+    name>[:N]; nothing else sets it): the node's callback of ``topic`` raises at its N-th
+    message, as a bug in a node's callback would."""
+    count = [0]
+
+    def cb(msg):
+        count[0] += 1
+        if count[0] == n:
+            raise RuntimeError(f"injected fault: {name}'s callback of {topic} raised at message {n}")
+        callback(msg)
+    return cb
 
 
 class TowNode:

@@ -20,12 +20,35 @@ from . import protocol as P
 #: the ROS node name control lines are sent for when the caller names none (set by the Host of
 #: a one-node process; a composed process names the node in every line)
 DEFAULT_NODE = [None]
+#: the node whose code runs now in a composed process (its callbacks: the wait set's drain; its
+#: configure, warm-up, run and summary: tow_sim.nodes.bench_node): a line that names no node
+#: (fail(), run_main's error) is that node's.  Left as it is when its code raises, so the error
+#: of the exception names it.
+CURRENT_NODE = [None]
+
+
+class acting_as:
+    """``with acting_as(name):`` the code inside is node ``name``'s (:data:`CURRENT_NODE`); the
+    previous node is restored when it ends normally, not when it raises."""
+
+    def __init__(self, name: str):
+        self.name = name
+        self.prev = None
+
+    def __enter__(self):
+        self.prev, CURRENT_NODE[0] = CURRENT_NODE[0], self.name
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            CURRENT_NODE[0] = self.prev
+        return False
 
 
 def emit(event: str, node: str | None = None, **fields) -> None:
     """One control line on stdout for the launcher (tow_runtime.protocol).  A launcher that is
     gone (broken pipe) is no error here: stdin's end-of-file stops the node."""
-    line = P.format_line(P.event(event, node=node or DEFAULT_NODE[0], **fields))
+    line = P.format_line(P.event(event, node=node or CURRENT_NODE[0] or DEFAULT_NODE[0], **fields))
     try:
         sys.stdout.write(line + "\n")
         sys.stdout.flush()
@@ -215,9 +238,36 @@ def deadlock_releasing_the_gil() -> None:
         lock.acquire()
 
 
+#: TOW_SIL_CPROFILE=DIR: from 'go' on the process runs under cProfile and writes
+#: DIR/<program>-<pid>.prof when it leaves (bench/bench_network.py --cprofile; a diagnostic, it slows the Python parts ~2x)
+_CPROFILE = [None]
+
+
+def start_cprofile() -> None:
+    out = os.environ.get("TOW_SIL_CPROFILE")
+    if out and _CPROFILE[0] is None:
+        import cProfile
+        _CPROFILE[0] = (cProfile.Profile(), out)
+        _CPROFILE[0][0].enable()
+
+
+def dump_cprofile() -> None:
+    if _CPROFILE[0] is None:
+        return
+    prof, out = _CPROFILE[0]
+    _CPROFILE[0] = None
+    prof.disable()
+    try:
+        os.makedirs(out, exist_ok=True)
+        prof.dump_stats(os.path.join(out, f"{os.path.basename(sys.argv[0])}-{os.getpid()}.prof"))
+    except OSError as exc:
+        log(f"note: cProfile not written ({exc})")
+
+
 def leave(code: int, sig: int | None = None) -> None:
     """Flush stdio and leave now (os._exit: no entity release, no interpreter teardown); with
     ``sig``, by that signal at its default action (exit status -sig, as if not caught)."""
+    dump_cprofile()
     try:
         sys.stdout.flush()
         sys.stderr.flush()

@@ -98,7 +98,9 @@ class Done(Event):
     """The node's run is over; its results (then it waits for ``exit``).
 
     Every node: ``sent`` (publications per topic), ``cpu_s`` / ``cpu_run_s`` (process CPU time,
-    in total / since ``go``), ``ros_time_s`` (its ROS clock), ``signal`` (the first SIGINT /
+    in total / since ``go``), ``node_cpu_s`` (the node's own share of its process's main thread
+    since ``go``; tow_runtime.node.Host.node_cpu), ``threads_cpu_s`` (the process's other threads
+    since ``go``: DDS), ``ros_time_s`` (its ROS clock), ``signal`` (the first SIGINT /
     SIGTERM it got, if one stopped it), ``link_faults`` (what its link faults did), ``profile``
     (TOW_SIL_NODE_PROFILE=1), ``acked`` (alone: its readers acknowledged), ``interrupted``,
     ``error``.  The rest is one node's: the plant's ``summary`` (tow_runtime.summary.PlantSummary
@@ -109,6 +111,8 @@ class Done(Event):
     sent: dict = field(default_factory=dict)
     cpu_s: Optional[float] = None
     cpu_run_s: Optional[float] = None
+    node_cpu_s: Optional[float] = None
+    threads_cpu_s: Optional[float] = None
     ros_time_s: Optional[float] = None
     signal: Optional[int] = None
     link_faults: Optional[dict] = None

@@ -675,6 +675,11 @@ def run_network(cfg, args) -> dict:
                         f"{net.startup_timeout_s:g} s (it never started, exited or runs on another "
                         f"domain; {_describe(p)} stopped waiting for it)")
                     return
+                if isinstance(p, RoleProc) and not p.error:
+                    # a composed process died: the node whose error line it sent is the one
+                    # that failed (its fail() or exception), not the process's first node
+                    role = next((r for r in p.proc.roles if procs[r].error), role)
+                    p = procs[role]
                 status["failed_node"] = role
                 status["error"] = (f"{_describe(p)} exited with code {p.exit_code}"
                                    + (f": {p.error}" if p.error else ""))
@@ -906,6 +911,7 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
                     "ready": p.ready, "done": p.done is not None,
                     "sent": d.sent if p.done else None, "cpu_s": d.cpu_s,
                     "ros_time_s": d.ros_time_s, "cpu_run_s": d.cpu_run_s,
+                    "node_cpu_s": d.node_cpu_s, "threads_cpu_s": d.threads_cpu_s,
                     "error": p.error}
         if d.profile:
             nodes[r]["profile"] = d.profile     # TOW_SIL_NODE_PROFILE=1

@@ -24,6 +24,7 @@ import sys
 from tow_runtime import process as PR
 from tow_runtime.node import Host, Runtime
 from tow_runtime.process import fail, run_main
+from tow_runtime.protocol import NAMES
 
 from .plant_node import PlantNode
 from .recorder_node import RecorderNode
@@ -50,41 +51,56 @@ def run(argv=None) -> int:
     roles = roles_of(argv)
     host = Host(argv)
     PR.DEFAULT_NODE[0] = None        # every control line names its node
-    nodes = {r: CLASSES[r](Runtime(CLASSES[r].ROLE, argv, CLASSES[r].PARAMS, host=host))
-             for r in roles}
+    nodes = {}
+    for r in roles:
+        with PR.acting_as(_name(CLASSES[r].ROLE)):
+            nodes[r] = CLASSES[r](Runtime(CLASSES[r].ROLE, argv, CLASSES[r].PARAMS, host=host))
     plant, rec = nodes["plant"], nodes["recorder"]
+    # what each node does runs as that node (PR.acting_as): a fail() or an exception of its
+    # code names it, not the process's first node
     try:
         for n in nodes.values():
-            n.configure()
+            with PR.acting_as(n.rt.name):
+                n.configure()
         for n in nodes.values():
-            n.warm_up()
+            with PR.acting_as(n.rt.name):
+                n.warm_up()
         host.start()
         ran = host.wait_ready()
         for n in nodes.values():
             n.ran = ran
         if ran:
-            plant.run()
+            with PR.acting_as(plant.rt.name):
+                plant.run()
         # the done of every node but the recorder: the plant's now, the others' once their
         # last tick is served (they keep serving the recorder meanwhile) or they are stopped
         for r, n in nodes.items():
             if n is rec:
                 continue
-            if ran and n is not plant:
-                n.rt.spin_until(lambda n=n: n.finished, None)
-            fields = n.summary(ran)
-            if not ran:
-                fields = {**fields, "interrupted": True}
-            n.rt.report_done(**fields)
+            with PR.acting_as(n.rt.name):
+                if ran and n is not plant:
+                    n.rt.spin_until(lambda n=n: n.finished, None)
+                fields = n.summary(ran)
+                if not ran:
+                    fields = {**fields, "interrupted": True}
+                n.rt.report_done(**fields)
         if ran:
-            rec.run()                # until stopped or the launcher's 'expect' is satisfied
+            with PR.acting_as(rec.rt.name):
+                rec.run()                # until stopped or the launcher's 'expect' is satisfied
     finally:
-        rec.close()
+        with PR.acting_as(rec.rt.name):
+            rec.close()
     n_signals = host.signal_count
-    fields = rec.summary(ran)
-    if not ran:
-        fields = {**fields, "interrupted": True}
-    rec.rt.report_done(**fields)
+    with PR.acting_as(rec.rt.name):
+        fields = rec.summary(ran)
+        if not ran:
+            fields = {**fields, "interrupted": True}
+        rec.rt.report_done(**fields)
     return host.exit_after_done(0, n_signals)
+
+
+def _name(role: str) -> str:
+    return NAMES.get(role, role)
 
 
 def main(argv=None) -> int:
