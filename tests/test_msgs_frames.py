@@ -29,7 +29,7 @@ def test_frames_imports_numpy_only():
         elif isinstance(node, ast.ImportFrom) and node.module:
             mods.add(node.module.split(".")[0])
     # under mutation testing (make mutation) the mutated copy imports mutmut's trampolines
-    allowed = {"numpy", "__future__"} | ({"mutmut"} if os.environ.get("TOW_SIL_MUTATION") else set())
+    allowed = {"numpy", "math", "__future__"} | ({"mutmut"} if os.environ.get("TOW_SIL_MUTATION") else set())
     assert mods <= allowed, mods
 
 
@@ -121,6 +121,24 @@ def test_euler_round_trip_and_axes():
     for i in range(5):
         r = rz(psi[i]) @ ry(theta[i]) @ rx(phi[i])
         assert np.allclose(F.quat_to_rotmat(q[i]), r, atol=1e-14)
+
+
+def test_scalar_euler_is_the_array_form_bit_for_bit():
+    """euler_from_quat_scalar (the vertical gyro decoders' per-tick path) = euler_from_quat to
+    the last bit: unit and non-unit quaternions over 6 decades, and next to the gimbal lock
+    (theta clipped at +-pi/2); zero and non-finite norms raise the same error."""
+    q = RNG.normal(size=(4000, 4)) * RNG.choice([1e-3, 1.0, 1e3], size=(4000, 1))
+    lock = np.array([np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0]) + RNG.normal(size=(2000, 4)) * 1e-9
+    q = np.vstack([q, lock, -lock])
+    a = F.euler_from_quat(q)
+    b = np.array([F.euler_from_quat_scalar(*row) for row in q.tolist()])
+    assert np.array_equal(a, b)
+    assert np.any(np.abs(b[:, 1]) == np.pi / 2)          # the clipped case is among them
+    for bad in ((0.0, 0.0, 0.0, 0.0), (np.nan, 0.0, 0.0, 1.0), (np.inf, 0.0, 0.0, 0.0)):
+        with pytest.raises(ValueError, match="zero or non-finite norm"):
+            F.euler_from_quat_scalar(*bad)
+        with pytest.raises(ValueError, match="zero or non-finite norm"):
+            F.euler_from_quat(np.array(bad))
 
 
 def test_known_heading_east_is_enu_yaw_zero():

@@ -155,6 +155,31 @@ def test_tow_point_samples_cross_the_wire_exactly_and_a_deviation_is_seen():
     assert trajectory_deviation(mine, wire_back[:-1])[0] is False
 
 
+def test_the_plants_byte_check_of_the_tug_trajectory_accepts_only_the_same_samples():
+    """The plant's fast cross-check (common.same_trajectory_bytes): the tug node's message of
+    the same samples is accepted; a sample bent by 1e-9 m, another stamp, a truncated message
+    and a NaN (equal to itself in bytes) are not (the plant then decodes and reports)."""
+    from tow_msgs_py import fastcdr as X
+    from tow_sim.core.tug import Tug
+    from tow_sim.nodes.common import same_trajectory_bytes
+    cfg = load_scenario(str(REPO / "config" / "scenarios" / "tug_turn.yaml"))
+    tug = Tug(cfg.tug, G0)
+    k = int(round(3.3 * cfg.sim.control_rate_hz))
+    t = C.tick_ns(k, cfg.sim.control_rate_hz)
+    mine = tug_samples(tug, cfg, k)
+    msg = X.tow_point_trajectory_cdr(t, mine)
+    assert same_trajectory_bytes(msg, t, lambda: mine)
+    bent = [(ns, list(p), v, a) for ns, p, v, a in mine]
+    bent[5][1][1] += 1e-9
+    assert not same_trajectory_bytes(X.tow_point_trajectory_cdr(t, bent), t, lambda: mine)
+    assert not same_trajectory_bytes(msg, t + 10_000_000, lambda: mine)
+    assert not same_trajectory_bytes(msg[:-8], t, lambda: mine)
+    assert not same_trajectory_bytes(msg[:3], t, lambda: mine)
+    nan = [(ns, list(p), v, a) for ns, p, v, a in mine]
+    nan[2][1][0] = math.nan
+    assert not same_trajectory_bytes(X.tow_point_trajectory_cdr(t, nan), t, lambda: nan)
+
+
 def test_launcher_waits_for_the_recorder_and_every_consumer():
     e = expectations(topology(True, True), external_fc=False, sensors=True)
     assert e["plant"]["pub"][TP.TARGET_ODOM] == 2           # sensors + recorder

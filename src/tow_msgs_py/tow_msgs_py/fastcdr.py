@@ -69,6 +69,9 @@ def _f3(v) -> list:
     """``convert._v3(v)`` as a list of Python floats (same values)."""
     if v.__class__ is np.ndarray and v.dtype is _F8 and v.shape == (3,):
         return v.tolist()
+    if v.__class__ is list and len(v) == 3 and v[0].__class__ is float \
+            and v[1].__class__ is float and v[2].__class__ is float:
+        return v
     a = np.asarray(v, dtype=float).reshape(-1)
     if a.shape != (3,):
         raise ValueError(f"expected a 3-vector, got shape {np.shape(v)}")

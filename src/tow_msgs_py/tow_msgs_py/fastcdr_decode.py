@@ -358,10 +358,10 @@ def _flu_to_frd_cov(c9) -> np.ndarray:
 @_guard
 def parse_vertical_gyro(data) -> dict:
     """= convert.parse_vertical_gyro (roll/pitch through frames.euler_from_quat, numpy's
-    arctan2/arcsin)."""
+    arctan2/arcsin; its scalar form, bit for bit)."""
     sec, nsec, frame_id, qx, qy, qz, qw, cov, _c1, _c2 = _R_VG(data)
     d = _hdr_dict(sec * _NS + nsec, frame_id)
-    roll, pitch, _yaw = F.euler_from_quat(np.array([qw, qx, qy, qz]))
+    roll, pitch, _yaw = F.euler_from_quat_scalar(qw, qx, qy, qz)
     d["phi"], d["theta"] = float(roll), float(-pitch)
     d["orientation_cov"] = np.array(cov).reshape(3, 3)
     return d

@@ -40,6 +40,8 @@ Heading east (psi = +90 deg) is yaw_enu = 0.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = [
@@ -47,7 +49,7 @@ __all__ = [
     "ned_to_enu_cov", "enu_to_ned_cov", "frd_to_flu_cov", "flu_to_frd_cov",
     "quat_ned_frd_to_enu_flu", "quat_enu_flu_to_ned_frd",
     "quat_mul", "quat_conj", "quat_normalize", "quat_rotate",
-    "quat_to_rotmat", "rotmat_to_quat", "quat_from_euler", "euler_from_quat",
+    "quat_to_rotmat", "rotmat_to_quat", "quat_from_euler", "euler_from_quat", "euler_from_quat_scalar",
     "M_NED_ENU", "B_FRD_FLU", "Q_M", "Q_B",
 ]
 
@@ -237,6 +239,24 @@ def quat_from_euler(phi, theta, psi) -> np.ndarray:
         cr * sp * cy + sr * cp * sy,
         cr * cp * sy - sr * sp * cy,
     ), axis=-1).astype(float)
+
+
+def euler_from_quat_scalar(w: float, x: float, y: float, z: float) -> tuple:
+    """:func:`euler_from_quat` of one quaternion given as four floats, bit for bit (the same
+    products, sum order, square root and numpy's arctan2/arcsin ufuncs, whose results differ
+    from the math module's by an ulp on some CPUs), as floats, ~30x faster (no arrays: the
+    decoders of the vertical gyro call it every tick)."""
+    n = math.sqrt(((w * w + x * x) + y * y) + z * z)
+    if n == 0.0 or not math.isfinite(n):
+        raise ValueError("quaternion with zero or non-finite norm")
+    w, x, y, z = w / n, x / n, y / n, z / n
+    phi = _ARCTAN2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    theta = _ARCSIN(min(max(2.0 * (w * y - z * x), -1.0), 1.0))
+    psi = _ARCTAN2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return float(phi), float(theta), float(psi)
+
+
+_ARCTAN2, _ARCSIN = np.arctan2, np.arcsin
 
 
 def euler_from_quat(q) -> np.ndarray:

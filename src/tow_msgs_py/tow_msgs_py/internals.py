@@ -94,8 +94,17 @@ class SubscriptionWaitSet:
     /clock reader with use_sim_time), in creation order.
 
     ``drain(timeout_ns)``: wait (<= timeout) until a subscription has data, then take everything
-    every subscription holds, subscription by subscription, message by message in arrival order,
-    calling each callback; returns the number of messages.
+    each subscription that the wait found ready holds (the others are not touched: a take costs
+    ~2.5 us, and a composed process has ~30 subscriptions), subscription by subscription in
+    creation order, message by message in arrival order, calling each callback; returns the
+    number of messages.  Data that arrives during the drain (a callback's own publications
+    included) is taken by the next one, whose wait then returns at once.
+
+    ``passive``: subscriptions that are not waited on (no wake-up of their own) and are taken in
+    a drain where a waited-on subscription of the same topic was ready, or, if none has their
+    topic, in every drain that took something: rclpy's TimeSource /clock readers (depth 1, best
+    effort; the node's ROS clock follows /clock a tick later at worst, and the autopilot no
+    longer wakes once per tick for /clock).
 
     Accounting (a composed process: whose work was it): ``cpu`` {node name: s} gets the main
     thread's CPU time (``time.thread_time``) of each node's takes and callbacks, one clock read
@@ -103,18 +112,32 @@ class SubscriptionWaitSet:
     callback runs (then back to what it was; left as it is when a callback raises, so the error
     names that node)."""
 
-    def __init__(self, node, cpu: dict | None = None, current: list | None = None):
+    def __init__(self, node, cpu: dict | None = None, current: list | None = None,
+                 passive=()):
         if installed_version("ros-jazzy-rclpy") != PINNED["ros-jazzy-rclpy"]:
             _warn_once("ros-jazzy-rclpy")
         try:
             # here, not at the top: bag.py imports this module for the mcap part only
             from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
             nodes = list(node) if isinstance(node, (list, tuple)) else [node]
-            subs = [s for n in nodes for s in n.subscriptions]
-            self._ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, nodes[0].context.handle)
-            self._handles = [s.handle for s in subs]
-            self._groups = [(n.get_name(), [(s.handle.take_message, s.msg_type, s.raw, s.callback)
-                                            for s in n.subscriptions]) for n in nodes]
+            passive_ids = {id(s) for s in passive}
+            names = [n.get_name() for n in nodes]       # one str object per node (``is``)
+            subs = [(name, s) for name, n in zip(names, nodes) for s in n.subscriptions]
+            # entries in creation order: (node name, take, type, raw, callback)
+            self._entries = [(name, s.handle.take_message, s.msg_type, s.raw, s.callback)
+                             for name, s in subs]
+            waited = [(i, s) for i, (_n, s) in enumerate(subs) if id(s) not in passive_ids]
+            self._handles = [s.handle for _i, s in waited]
+            self._index = {s.handle.pointer: i for i, s in waited}
+            self._ws = _rclpy.WaitSet(len(waited), 0, 0, 0, 0, 0, nodes[0].context.handle)
+            self._ready = _rclpy.WaitSet.get_ready_entities
+            topic = [s.topic_name for _n, s in subs]
+            # per passive entry: the waited-on entries of its topic (None: take in every drain)
+            self._passive = []
+            for i, (_n, s) in enumerate(subs):
+                if id(s) in passive_ids:
+                    same = frozenset(j for j, _s in waited if topic[j] == topic[i])
+                    self._passive.append((i, same or None))
         except (ImportError, AttributeError, TypeError) as exc:
             raise RuntimeError(
                 f"executor 'waitset' uses rclpy internals (tow_msgs_py/internals.py, checked "
@@ -122,8 +145,8 @@ class SubscriptionWaitSet:
                 f"({installed_version('ros-jazzy-rclpy')}) does not have ({exc}); "
                 f"use network.executor: events") from None
         self.cpu = cpu if cpu is not None else {}
-        for name, _e in self._groups:
-            self.cpu.setdefault(name, 0.0)
+        for n in nodes:
+            self.cpu.setdefault(n.get_name(), 0.0)
         self.current = current if current is not None else [None]
 
     def drain(self, timeout_ns: int) -> int:
@@ -132,20 +155,31 @@ class SubscriptionWaitSet:
         for h in self._handles:
             ws.add_subscription(h)
         ws.wait(max(0, int(timeout_ns)))
+        index = self._index
+        todo = [index[p] for p in self._ready(ws, "subscription")]
+        if self._passive and todo:
+            ready = set(todo)
+            todo += [i for i, same in self._passive if same is None or not same.isdisjoint(ready)]
+        if not todo:
+            return 0
+        todo.sort()
         n = 0
-        clock, cpu, current = time.thread_time, self.cpu, self.current
-        for name, entries in self._groups:
-            t0 = None
-            for take, msg_type, raw, cb in entries:
+        clock, cpu, current, entries = time.thread_time, self.cpu, self.current, self._entries
+        prev = current[0]
+        name, t0 = None, 0.0
+        for i in todo:
+            node, take, msg_type, raw, cb = entries[i]
+            if node is not name:
+                t = clock()
+                if name is not None:
+                    cpu[name] += t - t0
+                name, t0 = node, t
+                current[0] = node
+            got = take(msg_type, raw)
+            while got is not None:
+                cb(got[0])
+                n += 1
                 got = take(msg_type, raw)
-                while got is not None:
-                    if t0 is None:
-                        t0 = clock()
-                        prev, current[0] = current[0], name
-                    cb(got[0])
-                    n += 1
-                    got = take(msg_type, raw)
-            if t0 is not None:
-                cpu[name] += clock() - t0
-                current[0] = prev
+        cpu[name] += clock() - t0
+        current[0] = prev
         return n

@@ -103,9 +103,14 @@ class Host:
             return
         # every subscription of every node: ours and rclpy's own (the TimeSource's /clock reader
         # with use_sim_time), so the nodes' ROS clocks follow /clock here too.  rclpy's private
-        # wait set API: isolated, version-checked, in tow_msgs_py.internals
+        # wait set API: isolated, version-checked, in tow_msgs_py.internals.  rclpy's own
+        # /clock readers are passive: taken with the process's other /clock readers (or, with
+        # none, in every drain), never a wake-up of their own
+        ours = {id(s) for rt in self.runtimes for s in rt.subs.values()}
+        passive = [s for rt in self.runtimes for s in rt.node.subscriptions
+                   if id(s) not in ours and s.topic_name == TP.CLOCK]
         self._ws = SubscriptionWaitSet([rt.node for rt in self.runtimes], cpu=self.cpu,
-                                       current=PR.CURRENT_NODE)
+                                       current=PR.CURRENT_NODE, passive=passive)
 
     @property
     def composed(self) -> bool:

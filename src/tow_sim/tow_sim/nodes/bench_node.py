@@ -32,8 +32,11 @@ from .sensors_node import SensorsNode
 from .tug_node import TugNode
 
 #: the roles a bench process may hold, in the order they are created (= the order their
-#: subscriptions are served in one drain of the wait set)
-CLASSES = {"plant": PlantNode, "tug": TugNode, "sensors": SensorsNode, "recorder": RecorderNode}
+#: subscriptions are served in one drain of the wait set): the sensors before the tug, so that
+#: the truth -> sensors -> flight computer chain of a tick goes on first and the tug's
+#: trajectory (needed only at the end of the tick) and the recorder's takes overlap with the
+#: flight computer's work
+CLASSES = {"plant": PlantNode, "sensors": SensorsNode, "tug": TugNode, "recorder": RecorderNode}
 
 
 def roles_of(argv: list) -> list:

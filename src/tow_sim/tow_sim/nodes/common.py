@@ -20,6 +20,8 @@ import math
 
 import numpy as np
 
+from tow_msgs_py import fastcdr as X
+from tow_msgs_py import fastcdr_decode as D
 from tow_runtime.node import Runtime
 from tow_runtime.process import fail
 
@@ -65,30 +67,33 @@ def plant_time(cfg, k: int) -> float:
 def stage_times(cfg, k: int) -> list[tuple[int, float]]:
     """(t_ns, t) of the plant's derivative evaluations in [t_k, t_k+1] (RK4: every step start,
     midpoint and end; Euler: every step start and the period end), in order, without repeats
-    (same float formulas as ``dynamics.integrate``)."""
-    from tow_msgs_py.convert import time_ns
+    (same float formulas as ``dynamics.integrate``; t_ns = convert.time_ns(t) = round(t * 1e9),
+    inlined: t is a finite float here)."""
     h = cfg.sim.plant_dt_s
     nsub = substeps(cfg)
     t0 = plant_time(cfg, k)
+    rk4 = cfg.sim.integrator == "rk4"
     out: list[tuple[int, float]] = []
-    seen = set()
+    last = None
     for j in range(nsub):
         t = t0 + j * h
-        stages = (t, t + 0.5 * h, t + h) if cfg.sim.integrator == "rk4" else (t, t + h)
-        for ts in stages:
-            ns = time_ns(ts)
-            if ns not in seen:
-                seen.add(ns)
+        for ts in ((t, t + 0.5 * h, t + h) if rk4 else (t, t + h)):
+            ns = int(round(ts * 1e9))
+            # the times are increasing: a repeat can only be the previous one (a step's end and
+            # the next step's start)
+            if ns != last:
+                last = ns
                 out.append((ns, ts))
     return out
 
 
 def tug_samples(tug, cfg, k: int) -> list:
-    """(t_ns, P position, velocity, acceleration NED) at :func:`stage_times`, from the tug core."""
+    """(t_ns, P position, velocity, acceleration NED as lists of 3 floats) at
+    :func:`stage_times`, from the tug core."""
     out = []
     for ns, ts in stage_times(cfg, k):
-        o = tug.raw(ts)
-        out.append((ns, o[18:21].copy(), o[21:24].copy(), o[24:27].copy()))
+        o = tug.raw(ts).tolist()
+        out.append((ns, o[18:21], o[21:24], o[24:27]))
     return out
 
 
@@ -110,6 +115,29 @@ def trajectory_deviation(mine: list, received: list) -> tuple[bool, float]:
         dev = max(dev, *(float(np.max(np.abs(np.asarray(x, float) - np.asarray(y, float))))
                          for x, y in ((p_a, p_b), (v_a, v_b), (a_a, a_b))))
     return True, dev
+
+
+def same_trajectory_bytes(msg, t_ns: int, mine) -> bool:
+    """True when ``msg`` (CDR bytes of /tug/tow_point_trajectory) is stamped ``t_ns`` and is,
+    byte for byte, the plant's own samples ``mine()`` (a callable: evaluated only for the right
+    stamp) encoded by ``fastcdr.tow_point_trajectory_cdr``, all finite.  Our tug node encodes
+    with that encoder (canonical CDR), so equal values give equal bytes: the plant's cross-check
+    without decoding ~1 kB and comparing 99 floats.  False: not known equal (take the decoding
+    path, which says why)."""
+    try:
+        if D.decode_header_stamp_ns(msg) != t_ns:
+            return False
+    except Exception:  # noqa: BLE001 - not even a header
+        return False
+    samples = mine()
+    if bytes(msg) != X.tow_point_trajectory_cdr(t_ns, samples):
+        return False
+    # NaN is equal to itself in bytes, not as a float: the sum of every value is finite iff
+    # each is (a finite sum that overflows only sends the caller down the decoding path)
+    s = 0.0
+    for _ns, p, v, a in samples:
+        s += p[0] + p[1] + p[2] + v[0] + v[1] + v[2] + a[0] + a[1] + a[2]
+    return s - s == 0.0
 
 
 def _fl(v) -> list:

@@ -47,8 +47,8 @@ from ..closedloop import ClosedLoop
 from ..plantloop import CommandGate, LockstepWait, RealtimePacer, RecorderBackpressure
 from ..runstats import RunStats
 from ..runsummary import physics_summary
-from .common import (cable_points_cdr, load_cfg, network_cfg, plant_state_cdr, trajectory_deviation,
-                     tug_samples)
+from .common import (cable_points_cdr, load_cfg, network_cfg, plant_state_cdr, same_trajectory_bytes,
+                     trajectory_deviation, tug_samples)
 
 
 def scene_markers(out, t_ns: int, vehicle_length_m: float) -> list:
@@ -191,15 +191,25 @@ class PlantNode(TowNode):
         gate.offer(d["t_ns"], d["defl_cmd"])
 
     def on_traj(self, msg) -> None:
+        gate = self.gate
+        if self.traj is None:
+            # the fast path: our tug node encodes its samples with the same encoder (canonical
+            # CDR), so the same values give the same bytes: compare the bytes of the plant's own
+            # samples (a finite trajectory: NaN == NaN in bytes but is a mismatch) instead of
+            # decoding ~1 kB and comparing 99 floats; anything else takes the path below
+            if same_trajectory_bytes(msg, gate.tick_ns, lambda: tug_samples(
+                    self.loop.plant.tug, self.cfg, gate.tick())):
+                self.traj = {"t_ns": gate.tick_ns, "samples": None}
+                return
         try:
             t_traj, _frame, samples = D.tow_point_samples(msg)
             d = {"t_ns": t_traj, "samples": samples}
         except ValueError as exc:
             self.rt.diag("ERROR", f"bad tow point trajectory: {exc}")
             return
-        if d["t_ns"] == self.gate.tick_ns and self.traj is None:
+        if d["t_ns"] == gate.tick_ns and self.traj is None:
             # checked on arrival, while the plant waits for the command (off the critical path)
-            self.compare_traj(self.gate.tick(), d)
+            self.compare_traj(gate.tick(), d)
             self.traj = d
 
     def on_diag(self, msg) -> None:
