@@ -62,6 +62,18 @@ TESTS = {
                               "test_plant_components.py::test_plant_outputs_fields_match_the_state_and_the_python_formulas"],
     "tow_sim/core/config.py": ["test_scenario_config_checks.py", "test_config_errors.py",
                                "test_autopilot_config_checks.py"],
+    # the fast ones (< 0.2 s each; the wake strips, the wake cable-angle trim from a guess, the
+    # shipped 10-segment cable and the unreachable angle, ~3 s together, stay out)
+    "tow_sim/core/trim.py": [f"test_trim_contract.py::{t}" for t in (
+        "test_trim_by_angles_is_an_equilibrium_of_the_reference_equations",
+        "test_trim_with_unequal_segments_as_after_a_deployment",
+        "test_trim_in_the_wake_iterates_the_shape_to_an_equilibrium",
+        "test_trim_for_cable_angles_puts_the_cable_there",
+        "test_trim_later_in_steady_flight_and_with_one_segment_and_an_integer_guess",
+        "test_free_flight_trim_is_steady_straight_flight", "test_free_flight_trim_errors",
+        "test_attitude_from_wind_gives_the_body_those_angles", "test_to_json_reports_the_same_numbers_in_degrees",
+        "test_trim_errors_say_why")],
+    "tow_sim/core/plant.py": ["test_plant_contract.py", "test_cable_break.py", "test_plant_components.py"],
     "tow_sim/core/dynamics.py": ["test_wake_biot_savart.py", "test_plant_components.py::test_cable_coefficients_sec_iv",
                                  "test_plant_components.py::test_actuator_second_order_scale_error_and_limits",
                                  "test_core_units.py"],
@@ -72,7 +84,27 @@ MODULES = ["tow_autopilot/core/discrete.py", "tow_autopilot/core/scas.py", "tow_
            "tow_msgs_py/frames.py", "tow_msgs_py/convert.py",
            "tow_sim/core/atmosphere.py", "tow_sim/core/reel.py", "tow_sim/core/tug.py",
            "tow_sim/core/cableangles.py", "tow_sim/core/sensors.py", "tow_sim/core/dynamics.py", "tow_sim/core/linearize.py",
-           "tow_sim/core/types.py", "tow_sim/core/config.py"]
+           "tow_sim/core/types.py", "tow_sim/core/config.py", "tow_sim/core/trim.py",
+           "tow_sim/core/plant.py"]
+# issue 15, helper M2's modules (own block: linsim must come before the tow_autopilot/core/* glob)
+TESTS = {"tow_autopilot/core/linsim.py": ["test_autopilot_pitch_fig7.py", "test_autopilot_roll_fig5.py",
+                                          "test_autopilot_discrete.py", "test_linsim.py"],
+         **TESTS,
+         "tow_sim/core/faults.py": ["test_faults_contract.py", "test_faults_compiled.py",
+                                    *(f"test_faults.py::{t}" for t in (
+                                        "test_sensor_fault_changes_exactly_its_target", "test_noise_fault_is_seeded",
+                                        "test_actuator_fault_changes_exactly_its_surface",
+                                        "test_reel_jam_freezes_the_length_then_resumes_shifted",
+                                        "test_reel_runaway_pays_out_at_its_rate_to_the_bound",
+                                        "test_headless_bag_and_summary_with_faults", "test_bad_fault_specs_name_the_entry",
+                                        "test_bad_fault_specs_exit_2_with_one_line", "test_fault_option_syntax_and_schedule_ticks",
+                                        "test_no_faults_no_machinery", "test_docs_table_lists_exactly_the_kinds_of_the_schema",
+                                        "test_a_copy_of_the_faulted_sensors_does_not_touch_the_original")),
+                                    "test_cable_break.py::test_break_schema",
+                                    "test_cable_break.py::test_break_during_deployment_keeps_the_cable_it_had"],
+         "tow_sim/core/turbulence.py": ["test_turbulence.py", "test_turbulence_contract.py"]}
+MODULES += ["tow_sim/core/faults.py", "tow_sim/core/turbulence.py", "tow_autopilot/core/linsim.py"]
+# tow_sim/core/reference.py is a test oracle, not a core (docs/testing.md): never mutated
 NJIT = re.compile(r"^\s*@njit(\(.*\))?\s*$")
 
 
