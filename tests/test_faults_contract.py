@@ -73,8 +73,11 @@ def test_statuses_scheduled_active_ended():
         assert a["name"] == "a" and a["hardware_id"] == "sensors.tension"
         assert b["name"] == "b" and b["hardware_id"] == "cable"
         assert a["values"] == F.describe(fs[0]) and b["values"] == F.describe(fs[1])
-    s.statuses(15)[0]["values"]["kind"] = "changed"          # a copy per status
-    assert s.statuses(15)[0]["values"]["kind"] == "bias"
+    with pytest.raises(TypeError):                           # read-only (built once per phase set)
+        s.statuses(15)[0]["values"]["kind"] = "changed"
+    with pytest.raises(TypeError):
+        s.statuses(15)[0]["level"] = "ERROR"
+    assert s.statuses(15)[0]["values"]["kind"] == "bias" and s.statuses(15)[0]["level"] == "WARN"
 
 
 def _summary(faults, last, rate=100.0):
@@ -501,6 +504,7 @@ def test_actuator_command_faults_are_their_definitions(plant):
     pf = F.PlantFaults(fs, 100.0, plant)
     assert pf and pf.has_cmd and pf.lims == (la, le, lr)
     c = np.array([0.02, 0.1, -0.3])
+    fwd = {}
     for k in range(40):
         got = pf.command(k, c)
         a = min(la, c[0] + 0.03) if 10 <= k < 20 else c[0]
@@ -510,10 +514,14 @@ def test_actuator_command_faults_are_their_definitions(plant):
             r = max(-lr, r - 0.1)
         if k >= 25:
             r = lr if k >= 26 else max(-lr, lr - 0.1)
-        assert got.tolist() == pytest.approx([a, e, r], rel=1e-15), k
-        assert pf.command(k, [0.02, 0.1, -0.3]).tolist() == got.tolist()            # a list
+        # 3 floats (Plant.set_command takes them as they are)
+        assert all(x.__class__ is float for x in got) and list(got) == pytest.approx([a, e, r], rel=1e-15), k
+        assert list(pf.command(k, [0.02, 0.1, -0.3])) == list(got)                 # a list
         assert pf.command(k, c.astype(np.float32)) == pytest.approx(got, rel=1e-6)   # another dtype
+        fwd[k] = list(got)
     assert c.tolist() == [0.02, 0.1, -0.3]                                           # not modified
+    for k in (39, 5, 25, 12, 0, 29, 30, 19, 20):                                     # a function of k
+        assert list(pf.command(k, c)) == fwd[k], k
     # the command of a set without a command fault is the FC's, as given
     pf = F.PlantFaults([fs[-1]], 100.0, plant)
     assert pf and not pf.has_cmd and pf.command(5, c) is c
@@ -549,7 +557,7 @@ def test_stuck_actuator_is_held_at_rest_where_it_is_or_driven_to_its_position(pl
         assert plant.y[ia + s] + eps * c_hold == pytest.approx(want, rel=1e-14)     # the deflection it had
     assert plant.y[[ia + 1, ia + 4]].tolist() == y_e.tolist()
     got = pf.command(0, np.array([0.3, 0.3, 0.3]))
-    assert got.tolist() == pytest.approx([d[0] / (K + eps), 0.1 / (K + eps), -lim[2] / (K + eps)], rel=1e-15)
+    assert list(got) == pytest.approx([d[0] / (K + eps), 0.1 / (K + eps), -lim[2] / (K + eps)], rel=1e-15)
     assert pf.command(50, np.array([0.3, 0.3, 0.3]))[1] == 0.3                           # released at end_s
 
 

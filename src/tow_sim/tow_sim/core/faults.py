@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import zlib
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Optional
 
 import numpy as np
@@ -336,18 +337,20 @@ class FaultSchedule:
         self.last_tick = k
 
     # -- /tow/faults (due: ClosedLoop.fault_statuses)
-    def statuses(self, k: int) -> list[dict]:
+    def statuses(self, k: int) -> tuple:
         """One DiagnosticStatus per fault (tow_msgs_py.fastcdr.diagnostic_array_cdr dicts):
-        WARN while active, OK before ('scheduled') and after ('ended').  The list is built once
-        per distinct set of phases and the same object returned for it (callers read it only;
-        Recorder.faults then reuses its encoding)."""
+        WARN while active, OK before ('scheduled') and after ('ended').  Built once per distinct
+        set of phases and the same object returned for it, read-only (a tuple of read-only
+        mappings: a caller cannot change what later calls return); Recorder.faults reuses its
+        encoding for the same object."""
         phases = tuple(0 if k < on else (1 if k < off else 2) for on, off in zip(self.k_on, self.k_off))
         out = self._status_lists.get(phases)
         if out is None:
-            out = self._status_lists[phases] = [
-                {"name": f.id, "level": _PHASES[ph][0], "message": _PHASES[ph][1],
-                 "hardware_id": f.target, "values": dict(self._desc[i])}
-                for i, (f, ph) in enumerate(zip(self.faults, phases))]
+            ro = MappingProxyType
+            out = self._status_lists[phases] = tuple(
+                ro({"name": f.id, "level": _PHASES[ph][0], "message": _PHASES[ph][1],
+                    "hardware_id": f.target, "values": ro(dict(self._desc[i]))})
+                for i, (f, ph) in enumerate(zip(self.faults, phases)))
         return out
 
     def summary(self) -> tuple[list[dict], list[str]]:
@@ -662,8 +665,9 @@ class PlantFaults:
         self.has_cmd = any(f.kind in ("stuck", "hardover", "bias") for _i, f, _s, _h in self.act)
         self._cmd_act = False         # the compiled command stage of the active set (False: none)
         self._cmd_fns: dict = {}
-        if self.has_cmd:
-            self._select_command(0)
+        #: the ticks [lo, hi) between two changes that _cmd_act was selected for
+        self._cmd_lo, self._cmd_hi = 0, -1
+        self._changes = sorted(self.sched.change_ticks)
 
     def __bool__(self):
         return bool(self.act or self.reel or self.cable)
@@ -674,8 +678,6 @@ class PlantFaults:
         if k not in sched.change_ticks:
             return
         from . import dynamics as dyn
-        if self.has_cmd:
-            self._select_command(k)
         eff = [1.0, 1.0, 1.0]
         for it in self.act:
             i, f, s, _ = it
@@ -732,14 +734,22 @@ class PlantFaults:
         direction lim_s, ``stuck`` c_s = the holding command.  Compiled per active set like
         the sensor stage (one straight-line function on Python floats: the values of the same
         operations on a float64 array, np.clip's for a NaN too; tests/test_faults_compiled.py),
-        selected by :meth:`apply` at the ticks where the set changes (it runs first at every
-        tick: ``ClosedLoop.observe``).  Returns ``cmd`` itself when no command fault is active,
-        else a tuple of 3 floats (``Plant.set_command`` takes it without building an array
-        twice)."""
+        selected for the span of ticks between two changes that holds k (a function of k, in
+        any order of calls).  Returns ``cmd`` itself when no command fault is active, else a
+        tuple of 3 floats (``Plant.set_command`` takes it without building an array twice)."""
+        if not self._cmd_lo <= k < self._cmd_hi:
+            if not self.has_cmd:
+                return cmd
+            self._select_command(k)
         fn = self._cmd_act
         return fn(cmd, self.act) if fn else cmd
 
     def _select_command(self, k: int) -> None:
+        import bisect
+        ch = self._changes
+        i = bisect.bisect_right(ch, k)
+        self._cmd_lo = ch[i - 1] if i > 0 else 0
+        self._cmd_hi = ch[i] if i < len(ch) else FaultSchedule.OPEN
         sched = self.sched
         act = tuple(j for j, it in enumerate(self.act)
                     if it[1].kind != "effectiveness" and sched.active(it[0], k))
