@@ -73,8 +73,11 @@ def test_statuses_scheduled_active_ended():
         assert a["name"] == "a" and a["hardware_id"] == "sensors.tension"
         assert b["name"] == "b" and b["hardware_id"] == "cable"
         assert a["values"] == F.describe(fs[0]) and b["values"] == F.describe(fs[1])
-    s.statuses(15)[0]["values"]["kind"] = "changed"          # a copy per status
-    assert s.statuses(15)[0]["values"]["kind"] == "bias"
+    # built once per set of phases, the same (read-only) list returned for each tick of it; its
+    # values are the status's own copy of the description, not the schedule's
+    assert s.statuses(15) is s.statuses(19) and s.statuses(15) is not s.statuses(10)
+    s.statuses(15)[0]["values"]["kind"] = "changed"
+    assert F.describe(fs[0])["kind"] == "bias" and s.statuses(10)[0]["values"]["kind"] == "bias"
 
 
 def _summary(faults, last, rate=100.0):
@@ -502,6 +505,7 @@ def test_actuator_command_faults_are_their_definitions(plant):
     assert pf and pf.has_cmd and pf.lims == (la, le, lr)
     c = np.array([0.02, 0.1, -0.3])
     for k in range(40):
+        pf.apply(k, plant)                    # first at every tick (ClosedLoop.observe)
         got = pf.command(k, c)
         a = min(la, c[0] + 0.03) if 10 <= k < 20 else c[0]
         e = (max(-le, -le + 0.05) if k >= 20 else -le) if 10 <= k < 30 else c[1]
@@ -510,8 +514,8 @@ def test_actuator_command_faults_are_their_definitions(plant):
             r = max(-lr, r - 0.1)
         if k >= 25:
             r = lr if k >= 26 else max(-lr, lr - 0.1)
-        assert got.tolist() == pytest.approx([a, e, r], rel=1e-15), k
-        assert pf.command(k, [0.02, 0.1, -0.3]).tolist() == got.tolist()            # a list
+        assert list(got) == pytest.approx([a, e, r], rel=1e-15), k
+        assert list(pf.command(k, [0.02, 0.1, -0.3])) == list(got)            # a list
         assert pf.command(k, c.astype(np.float32)) == pytest.approx(got, rel=1e-6)   # another dtype
     assert c.tolist() == [0.02, 0.1, -0.3]                                           # not modified
     # the command of a set without a command fault is the FC's, as given
@@ -549,7 +553,8 @@ def test_stuck_actuator_is_held_at_rest_where_it_is_or_driven_to_its_position(pl
         assert plant.y[ia + s] + eps * c_hold == pytest.approx(want, rel=1e-14)     # the deflection it had
     assert plant.y[[ia + 1, ia + 4]].tolist() == y_e.tolist()
     got = pf.command(0, np.array([0.3, 0.3, 0.3]))
-    assert got.tolist() == pytest.approx([d[0] / (K + eps), 0.1 / (K + eps), -lim[2] / (K + eps)], rel=1e-15)
+    assert list(got) == pytest.approx([d[0] / (K + eps), 0.1 / (K + eps), -lim[2] / (K + eps)], rel=1e-15)
+    pf.apply(50, plant)                       # apply(k) runs first at every tick (ClosedLoop.observe)
     assert pf.command(50, np.array([0.3, 0.3, 0.3]))[1] == 0.3                           # released at end_s
 
 
