@@ -85,12 +85,19 @@ class _Pipe:
         want = self.next_id
         t_end = time.monotonic() + timeout
         while True:
+            reply = None
+            # keep every other message of the batch, also those after the reply (under load the
+            # reply and the page's next events come in one read: dropping the rest lost the
+            # broken control page's console error in CI, before and after the console barrier)
             for m in self._read(t_end):
-                if m.get("id") == want:
-                    if "error" in m:
-                        raise RuntimeError(f"{method}: {m['error']}")
-                    return m.get("result", {})
-                self.events.append(m)
+                if m.get("id") == want and reply is None:
+                    reply = m
+                else:
+                    self.events.append(m)
+            if reply is not None:
+                if "error" in reply:
+                    raise RuntimeError(f"{method}: {reply['error']}")
+                return reply.get("result", {})
 
     def wait_event(self, method, session=None, timeout=60.0):
         t_end = time.monotonic() + timeout

@@ -72,3 +72,24 @@ timeout_s: 1.0e-6
     assert len(checks[0].images) >= 3                    # histograms, scatter, sweep
     broken = checks[-1]
     assert any("boom" in e for e in broken.errors) and len(broken.bad_images) == 1
+
+
+def test_devtools_pipe_keeps_the_events_read_with_a_reply():
+    """The reply to a command and the page's next events can come in one read (they did under
+    load): the events after the reply must be kept for the checks, not dropped.  No browser:
+    the pipe's other end is written here."""
+    import json
+    p = object.__new__(browser._Pipe)
+    r_cmd, p.w = os.pipe()            # what send() writes (read back and ignored here)
+    p.r, w_out = os.pipe()            # what "chromium" answers
+    p.buf, p.next_id, p.events = b"", 0, []
+    ev_before = {"method": "Runtime.consoleAPICalled", "params": {"type": "log"}}
+    ev_after = {"method": "Runtime.consoleAPICalled", "params": {"type": "error"}}
+    os.write(w_out, b"\0".join(json.dumps(m).encode() for m in
+                               (ev_before, {"id": 1, "result": {"ok": True}}, ev_after)) + b"\0")
+    try:
+        assert p.send("Runtime.evaluate", timeout=5.0) == {"ok": True}
+        assert p.events == [ev_before, ev_after]
+    finally:
+        for fd in (r_cmd, p.w, p.r, w_out):
+            os.close(fd)
