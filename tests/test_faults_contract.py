@@ -73,11 +73,14 @@ def test_statuses_scheduled_active_ended():
         assert a["name"] == "a" and a["hardware_id"] == "sensors.tension"
         assert b["name"] == "b" and b["hardware_id"] == "cable"
         assert a["values"] == F.describe(fs[0]) and b["values"] == F.describe(fs[1])
-    with pytest.raises(TypeError):                           # read-only (built once per phase set)
+    # built once per set of phases, the same read-only statuses returned for each tick of it
+    assert s.statuses(15) is s.statuses(19) and s.statuses(15) is not s.statuses(10)
+    with pytest.raises(TypeError):
         s.statuses(15)[0]["values"]["kind"] = "changed"
     with pytest.raises(TypeError):
         s.statuses(15)[0]["level"] = "ERROR"
     assert s.statuses(15)[0]["values"]["kind"] == "bias" and s.statuses(15)[0]["level"] == "WARN"
+    assert F.describe(fs[0])["kind"] == "bias"
 
 
 def _summary(faults, last, rate=100.0):
@@ -506,6 +509,7 @@ def test_actuator_command_faults_are_their_definitions(plant):
     c = np.array([0.02, 0.1, -0.3])
     fwd = {}
     for k in range(40):
+        pf.apply(k, plant)                    # first at every tick (ClosedLoop.observe)
         got = pf.command(k, c)
         a = min(la, c[0] + 0.03) if 10 <= k < 20 else c[0]
         e = (max(-le, -le + 0.05) if k >= 20 else -le) if 10 <= k < 30 else c[1]
@@ -558,6 +562,7 @@ def test_stuck_actuator_is_held_at_rest_where_it_is_or_driven_to_its_position(pl
     assert plant.y[[ia + 1, ia + 4]].tolist() == y_e.tolist()
     got = pf.command(0, np.array([0.3, 0.3, 0.3]))
     assert list(got) == pytest.approx([d[0] / (K + eps), 0.1 / (K + eps), -lim[2] / (K + eps)], rel=1e-15)
+    pf.apply(50, plant)                       # apply(k) runs first at every tick (ClosedLoop.observe)
     assert pf.command(50, np.array([0.3, 0.3, 0.3]))[1] == 0.3                           # released at end_s
 
 
