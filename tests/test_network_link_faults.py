@@ -164,3 +164,22 @@ def test_scheduled_tug_kill_ends_the_tug_telemetry_and_the_plant_flies_the_presc
     sh = summary(tmp_path / "h")
     assert s["final_vehicle_pos_ned_m"] == sh["final_vehicle_pos_ned_m"]
     assert s["final_phi_t_deg"] == sh["final_phi_t_deg"] and s["final_theta_t_deg"] == sh["final_theta_t_deg"]
+
+
+def test_sensor_topic_drop_on_the_command_path_explains_its_timeouts(tmp_path):
+    """A link drop (p = 1) of /tow/sensors/imu over ticks 20..29: the autopilot node has no IMU
+    sample for those ticks and cannot answer them (it waits for the four sensor topics), so each
+    is a lockstep timeout -- explained by the scheduled drop on the command path (the run is ok,
+    counted in lockstep_timeouts_faulted, no silent flight computer); from tick 30 it answers
+    again (no timeout outside the window)."""
+    drop = "id=imu_drop,target=link./tow/sensors/imu,kind=drop,probability=1,start_s=0.2,end_s=0.3"
+    r = run_tow_sil("run", CASE1, "--mode", "lockstep", "--out", tmp_path, "--quiet",
+                    "--set", "sim.duration_s=0.6", "--set", "network.lockstep_timeout_s=0.2",
+                    "--fault", drop)
+    s = summary(tmp_path)
+    assert r.returncode == 0 and s["ok"], (r.stderr[-2000:], s["error"])
+    assert {f["id"]: f for f in s["faults"]}["imu_drop"]["link"]["dropped"] == 10
+    assert s["lockstep_timeouts"] == s["lockstep_timeouts_faulted"] == 10
+    assert s["flight_computer_silent"] is None and s["failed_node"] is None
+    ticks = _ticks(tmp_path / "run.mcap", TP.SURFACE_CMD)
+    assert ticks == [k for k in range(60) if not 20 <= k < 30]
