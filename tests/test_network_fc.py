@@ -151,6 +151,28 @@ def test_stale_flight_computer_with_on_timeout_stop_ends_the_run(tmp_path):
     assert len(bag[TP.TARGET_ODOM]) == 6 and _diag(bag, "failsafe")
 
 
+def test_flight_computer_silent_in_real_time_fails_the_run(tmp_path):
+    """Real time never waits for a command, so a matched flight computer that stops answering
+    (after tick 50 here) shows only as ticks without one; once nothing came for
+    network.lockstep_timeout_s of real time (0.5 s) the run fails like in lockstep: exit 1,
+    failed_node flight_computer, the console line, one ERROR on /diagnostics.  It still flies
+    to its end (real time has no on_timeout stop)."""
+    lease, launcher, fc = external_run(tmp_path, 2.0, ["--stale-after", "50"],
+                                        ["--set", "network.lockstep_timeout_s=0.5"], mode="realtime")
+    r = finish_external(lease, launcher, fc)
+    s = summary(tmp_path)
+    assert r["rc"] == 1, r["stderr"][-2000:]
+    assert not s["ok"] and s["failed_node"] == "flight_computer"
+    assert "flight computer silent" in s["error"] and "real time" in s["error"]
+    assert "error: flight computer silent" in r["stderr"]
+    assert s["sim_time_s"] == pytest.approx(2.0)
+    # the last answer was for tick 49 (or a little later, a late one): silent 50 ticks on
+    assert 95 <= s["flight_computer_silent"]["tick"] <= 130, s["flight_computer_silent"]
+    bag = rosbags_read(s["bag"])
+    errs = [m for lv, m, _v in _diag(bag, "flight computer silent") if lv in (2, b"\x02")]
+    assert len(errs) == 1 and "real time" in errs[0]
+
+
 def test_slow_first_answer_is_waited_for_once(tmp_path):
     """Tick 0 waits up to network.startup_timeout_s (the FC matched but is still starting):
     a 2.5 s first answer with a 1 s lockstep timeout is no timeout; later ticks keep the 1 s."""

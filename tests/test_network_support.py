@@ -158,13 +158,14 @@ def is_loopback(addr: str) -> bool:
     return host.startswith("127.") or host == "::1"
 
 
-def external_run(out_dir, duration, fc_args, sets=()):
-    """A Case 1 lockstep run with --autopilot external and tests/fc_minimal.py (``fc_args``) as the
-    flight computer on the run's own domain; returns (lease, launcher, fc) for :func:`finish_external`."""
+def external_run(out_dir, duration, fc_args, sets=(), mode="lockstep"):
+    """A Case 1 run (lockstep unless ``mode``) with --autopilot external and tests/fc_minimal.py
+    (``fc_args``) as the flight computer on the run's own domain; returns (lease, launcher, fc)
+    for :func:`finish_external`."""
     from tow_msgs_py import dds
     lease = dds.allocate_domain_id()
     env = dds.ros_env(lease.domain_id)
-    launcher = start_tow_sil("run", CASE1, "--mode", "lockstep", "--autopilot", "external",
+    launcher = start_tow_sil("run", CASE1, "--mode", mode, "--autopilot", "external",
                              "--domain-id", lease.domain_id, "--out", out_dir, "--quiet",
                              "--set", f"sim.duration_s={duration}", *sets)
     fc = subprocess.Popen([sys.executable, FC, "--idle-exit", "3", *fc_args], env=env,

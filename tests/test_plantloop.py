@@ -156,6 +156,44 @@ def test_realtime_takes_late_commands_as_the_newest_valid_one():
     assert g.realtime_command().tolist() == [0.05, 0.0, 0.0]
 
 
+def test_realtime_silence_is_nothing_for_the_timeout_unless_a_fault_explains_it():
+    """Real time never waits, so a silent flight computer shows as ticks without a command: it
+    is silent once nothing (valid, late, rejected or undecodable) came for silent_after_ns
+    (before its first command: silent_first_ns); the ticks a scheduled fault explains restart
+    the count."""
+    from tow_sim.core.faults import SilenceExplainer
+    ex = SilenceExplainer(_faults("id=d,target=link./tow/autopilot/surface_cmd,kind=drop,probability=1,"
+                                  "start_s=0.10,end_s=0.30"), 100.0, True)
+    g = CommandGate(LIM, TRIM, "hold", False, 100.0, explain=ex)
+    g.silent_after_ns, g.silent_first_ns = 5 * NS, 8 * NS
+
+    def tick(k, cmd=None, late=None, reject=False):
+        g.begin_tick(k * NS)
+        if cmd is not None:
+            g.offer(k * NS, np.array(cmd))
+        if late is not None:
+            g.offer(late * NS, np.array([0.0, 0.0, 0.0]))
+        if reject:
+            g.reject("non_finite", "nan", k * NS)
+        g.realtime_command()
+        return g.silent
+    assert [tick(k) for k in range(8)] == [None] * 8        # no first command yet: 8 ticks
+    assert tick(8) == {"t_s": 0.08, "tick": 8}
+    g.silent = None
+    g._heard_ns = 0
+    tick(0, cmd=[0.0, 0.0, 0.0])                           # heard at tick 0
+    assert [tick(k) for k in range(1, 5)] == [None] * 4 and tick(5)["tick"] == 5   # 5 ticks after
+    g.silent = None
+    tick(6, late=5)                                        # a late command is heard too
+    tick(8, reject=True)                                   # and a rejected one
+    assert [tick(k) for k in (9, 10, 12, 20, 29)] == [None] * 5   # 10..29: the drop explains them
+    assert [tick(k) for k in range(30, 34)] == [None] * 4 and tick(34)["tick"] == 34
+    lock = CommandGate(LIM, TRIM, "hold", True, 100.0)      # lockstep: its own rule (timeouts)
+    lock.begin_tick(0)
+    lock.realtime_command()
+    assert lock.silent is None
+
+
 def test_the_gate_refuses_an_unknown_failsafe():
     with pytest.raises(ValueError, match="neutral or hold"):
         CommandGate(LIM, TRIM, "zero", True, 100.0)

@@ -912,10 +912,15 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         who = "the external flight computer" if external else "the autopilot node"
         n = (plant.commands or {}).get("lockstep_timeouts", 0) - \
             (plant.commands or {}).get("lockstep_timeouts_faulted", 0)
-        error = (f"flight computer silent: {who} sent no surface command for t = "
-                 f"{silent['t_s']:.2f} s (tick {silent['tick']}) within network.lockstep_timeout_s, "
-                 f"and no scheduled fault explains it ({max(n, 1)} such lockstep timeout(s))"
-                 + (f"; {plant.error}" if plant.error else ""))
+        if mode == "lockstep":
+            error = (f"flight computer silent: {who} sent no surface command for t = "
+                     f"{silent['t_s']:.2f} s (tick {silent['tick']}) within network.lockstep_timeout_s, "
+                     f"and no scheduled fault explains it ({max(n, 1)} such lockstep timeout(s))")
+        else:
+            error = (f"flight computer silent: {who} sent nothing for network.lockstep_timeout_s "
+                     f"of real time up to t = {silent['t_s']:.2f} s (tick {silent['tick']}), and no "
+                     f"scheduled fault explains it")
+        error += f"; {plant.error}" if plant.error else ""
         failed = "flight_computer"
     warnings = []
     if "recorder" in procs and procs["recorder"].done is not None and not rec.complete \

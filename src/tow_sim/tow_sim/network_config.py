@@ -17,7 +17,8 @@ class NetworkConfig:
     lockstep_timeout_s: float = spec(
         2.0, gt=0.0, le=600.0,
         doc="lockstep: wall time the plant waits for the surface command (and the tug trajectory) "
-            "stamped with the current tick before it applies the failsafe (s)")
+            "stamped with the current tick before it applies the failsafe (s); real time: a "
+            "flight computer from which nothing came for this long is silent (the run fails)")
     failsafe: Literal["hold", "neutral"] = spec(
         "hold", doc="command applied when the surface command of a tick is missing or rejected: "
                     "hold the last valid command, or neutral (all deflections 0)")

@@ -63,6 +63,12 @@ class CommandGate:
         self.timeouts = 0
         self.timeouts_faulted = 0
         self.silent = None           # {"t_s", "tick"} of the first unexplained timeout
+        #: real time: a flight computer from which nothing came for this long (ns of the
+        #: plant's time = wall time; the first command: ``silent_first_ns``) is silent too,
+        #: unless a scheduled fault explains the ticks without a command (None: not checked)
+        self.silent_after_ns = None
+        self.silent_first_ns = None
+        self._heard_ns = 0           # the tick at which something last came (or was explained)
         self.failsafe_ticks = 0
         self.held_ticks = 0
         self._reported: dict = {}
@@ -95,16 +101,19 @@ class CommandGate:
         """A command whose content is invalid (``reason`` of tow_msgs_py.convert.SurfaceCmdError).
         Lockstep: one stamped with the tick the plant waits for is that tick's answer even so
         (docs/interfaces.md 6.2): the wait ends at once and the held command applies."""
+        self._heard_ns = self.tick_ns
         self._reject(reason, detail)
         if self.lockstep and not self.answered and stamp_ns is not None and stamp_ns == self.tick_ns:
             self.answered = True
 
     def undecodable(self, detail: str) -> None:
         """Bytes that are not a JointState at all (counted on /diagnostics only)."""
+        self._heard_ns = self.tick_ns
         self.report("undecodable", f"undecodable surface command: {detail}", 1)
 
     def offer(self, t_cmd: int, defl) -> None:
         """A decoded command stamped ``t_cmd`` with deflections ``defl`` (rad)."""
+        self._heard_ns = self.tick_ns
         if self.lockstep and self.answered and t_cmd == self.tick_ns:
             # a second command for a tick already answered: the plant no longer waits for
             # that tick, so its stamp is a past one (the first answer decides, whatever the
@@ -178,9 +187,29 @@ class CommandGate:
             return self.cmd
         self.missing += 1
         self.failsafe_ticks += 1
+        self._realtime_silence()
         if self.last_valid is not None and self.failsafe == "hold":
             return self.last_valid.copy()
         return self.failsafe_cmd()
+
+    def _realtime_silence(self) -> None:
+        """Real time, a tick without its command: silent (``silent`` set, the first time) when
+        nothing came for ``silent_after_ns`` (before the first command: ``silent_first_ns``)
+        and no scheduled fault explains this tick; an explained tick restarts the count (the
+        flight computer gets the full time after the fault's window)."""
+        if self.silent_after_ns is None:
+            return
+        k = self.tick()
+        if self.explain(k) is not None:
+            self._heard_ns = self.tick_ns
+            return
+        limit = self.silent_after_ns if self.last_valid_ns >= 0 or self.rejected_any() \
+            else max(self.silent_after_ns, self.silent_first_ns or 0)
+        if self.silent is None and self.tick_ns - self._heard_ns >= limit:
+            self.silent = {"t_s": k / self.rate, "tick": k}
+
+    def rejected_any(self) -> bool:
+        return any(self.rejected.values())
 
     def counts(self) -> dict:
         """The plant's ``commands`` results (tow_sim.runsummary.command_keys maps them to

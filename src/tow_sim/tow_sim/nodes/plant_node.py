@@ -142,6 +142,9 @@ class PlantNode(TowNode):
         self.gate = CommandGate(cfg.actuator.limits_rad, self.trim_cmd, net.failsafe, rt.lockstep,
                                 rate, report=rt.diag,
                                 explain=SilenceExplainer(cfg.faults, rate, cfg.sensors is not None))
+        if not rt.lockstep:     # real time: silent = nothing for lockstep_timeout_s of wall time
+            self.gate.silent_after_ns = int(round(net.lockstep_timeout_s * 1e9))
+            self.gate.silent_first_ns = int(round(max(net.lockstep_timeout_s, net.startup_timeout_s) * 1e9))
         self.traj = None
         self.traj_missing = 0
         self.traj_mismatch = 0
@@ -275,8 +278,13 @@ class PlantNode(TowNode):
         (matched, not answering): loud, once; the run fails (the launcher), on_timeout decides
         whether it flies on."""
         net = self.net
-        msg = (f"flight computer silent: no surface command stamped t={k / self.rate:.3f} s within "
-               f"{wait_limit:g} s (network.lockstep_timeout_s) and no scheduled fault explains it; "
+        if self.rt.lockstep:
+            what = (f"no surface command stamped t={k / self.rate:.3f} s within {wait_limit:g} s "
+                    f"(network.lockstep_timeout_s)")
+        else:
+            what = (f"real time: nothing on {TP.SURFACE_CMD} for {wait_limit:g} s "
+                    f"(network.lockstep_timeout_s) up to t={k / self.rate:.3f} s")
+        msg = (f"flight computer silent: {what} and no scheduled fault explains it; "
                f"the run fails (failsafe '{net.failsafe}', network.on_timeout={net.on_timeout})")
         self.rt.diag("ERROR", msg, {"tick": k})
         emit("fc_silent", node=self.rt.name, t=k / self.rate, tick=k, message=msg)
@@ -377,6 +385,8 @@ class PlantNode(TowNode):
                 # realtime: collect commands until just before the next tick's wall time
                 pacer.collect(k)
                 cmd = gate.realtime_command()
+                if gate.silent is not None and gate.silent["tick"] == k:
+                    self.fc_silent(k, self.net.lockstep_timeout_s)
             self.check_traj(k)
             gate.cmd = None
             self.traj = None
