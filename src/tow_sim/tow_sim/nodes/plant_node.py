@@ -48,8 +48,8 @@ from ..core.faults import SilenceExplainer, kill_tick
 from ..plantloop import CommandGate, LockstepWait, RealtimePacer, RecorderBackpressure
 from ..runstats import RunStats
 from ..runsummary import physics_summary
-from .common import (cable_points_cdr, load_cfg, network_cfg, plant_state_cdr, trajectory_deviation,
-                     tug_samples)
+from .common import (cable_points_cdr, load_cfg, network_cfg, plant_state_cdr, same_trajectory_bytes,
+                     trajectory_deviation, tug_samples)
 
 
 def scene_markers(out, t_ns: int, vehicle_length_m: float) -> list:
@@ -142,6 +142,9 @@ class PlantNode(TowNode):
         self.gate = CommandGate(cfg.actuator.limits_rad, self.trim_cmd, net.failsafe, rt.lockstep,
                                 rate, report=rt.diag,
                                 explain=SilenceExplainer(cfg.faults, rate, cfg.sensors is not None))
+        if not rt.lockstep:     # real time: silent = nothing for lockstep_timeout_s of wall time
+            self.gate.silent_after_ns = int(round(net.lockstep_timeout_s * 1e9))
+            self.gate.silent_first_ns = int(round(max(net.lockstep_timeout_s, net.startup_timeout_s) * 1e9))
         self.traj = None
         self.traj_missing = 0
         self.traj_mismatch = 0
@@ -200,15 +203,25 @@ class PlantNode(TowNode):
         gate.offer(d["t_ns"], d["defl_cmd"])
 
     def on_traj(self, msg) -> None:
+        gate = self.gate
+        if self.traj is None:
+            # the fast path: our tug node encodes its samples with the same encoder (canonical
+            # CDR), so the same values give the same bytes: compare the bytes of the plant's own
+            # samples (a finite trajectory: NaN == NaN in bytes but is a mismatch) instead of
+            # decoding ~1 kB and comparing 99 floats; anything else takes the path below
+            if same_trajectory_bytes(msg, gate.tick_ns, lambda: tug_samples(
+                    self.loop.plant.tug, self.cfg, gate.tick())):
+                self.traj = {"t_ns": gate.tick_ns, "samples": None}
+                return
         try:
             t_traj, _frame, samples = D.tow_point_samples(msg)
             d = {"t_ns": t_traj, "samples": samples}
         except ValueError as exc:
             self.rt.diag("ERROR", f"bad tow point trajectory: {exc}")
             return
-        if d["t_ns"] == self.gate.tick_ns and self.traj is None:
+        if d["t_ns"] == gate.tick_ns and self.traj is None:
             # checked on arrival, while the plant waits for the command (off the critical path)
-            self.compare_traj(self.gate.tick(), d)
+            self.compare_traj(gate.tick(), d)
             self.traj = d
 
     def on_diag(self, msg) -> None:
@@ -265,8 +278,13 @@ class PlantNode(TowNode):
         (matched, not answering): loud, once; the run fails (the launcher), on_timeout decides
         whether it flies on."""
         net = self.net
-        msg = (f"flight computer silent: no surface command stamped t={k / self.rate:.3f} s within "
-               f"{wait_limit:g} s (network.lockstep_timeout_s) and no scheduled fault explains it; "
+        if self.rt.lockstep:
+            what = (f"no surface command stamped t={k / self.rate:.3f} s within {wait_limit:g} s "
+                    f"(network.lockstep_timeout_s)")
+        else:
+            what = (f"real time: nothing on {TP.SURFACE_CMD} for {wait_limit:g} s "
+                    f"(network.lockstep_timeout_s) up to t={k / self.rate:.3f} s")
+        msg = (f"flight computer silent: {what} and no scheduled fault explains it; "
                f"the run fails (failsafe '{net.failsafe}', network.on_timeout={net.on_timeout})")
         self.rt.diag("ERROR", msg, {"tick": k})
         emit("fc_silent", node=self.rt.name, t=k / self.rate, tick=k, message=msg)
@@ -367,6 +385,8 @@ class PlantNode(TowNode):
                 # realtime: collect commands until just before the next tick's wall time
                 pacer.collect(k)
                 cmd = gate.realtime_command()
+                if gate.silent is not None and gate.silent["tick"] == k:
+                    self.fc_silent(k, self.net.lockstep_timeout_s)
             self.check_traj(k)
             gate.cmd = None
             self.traj = None
