@@ -140,7 +140,12 @@ def test_set_command_takes_three_finite_numbers_and_copies_them():
     assert p.cmd.dtype == np.float64 and list(p.cmd) == [0.0, 1.0, 0.0]
     p.set_command(np.array([1, 2, 3], dtype=np.int64))
     assert p.cmd.dtype == np.float64 and list(p.cmd) == [1.0, 2.0, 3.0]
-    for bad in ([0.0, 0.0], np.zeros(4), [0.0, np.inf, 0.0], np.array([np.nan, 0.0, 0.0]), np.zeros((3, 1))):
+    p.set_command((0.1, -0.2, 0.3))                           # a tuple of floats (the faults' fast path)
+    assert p.cmd.dtype == np.float64 and list(p.cmd) == [0.1, -0.2, 0.3]
+    p.set_command((1, 2, 3))                                  # a tuple of ints: converted
+    assert p.cmd.dtype == np.float64 and list(p.cmd) == [1.0, 2.0, 3.0]
+    for bad in ([0.0, 0.0], np.zeros(4), [0.0, np.inf, 0.0], np.array([np.nan, 0.0, 0.0]), np.zeros((3, 1)),
+                (0.0, math.nan, 0.0), (0.0, 0.0), (0.0, 0.0, 0.0, 0.0)):
         with pytest.raises(ValueError, match="surface command must be 3 finite numbers"):
             p.set_command(bad)
     assert list(p.cmd) == [1.0, 2.0, 3.0]                   # a refused command changes nothing
