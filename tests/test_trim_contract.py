@@ -135,6 +135,20 @@ def test_trim_in_the_wake_iterates_the_shape_to_an_equilibrium(lumping):
     assert np.linalg.norm(out.air_vel_ned) > 0.1
 
 
+def test_the_reported_residual_is_that_of_the_equations_of_motion():
+    """TrimResult.residual is the largest acceleration of the kernel's EOM at the trim state.
+    Here the wake with the cable attached 0.3 m from the c.g.: the moment trim takes segment 0's
+    aerodynamic share with the air at the c.g. while the march takes it at the attachment point
+    (ASSUMPTION in TrimSolver._vehicle_share), which leaves ~1e-4 m/s^2 (docs/testing.md)."""
+    plant = plant_of(*SHORT, "flow.model=wake", "flow.wake_core_radius_m=0.8",
+                     "vehicle.attach_point_body_m=[0.3, 0.02, -0.05]")
+    res = trim_by_angles(plant, 1.0 * D, 0.5 * D)
+    n = plant.n
+    acc = plant.derivative(plant.t, plant.y)[3 * n:6 * n]
+    assert res.residual == pytest.approx(float(np.max(np.abs(acc))), rel=1e-9, abs=1e-15)
+    assert res.residual < 1e-3
+
+
 def test_trim_with_wake_strips_rolls_to_an_equilibrium():
     plant = plant_of(*SHORT, "flow.model=wake", "flow.wake_core_radius_m=0.5", "vehicle.wake_strip_points=5",
                      "vehicle.wing_span_m=0.6")
