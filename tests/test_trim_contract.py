@@ -80,6 +80,7 @@ def check_equilibrium(plant, res, alpha, beta, roll, reference=True):
     R_tug = Rotation.from_quat(np.roll(ts[27:31], -1)).as_matrix()
     assert np.allclose(res.vehicle_rel_P_tug_axes, R_tug.T @ (X[0] - P), atol=1e-9)
     assert np.allclose(res.positions, X) and np.allclose(res.velocities, plant.V)
+    assert np.allclose(res.quat, plant.quat, atol=1e-15) and np.allclose(res.euler, out.veh_euler, atol=1e-12)
     assert res.residual < 1e-6 and res.extra["max_acceleration_residual"] == res.residual
     assert np.allclose(res.extra["dynamic_tensions"], T, rtol=1e-7, atol=1e-6 * Tscale)
     return out, T
