@@ -9,7 +9,8 @@
    one after another in this process (both warm), in one run of this bench: speed-up vs the 2x
    of two cores (the issue asks >= 0.8 x 2).
 3. memory (RSS) of one worker over M runs.
-4. start-up of one ``tow-sil run`` of a 0.1 s Case 1 (warm caches): wall and CPU.
+4. start-up of one ``tow-sil run`` of a 0.1 s Case 1 (warm caches: ``python -m tow_sim.warmup``
+   first), headless and lockstep: wall and CPU, best and median of 5.
 The machine may be shared: CPU times and ratios measured in one run are the comparable figures.
 """
 from __future__ import annotations
@@ -204,20 +205,39 @@ def memory(tmp, a):
 
 
 
-def startup(tmp):
-    print("\n4. start-up of `tow-sil run` (a 0.1 s Case 1 run, warm caches)")
-    for k in range(3):
-        out = os.path.join(tmp, f"startup{k}")
-        c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "tow_sim.cli", "run", CASE1, "--mode", "headless", "--out", out,
-                        "--set", "sim.duration_s=0.1", "--quiet"], check=True)
-        w = time.perf_counter() - t0
-        c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        print(f"   wall {w:5.2f} s, CPU {c1.ru_utime - c0.ru_utime + c1.ru_stime - c0.ru_stime:5.2f} s")
-    r = subprocess.run([sys.executable, "-c", "import sys, tow_sim.headless, tow_autopilot.core.autopilot; "
-                        "print('scipy.signal' in sys.modules)"], capture_output=True, text=True)
-    print(f"   scipy.signal imported by a run: {r.stdout.strip()}")
+def startup(tmp, n=5):
+    """Wall and CPU (this process's children) of ``tow-sil run`` of a 0.1 s Case 1, best and median
+    of n, headless and lockstep interleaved; and which modules a headless run imports."""
+    print(f"\n4. start-up of `tow-sil run` (a 0.1 s Case 1 run, warm caches), best / median of {n}, "
+          f"load {os.getloadavg()[0]:.1f}")
+    res: dict = {}
+    for k in range(n):
+        for mode in ("headless", "lockstep"):
+            out = os.path.join(tmp, f"startup-{mode}-{k}")
+            c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "tow_sim.cli", "run", CASE1, "--mode", mode, "--out", out,
+                            "--set", "sim.duration_s=0.1", "--quiet"], check=True, stdout=subprocess.DEVNULL)
+            w = time.perf_counter() - t0
+            c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            res.setdefault(mode, []).append((w, c1.ru_utime - c0.ru_utime + c1.ru_stime - c0.ru_stime))
+    for mode, v in res.items():
+        ws, cs = sorted(x[0] for x in v), sorted(x[1] for x in v)
+        print(f"   {mode:9s} wall {ws[0]:5.2f} / {ws[len(ws) // 2]:5.2f} s   CPU {cs[0]:5.2f} / {cs[len(cs) // 2]:5.2f} s"
+              + ("  (every process: launcher, bench, autopilot)" if mode == "lockstep" else ""))
+    # what the real headless run imports (python -X importtime lists every module it loads)
+    r = subprocess.run([sys.executable, "-X", "importtime", "-m", "tow_sim.cli", "run", CASE1, "--mode", "headless",
+                        "--out", os.path.join(tmp, "startup-imports"), "--set", "sim.duration_s=0.1", "--quiet"],
+                       capture_output=True, text=True)
+    got = {ln.split("|")[-1].strip(): int(ln.split("|")[1]) for ln in r.stderr.splitlines()
+           if ln.startswith("import time:") and ln.split("|")[1].strip().isdigit()}
+    watch = ("numba", "scipy.linalg", "scipy.signal", "rclpy", "coverage", "yaml")
+    print("   a headless run imports (cumulative import time, us): "
+          + ", ".join(f"{m} {got[m]}" if m in got else f"{m} -" for m in watch)
+          + "  (coverage ~5 us: blocked, not loaded)")
+    print(f"   OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', '(unset: tow-sil sets 1)')}, "
+          f"PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE', '(unset)')} "
+          f"(then the warm-up's byte-compiled sources are what the processes read)")
 
 
 if __name__ == "__main__":

@@ -67,10 +67,18 @@ def cluster(workers: int | None = None, scheduler: str | None = None, warm: bool
     else:
         n = int(workers) if workers else (os.cpu_count() or 1)
         # the worker's statistical profiler keeps a call-tree history that grew the RSS by 32 MB
-        # per 100 Case 1 runs (1.2 MB without it, bench_campaign): off
+        # per 100 Case 1 runs (1.2 MB without it, bench_campaign): off.  Lighter background work
+        # (an idle 2-worker cluster: 6.8 % of a core -> 1.2 %, docs/campaigns.md): the event
+        # loops' health tick every 1 s (20 ms), the system monitor every 5 s (500 ms; it feeds the
+        # dashboard, which we do not start), the memory limit checked every 1 s (100 ms), no work
+        # stealing (the client hands each worker thread one task at a time: nothing to steal)
         with dask.config.set({"distributed.scheduler.allowed-failures": 0,
                               "distributed.scheduler.worker-saturation": 1.0,
+                              "distributed.scheduler.work-stealing": False,
                               "distributed.worker.profile.enabled": False,
+                              "distributed.worker.memory.monitor-interval": "1s",
+                              "distributed.admin.tick.interval": "1s",
+                              "distributed.admin.system-monitor.interval": "5s",
                               "distributed.worker.daemon": False}):
             lc = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                               dashboard_address=None, silence_logs=logging.ERROR)
