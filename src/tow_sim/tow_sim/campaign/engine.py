@@ -12,9 +12,11 @@
 * A run that raises, reaches its wall-clock limit or kills its worker is a row (status error /
   timeout / crash).  On our LocalCluster the scheduler gives a task that was running on a dying
   worker no second try (``allowed-failures: 0``) and hands a worker one task at a time
-  (``worker-saturation: 1.0``), so a crash is charged to its own run only.  A run stuck past
-  2 x its limit + 10 s (in compiled code that the per-tick check cannot interrupt) has its worker
-  restarted by a watchdog and becomes a timeout row.
+  (``worker-saturation: 1.0``); a batch whose worker dies keeps the rows it sent, its executing
+  run is run again alone (the crash row if it kills that worker too) and its other runs are
+  queued again, so a crash is charged to its own run only.  A run stuck past 2 x its limit + 10 s
+  (in compiled code that the per-tick check cannot interrupt) has its worker restarted by a
+  watchdog and becomes a timeout row.
 * ``map_unordered`` is the engine's fan-out for other callers (``tow-sil stability-boundary``).
 """
 from __future__ import annotations
@@ -460,14 +462,17 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_m
             k = batch_size(len(queue), slots, batch_max)
             submit([queue.pop() for _ in range(min(k, len(queue)))])
 
-    def drain() -> None:
+    def drain(ended: tuple | None = None) -> None:
+        """Journal the rows that arrived as events (of the tasks in flight, and of ``ended``: the
+        (key, tasks) of a batch whose worker just died)."""
         while inbox:
             row = inbox.popleft()
             if not isinstance(row, dict) or "index" not in row:
                 continue
             key = task_of.get(row["index"])
-            if key in tasks:
-                t = next((x for x in tasks[key][0] if x["index"] == row["index"]), None)
+            ts = tasks[key][0] if key in tasks else (ended[1] if ended and key == ended[0] else None)
+            if ts is not None:
+                t = next((x for x in ts if x["index"] == row["index"]), None)
                 seen[key] = time.monotonic()
                 add_row(dict(row), t)
 
@@ -491,7 +496,7 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_m
                     # lost with the scheduler or cancelled by it: not the runs' doing, no row (--resume reruns them)
                     f.release()
                     continue
-                drain()                               # rows sent before the worker went
+                drain((f.key, ts))                    # rows sent before the worker went
                 exc = f.exception()
                 name = type(exc).__name__
                 left = [t for t in ts if t["index"] not in got]
