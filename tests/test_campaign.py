@@ -207,22 +207,26 @@ def test_same_rows_on_a_local_cluster_with_a_crash_row(small, tmp_path):
     assert s["counts"]["crash"] == 1 and s["counts"]["pass"] == 3
 
 
-def test_a_crash_inside_a_batch_is_the_crash_row_of_its_run_alone(small, tmp_path):
-    """One worker, so the first task is a batch of two runs (batch_size(4, 1) = 2); its first run
-    kills the worker: that run is run again on its own (and is the crash row), the batch's other
-    run goes back to the queue and gives the serial row."""
+def test_a_crash_inside_a_batch_is_the_crash_row_of_its_run_alone(tmp_path):
+    """Six runs on two workers, so the first tasks are batches of two runs (batch_size(6, 2) = 2);
+    run 0, the first of its batch, kills its worker: it is run again on its own (and is the
+    crash row), its batch's other run goes back to the queue; every other row is the serial
+    row.  (Two workers: the campaign goes on while the nanny restarts the dead one.)"""
     import cloudpickle
 
     import campaign_helpers as H
 
-    assert E.batch_size(4, 1) == 2 and E.batch_size(100, 2) == E.BATCH_MAX and E.batch_size(3, 2) == 1
+    assert E.batch_size(6, 2) == 2 and E.batch_size(100, 2) == E.BATCH_MAX and E.batch_size(3, 2) == 1
+    path = _write(tmp_path, CAMPAIGN.replace("runs: 2", "runs: 3"))
+    ref = str(tmp_path / "serial")
+    E.run_campaign(load_campaign(path), ref, workers=0, progress=False)
     cloudpickle.register_pickle_by_value(H)
     out = str(tmp_path / "b")
-    s = E.run_campaign(load_campaign(small[0]), out, workers=1, progress=False, run_fn=H.crash_first)
+    s = E.run_campaign(load_campaign(path), out, workers=2, progress=False, run_fn=H.crash_first)
     rows = _table(out)
-    _same_rows(small[2], rows, skip={0})
+    _same_rows(_table(ref), rows, skip={0})
     assert rows[0]["status"] == "crash" and "worker" in rows[0]["error"], rows[0]
-    assert s["counts"]["crash"] == 1 and s["counts"]["pass"] == 3
+    assert s["counts"]["crash"] == 1 and s["counts"]["pass"] == 5
 
 
 def test_same_rows_on_a_hand_started_cluster(small, tmp_path):
