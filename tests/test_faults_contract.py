@@ -112,6 +112,9 @@ def test_summary_activation_and_end_times():
     # the window ends on the last tick + 1: ended at that tick's time
     rows, _ = _summary([fc(id="e", target="reel", kind="jam", start_s=0.5, end_s=1.0)], 99)
     assert (rows["e"]["ended_s"], rows["e"]["active_ticks"]) == (1.0, 50)
+    # the run's last tick is the window's second-last: not ended within the run
+    rows, _ = _summary([fc(id="e", target="reel", kind="jam", start_s=0.5, end_s=1.01)], 99)
+    assert (rows["e"]["ended_s"], rows["e"]["active_ticks"]) == (None, 50)
     # no tick ran at all: nothing became active
     rows, warns = _summary([fc(id="z", target="reel", kind="jam", start_s=0.0)], None)
     assert rows["z"]["activated_s"] is None and rows["z"]["active_ticks"] == 0 and len(warns) == 1
@@ -478,7 +481,10 @@ def test_stuck_holds_every_axis_and_is_released_after_the_window():
 def plant():
     from tow_sim.closedloop import ClosedLoop
     from tow_sim.core.config import load_scenario
-    return ClosedLoop(load_scenario("config/scenarios/case1_lateral_maneuver.yaml")).plant
+    # an actuator with a gain error and Eq. (14)'s feed-through (K != 1, eps != 0: the holding
+    # command's algebra shows), a reel between 49 and 50.3 m around Case 1's 50 m
+    sets = ["actuator.gain=1.1", "actuator.scale_error=0.05", "reel.min_length_m=49.0", "reel.max_length_m=50.3"]
+    return ClosedLoop(load_scenario("config/scenarios/case1_lateral_maneuver.yaml", sets)).plant
 
 
 def _lims(plant):
@@ -573,3 +579,70 @@ def test_effectiveness_scales_the_surface_s_derivatives_in_its_window(plant):
         assert plant.vehp[others].tolist() == v0[others].tolist()
         pf.apply(k + 1, plant)                 # no change between the change ticks
         assert plant.vehp[getattr(dyn, "V_CLDA")] == pytest.approx(v0[getattr(dyn, "V_CLDA")] * facs[0], rel=1e-15)
+
+
+def test_plant_faults_leave_the_actuator_state_alone_but_at_a_stuck_fault_s_first_tick(plant):
+    ia = 6 * plant.n + 7
+    plant.y[ia:ia + 6] = [0.01, 0.02, -0.03, 0.4, -0.5, 0.6]
+    plant.cmd[:] = [0.01, 0.02, -0.03]
+    fs = [fc(id="b", target="actuators.aileron", kind="bias", value=0.01, start_s=0.1, end_s=0.2),
+          fc(id="h", target="actuators.elevator", kind="hardover", direction=1, start_s=0.1),
+          fc(id="e", target="actuators.rudder", kind="effectiveness", factor=0.5, start_s=0.1),
+          fc(id="s", target="actuators.rudder", kind="stuck", start_s=0.3, end_s=0.4)]
+    pf = F.PlantFaults(fs, 100.0, plant)
+    y0 = plant.y.copy()
+    for k in (0, 10, 20, 40):                  # the change ticks other than the stuck fault's start
+        pf.apply(k, plant)
+        assert plant.y.tolist() == y0.tolist(), k
+    pf.apply(30, plant)
+    assert plant.y[ia + 5] == 0.0 and plant.y[ia + 2] != y0[ia + 2]
+    y1 = plant.y.copy()
+    pf.apply(40, plant)                        # the stuck fault's end: released, not re-held
+    assert plant.y.tolist() == y1.tolist()
+
+
+def test_the_faulted_command_is_a_function_of_the_tick_not_of_the_call_history(plant):
+    """A PlantFaults asked first at a tick inside a window (not a change tick) gives the faulted
+    command at once (the SIL plant node and the headless loop must agree from any tick on)."""
+    fs = [fc(id="b", target="actuators.elevator", kind="bias", value=0.01, start_s=0.1, end_s=0.2)]
+    c = np.array([0.0, 0.02, 0.0])
+    pf = F.PlantFaults(fs, 100.0, plant)
+    assert pf.command(15, c).tolist() == pytest.approx([0.0, 0.03, 0.0])
+    assert pf.command(16, c).tolist() == pytest.approx([0.0, 0.03, 0.0])
+    assert pf.command(20, c).tolist() == [0.0, 0.02, 0.0]
+    sf = F.SensorFaults([fc(id="v", target="sensors.vertical_gyro", kind="bias", value=1.0, start_s=0.1, end_s=0.2)], 100.0, 0)
+    w = [(0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.5, 0.25), (1.0, 0.0, 0.0, 1.0), (0.0, 0.0)]
+    sf.apply(15, w)
+    assert w[2] == (1.5, 1.25)
+    # the compiled stage is straight-line code (issue 12: no loop per fault and tick)
+    assert "for " not in sf.fn.source and "while " not in sf.fn.source and sf.fn.source.startswith("def _stage(")
+
+
+def test_reel_runaway_to_either_bound_and_held_where_the_window_ends(plant):
+    """docs/faults.md: pays out (+) or reels in (-) at rate_m_s from the length it has, up to
+    reel.max_length_m / min_length_m; when the window ends the brake holds the length reached."""
+    L0 = float(plant.reel(0.0)[0])
+    assert L0 == 50.0
+    p_before = plant.reel.params.copy()
+    fs = [fc(id="out", target="reel", kind="runaway", rate_m_s=0.5, start_s=0.1, end_s=0.3)]
+    pf = F.PlantFaults(fs, 100.0, plant)
+    plant.t = 0.1
+    pf.apply(10, plant)
+    assert plant.reel(0.1)[0] == pytest.approx(50.0, rel=1e-12)
+    assert plant.reel(0.2)[:2] == pytest.approx((50.05, 0.5), rel=1e-12)
+    assert plant.reel(0.7)[:2] == pytest.approx((50.3, 0.0), rel=1e-12)            # the max bound
+    plant.t = 0.3
+    pf.apply(30, plant)                                                            # the brake
+    assert plant.reel(0.3)[:2] == pytest.approx((50.1, 0.0), rel=1e-12)
+    assert plant.reel(9.0)[:2] == pytest.approx((50.1, 0.0), rel=1e-12)
+    plant.reel.params[:] = p_before
+    pf = F.PlantFaults([fc(id="in", target="reel", kind="runaway", rate_m_s=-2.0, start_s=0.0)], 100.0, plant)
+    plant.t = 0.0
+    pf.apply(0, plant)
+    assert plant.reel(0.25)[:2] == pytest.approx((49.5, -2.0), rel=1e-12)
+    assert plant.reel(3.0)[:2] == pytest.approx((49.0, 0.0), rel=1e-12)             # the min bound
+    plant.reel.params[:] = p_before
+    pf = F.PlantFaults([fc(id="slow", target="reel", kind="runaway", rate_m_s=0.2, start_s=0.0)], 100.0, plant)
+    pf.apply(0, plant)
+    assert plant.reel(1.0)[:2] == pytest.approx((50.2, 0.2), rel=1e-12)
+    assert plant.reel(5.0)[:2] == pytest.approx((50.3, 0.0), rel=1e-12)
