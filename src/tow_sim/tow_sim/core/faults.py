@@ -589,8 +589,6 @@ class PlantFaults:
             elif f.target == "cable":
                 self.cable.append([i, f])
         self.vehp0 = plant.vehp.copy()
-        self.reel0 = plant.reel.params.copy()
-        self.reel_jam_s = 0.0
         self.lim = float(plant.actp[dyn.A_MAX])
         # the position limit of each surface (the aileron has its own: actuator.limits_rad)
         self.lims = (float(plant.actp[dyn.A_MAXA]), self.lim, self.lim)
