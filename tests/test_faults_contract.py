@@ -217,6 +217,10 @@ def test_fault_option_parses_yaml_scalars_and_refuses_the_rest():
     assert P("id=n,ticks=3,sigma=1.0e-3,axis=,end_s=2") == {"id": "n", "ticks": 3, "sigma": 0.001, "axis": "", "end_s": 2}
     assert P("a=b=c") == {"a": "b=c"}
     assert math.isnan(P("value=.nan")["value"])
+    for text in ("", " , ,"):
+        with pytest.raises(ValueError) as ei:
+            P(text)
+        assert str(ei.value) == "empty fault"
     for text, msg in (("", "empty fault"), (" , ,", "empty fault"), ("id=a,start_s", "expected key=value, got 'start_s'"),
                       ("=3", "empty key in '=3'"), (" =3", "empty key in '=3'"),
                       ("id=a,id=b", "key 'id' given twice"), ("id=[1]", "value of 'id' must be a scalar ('[1]')"),
@@ -298,6 +302,7 @@ def test_check_schedule_refuses_a_node_killed_twice():
           fc(id="e", target="node.sensors", kind="kill", start_s=3.0)]
     assert F.check_schedule(ks, _run()) == [(2, "target", "fault 'c': node.tug is killed twice"),
                                             (3, "target", "fault 'd': node.autopilot is killed twice")]
+    assert F.check_schedule(ks[:1] + ks[2:3], _run()) == [(1, "target", "fault 'c': node.tug is killed twice")]
 
 
 def test_kill_tick_of_a_node():
@@ -646,3 +651,18 @@ def test_reel_runaway_to_either_bound_and_held_where_the_window_ends(plant):
     pf.apply(0, plant)
     assert plant.reel(1.0)[:2] == pytest.approx((50.2, 0.2), rel=1e-12)
     assert plant.reel(5.0)[:2] == pytest.approx((50.3, 0.0), rel=1e-12)
+
+
+def test_sensor_faults_after_other_faults_in_the_list_and_a_bounded_delay_history():
+    fs = [fc(id="j", target="reel", kind="jam", start_s=0.0),
+          fc(id="a", target="actuators.rudder", kind="bias", value=0.1, start_s=0.0),
+          fc(id="b", target="sensors.vertical_gyro", kind="bias", value=1.0, start_s=0.0),
+          fc(id="l", target="sensors.imu.gyro", kind="delay", ticks=3, start_s=0.0),
+          fc(id="m", target="sensors.imu.gyro", kind="delay", ticks=2, axis="p", start_s=0.0)]
+    nom, out, _ = _drive(fs, n=200)
+    assert out[5][2] == pytest.approx([x + 1.0 for x in nom[5][2]], rel=1e-15)
+    sf = F.SensorFaults(fs, 100.0, 0)
+    rng = np.random.default_rng(0)
+    for k in range(200):
+        sf.apply(k, _vals(rng))
+    assert [len(h) for h in sf.hist] == [4]          # ticks + 1 of the longest delay, not the run
