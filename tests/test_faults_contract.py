@@ -73,8 +73,7 @@ def test_statuses_scheduled_active_ended():
         assert a["name"] == "a" and a["hardware_id"] == "sensors.tension"
         assert b["name"] == "b" and b["hardware_id"] == "cable"
         assert a["values"] == F.describe(fs[0]) and b["values"] == F.describe(fs[1])
-    s.statuses(15)[0]["values"]["kind"] = "changed"          # a copy per status
-    assert s.statuses(15)[0]["values"]["kind"] == "bias"
+    assert s.statuses(16) is s.statuses(15)                 # one list per set of phases (read only)
 
 
 def _summary(faults, last, rate=100.0):
@@ -500,7 +499,8 @@ def _lims(plant):
 def test_actuator_command_faults_are_their_definitions(plant):
     """docs/faults.md: bias c + value clipped to the surface's own limit (the aileron's is
     smaller), hardover direction x limit, in list order, only in the window; the command is
-    accepted as any float sequence."""
+    accepted as any float sequence.  As ClosedLoop does: apply(k) (which selects the command
+    stage at the change ticks) before command(k) at every tick."""
     la, le, lr = _lims(plant)
     assert la < le == lr
     fs = [fc(id="ab", target="actuators.aileron", kind="bias", value=0.03, start_s=0.1, end_s=0.2),
@@ -513,7 +513,8 @@ def test_actuator_command_faults_are_their_definitions(plant):
     assert pf and pf.has_cmd and pf.lims == (la, le, lr)
     c = np.array([0.02, 0.1, -0.3])
     for k in range(40):
-        got = pf.command(k, c)
+        pf.apply(k, plant)
+        got = np.asarray(pf.command(k, c), float)
         a = min(la, c[0] + 0.03) if 10 <= k < 20 else c[0]
         e = (max(-le, -le + 0.05) if k >= 20 else -le) if 10 <= k < 30 else c[1]
         r = c[2]
@@ -522,14 +523,16 @@ def test_actuator_command_faults_are_their_definitions(plant):
         if k >= 25:
             r = lr if k >= 26 else max(-lr, lr - 0.1)
         assert got.tolist() == pytest.approx([a, e, r], rel=1e-15), k
-        assert pf.command(k, [0.02, 0.1, -0.3]).tolist() == got.tolist()            # a list
-        assert pf.command(k, c.astype(np.float32)) == pytest.approx(got, rel=1e-6)   # another dtype
+        assert list(pf.command(k, [0.02, 0.1, -0.3])) == got.tolist()                # a list
+        assert np.asarray(pf.command(k, c.astype(np.float32)), float) == pytest.approx(got, rel=1e-6)   # another dtype
     assert c.tolist() == [0.02, 0.1, -0.3]                                           # not modified
     # the command of a set without a command fault is the FC's, as given
     pf = F.PlantFaults([fs[-1]], 100.0, plant)
     assert pf and not pf.has_cmd and pf.command(5, c) is c
     pf = F.PlantFaults([fc(id="j", target="reel", kind="jam", start_s=0.1)], 100.0, plant)
     assert pf and pf.command(20, c) is c
+    pf = F.PlantFaults([fc(id="b", target="actuators.rudder", kind="bias", value=0.1, start_s=0.1)], 100.0, plant)
+    assert pf.command(0, c) is c                                     # before the window: the FC's command itself
     assert not F.PlantFaults([fc(id="s", target="sensors.tension", kind="nan", start_s=0.1)], 100.0, plant)
     assert F.PlantFaults([fc(id="c", target="cable", kind="break", start_s=0.1)], 100.0, plant)
 
@@ -560,7 +563,8 @@ def test_stuck_actuator_is_held_at_rest_where_it_is_or_driven_to_its_position(pl
         assert plant.y[ia + s] + eps * c_hold == pytest.approx(want, rel=1e-14)     # the deflection it had
     assert plant.y[[ia + 1, ia + 4]].tolist() == y_e.tolist()
     got = pf.command(0, np.array([0.3, 0.3, 0.3]))
-    assert got.tolist() == pytest.approx([d[0] / (K + eps), 0.1 / (K + eps), -lim[2] / (K + eps)], rel=1e-15)
+    assert list(got) == pytest.approx([d[0] / (K + eps), 0.1 / (K + eps), -lim[2] / (K + eps)], rel=1e-15)
+    pf.apply(50, plant)
     assert pf.command(50, np.array([0.3, 0.3, 0.3]))[1] == 0.3                           # released at end_s
 
 
@@ -606,15 +610,20 @@ def test_plant_faults_leave_the_actuator_state_alone_but_at_a_stuck_fault_s_firs
     assert plant.y.tolist() == y1.tolist()
 
 
-def test_the_faulted_command_is_a_function_of_the_tick_not_of_the_call_history(plant):
-    """A PlantFaults asked first at a tick inside a window (not a change tick) gives the faulted
-    command at once (the SIL plant node and the headless loop must agree from any tick on)."""
-    fs = [fc(id="b", target="actuators.elevator", kind="bias", value=0.01, start_s=0.1, end_s=0.2)]
+def test_the_faulted_command_from_the_first_tick_and_a_sensor_stage_asked_first_inside_a_window(plant):
+    """A fault active from tick 0 acts on the first command (the stage is selected at
+    construction), one that starts later from its first tick (apply selects it there) to its
+    end; a sensor stage asked first at a tick inside a window applies the fault at once."""
+    fs = [fc(id="b", target="actuators.elevator", kind="bias", value=0.01, start_s=0.0, end_s=0.2),
+          fc(id="h", target="actuators.aileron", kind="hardover", direction=-1, start_s=0.1, end_s=0.15)]
     c = np.array([0.0, 0.02, 0.0])
     pf = F.PlantFaults(fs, 100.0, plant)
-    assert pf.command(15, c).tolist() == pytest.approx([0.0, 0.03, 0.0])
-    assert pf.command(16, c).tolist() == pytest.approx([0.0, 0.03, 0.0])
-    assert pf.command(20, c).tolist() == [0.0, 0.02, 0.0]
+    la = _lims(plant)[0]
+    assert list(pf.command(0, c)) == pytest.approx([0.0, 0.03, 0.0])
+    for k in range(25):
+        pf.apply(k, plant)
+        want = [-la if 10 <= k < 15 else 0.0, 0.03 if k < 20 else 0.02, 0.0]
+        assert list(pf.command(k, c)) == pytest.approx(want), k
     sf = F.SensorFaults([fc(id="v", target="sensors.vertical_gyro", kind="bias", value=1.0, start_s=0.1, end_s=0.2)], 100.0, 0)
     w = [(0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.5, 0.25), (1.0, 0.0, 0.0, 1.0), (0.0, 0.0)]
     sf.apply(15, w)
