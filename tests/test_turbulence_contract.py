@@ -149,11 +149,11 @@ def test_intensity_and_scale_length_in_the_three_altitude_bands(intensity):
         s, L = TB.dryden_parameters(intensity, h_ft * FT)
         ws, wL = si(_low(intensity, h_ft))
         assert s == pytest.approx(ws, rel=1e-12) and L == pytest.approx(wL, rel=1e-12), h_ft
-    for h_ft in (2000.0, 3000.0, 3750.0):                                   # medium/high altitude
+    for h_ft in (2000.0, 2000.5, 3000.0, 3750.0):                           # medium/high altitude
         s, L = TB.dryden_parameters(intensity, h_ft * FT)
         ws, wL = si(_high(intensity, h_ft))
         assert s == pytest.approx(ws, rel=1e-12) and L == pytest.approx(wL, rel=1e-12), h_ft
-    for h_ft in (1250.0, 1500.0, 1999.0):                                   # linear in between
+    for h_ft in (1000.5, 1250.0, 1500.0, 1999.0):                           # linear in between
         f = (h_ft - 1000.0) / 1000.0
         (s1, L1), (s2, L2) = _low(intensity, 1000.0), _high(intensity, 2000.0)
         s, L = TB.dryden_parameters(intensity, h_ft * FT)
@@ -252,3 +252,15 @@ def test_flow_tail_is_the_kernel_s_parameter_layout():
     assert d2 == d and data.shape[0] == n
     assert np.array_equal(tail[dyn.F_TURB_DATA - dyn.NFLOW:], data.ravel())      # (u, v, w) per sample
     assert len(tail) == dyn.F_TURB_DATA - dyn.NFLOW + 3 * int(n)
+
+
+def test_flow_tail_without_an_altitude_uses_the_tug_s():
+    from tow_sim.core.config import load_scenario
+    cfg = load_scenario("config/scenarios/turbulence_moderate.yaml",
+                        ["disturbance.turbulence.altitude_m=null", "tug.initial_altitude_m=300.0", "sim.duration_s=2.0"])
+    tail = TB.flow_tail(cfg, 2)
+    xi0 = tail[dyn.F_TURB_XI0 - dyn.NFLOW]
+    data = TB.field(cfg.disturbance.turbulence, 300.0, xi0, cfg.tug.speed_mps * 2.0 + 200.0, 2)[3]
+    assert np.array_equal(tail[dyn.F_TURB_DATA - dyn.NFLOW:], data.ravel())
+    other = TB.field(cfg.disturbance.turbulence, 1000.0, xi0, cfg.tug.speed_mps * 2.0 + 200.0, 2)[3]
+    assert not np.allclose(data, other)
