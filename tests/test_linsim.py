@@ -22,7 +22,7 @@ from tow_autopilot.core.config import AutopilotConfig
 # distinct pitch and yaw models (the default yaw mirrors pitch)
 TFS = {"q_de": ([146.12, 596.17], [1.0, 8.03, 291.29]),
        "nz_de": ([-36.3, -169.0, -58363.0], [1.0, 8.03, 291.29]),
-       "phi_da": ([498.42], [1.0, 5.35, 0.0]),
+       "phi_da": ([600.0], [2.0, 8.0, 0.0]),          # 300 / (s^2 + 4 s), not monic
        "r_dr": ([-80.0, -150.0], [1.0, 5.0, 150.0]),
        "ny_dr": ([20.0, 90.0, 21000.0], [1.0, 5.0, 150.0])}
 IX = design.TABLE1["Ix_kgm2"]
@@ -133,16 +133,22 @@ def test_stacked_mimo_is_each_block_and_discretisation_is_zoh():
 
 def test_roll_and_axis_plants_are_the_documented_products():
     cfg = AutopilotConfig()
-    roll = LS.roll_plant(cfg, epsilon=0.1)
+    roll = LS.roll_plant(cfg, TFS["phi_da"], epsilon=0.1)
     axis = LS.axis_plant(cfg, TFS["r_dr"], TFS["ny_dr"])
     act, acc = _act(cfg), ([cfg.design.accelerometer_lag_radps], [1.0, cfg.design.accelerometer_lag_radps])
-    want_roll = [_series(_act(cfg, 0.1), TFS["phi_da"]), ([1.0 / IX], [1.0, 5.35, 0.0])]
+    # the moment channel: phi/da / (a I_x) with a = 300 (the gain of 300 / (s^2 + 4 s)) = 1 / (I_x (s^2 + 4 s))
+    want_roll = [_series(_act(cfg, 0.1), TFS["phi_da"]), ([1.0 / IX], [1.0, 4.0, 0.0])]
     want_axis = [_series(act, TFS["r_dr"]), _series(act, TFS["ny_dr"], acc)]
     for got, (num, den) in zip([roll[0][0], roll[0][1], axis[0][0], axis[1][0]], want_roll + want_axis):
         for s in (0.5j, 3.0 + 1.0j, 40.0j):
             g = np.polyval(got.num[0][0], s) / np.polyval(got.den[0][0], s)
             assert g == pytest.approx(np.polyval(num, s) / np.polyval(den, s), rel=1e-9)
     assert len(roll) == 1 and len(roll[0]) == 2 and len(axis) == 2 and len(axis[0]) == 1
-    # the default roll plant is the paper's phi/da
-    d = LS.roll_plant(cfg)[0][1]
-    assert np.polyval(d.num[0][0], 2j) / np.polyval(d.den[0][0], 2j) == pytest.approx(1 / (IX * ((2j) ** 2 + 5.35 * 2j)))
+    # the default roll plant is the paper's phi/da = 498.42 / (s^2 + 5.35 s), without feed-through
+    d0, d1 = LS.roll_plant(cfg)[0]
+    for s_ in (2j, 0.3 + 9j):
+        g0 = np.polyval(d0.num[0][0], s_) / np.polyval(d0.den[0][0], s_)
+        num, den = _series(act, ([498.42], [1.0, 5.35, 0.0]))
+        assert g0 == pytest.approx(np.polyval(num, s_) / np.polyval(den, s_), rel=1e-9)
+        g1 = np.polyval(d1.num[0][0], s_) / np.polyval(d1.den[0][0], s_)
+        assert g1 == pytest.approx(1 / (IX * (s_ ** 2 + 5.35 * s_)), rel=1e-9)
