@@ -73,7 +73,11 @@ def test_statuses_scheduled_active_ended():
         assert a["name"] == "a" and a["hardware_id"] == "sensors.tension"
         assert b["name"] == "b" and b["hardware_id"] == "cable"
         assert a["values"] == F.describe(fs[0]) and b["values"] == F.describe(fs[1])
-    assert s.statuses(16) is s.statuses(15)                 # one list per set of phases (read only)
+    # built once per set of phases, the same (read-only) list returned for each tick of it; its
+    # values are the status's own copy of the description, not the schedule's
+    assert s.statuses(15) is s.statuses(19) and s.statuses(15) is not s.statuses(10)
+    s.statuses(15)[0]["values"]["kind"] = "changed"
+    assert F.describe(fs[0])["kind"] == "bias" and s.statuses(10)[0]["values"]["kind"] == "bias"
 
 
 def _summary(faults, last, rate=100.0):
