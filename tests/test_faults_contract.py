@@ -628,6 +628,12 @@ def test_the_faulted_command_from_the_first_tick_and_a_sensor_stage_asked_first_
         pf.apply(k, plant)
         want = [-la if 10 <= k < 15 else 0.0, 0.03 if k < 20 else 0.02, 0.0]
         assert list(pf.command(k, c)) == pytest.approx(want), k
+    # a fault from tick 1: tick 0 (not a change tick, apply does nothing there) is the FC's command
+    pf = F.PlantFaults([fc(id="b1", target="actuators.rudder", kind="bias", value=0.01, start_s=0.01)], 100.0, plant)
+    pf.apply(0, plant)
+    assert pf.command(0, c) is c
+    pf.apply(1, plant)
+    assert list(pf.command(1, c)) == pytest.approx([0.0, 0.02, 0.01])
     sf = F.SensorFaults([fc(id="v", target="sensors.vertical_gyro", kind="bias", value=1.0, start_s=0.1, end_s=0.2)], 100.0, 0)
     w = [(0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.5, 0.25), (1.0, 0.0, 0.0, 1.0), (0.0, 0.0)]
     sf.apply(15, w)
