@@ -73,11 +73,14 @@ def test_statuses_scheduled_active_ended():
         assert a["name"] == "a" and a["hardware_id"] == "sensors.tension"
         assert b["name"] == "b" and b["hardware_id"] == "cable"
         assert a["values"] == F.describe(fs[0]) and b["values"] == F.describe(fs[1])
-    # built once per set of phases, the same (read-only) list returned for each tick of it; its
-    # values are the status's own copy of the description, not the schedule's
+    # built once per set of phases, the same read-only statuses returned for each tick of it
     assert s.statuses(15) is s.statuses(19) and s.statuses(15) is not s.statuses(10)
-    s.statuses(15)[0]["values"]["kind"] = "changed"
-    assert F.describe(fs[0])["kind"] == "bias" and s.statuses(10)[0]["values"]["kind"] == "bias"
+    with pytest.raises(TypeError):
+        s.statuses(15)[0]["values"]["kind"] = "changed"
+    with pytest.raises(TypeError):
+        s.statuses(15)[0]["level"] = "ERROR"
+    assert s.statuses(15)[0]["values"]["kind"] == "bias" and s.statuses(15)[0]["level"] == "WARN"
+    assert F.describe(fs[0])["kind"] == "bias"
 
 
 def _summary(faults, last, rate=100.0):
@@ -516,9 +519,10 @@ def test_actuator_command_faults_are_their_definitions(plant):
     pf = F.PlantFaults(fs, 100.0, plant)
     assert pf and pf.has_cmd and pf.lims == (la, le, lr)
     c = np.array([0.02, 0.1, -0.3])
+    fwd = {}
     for k in range(40):
-        pf.apply(k, plant)
-        got = np.asarray(pf.command(k, c), float)
+        pf.apply(k, plant)                    # first at every tick (ClosedLoop.observe)
+        got = pf.command(k, c)
         a = min(la, c[0] + 0.03) if 10 <= k < 20 else c[0]
         e = (max(-le, -le + 0.05) if k >= 20 else -le) if 10 <= k < 30 else c[1]
         r = c[2]
@@ -526,10 +530,14 @@ def test_actuator_command_faults_are_their_definitions(plant):
             r = max(-lr, r - 0.1)
         if k >= 25:
             r = lr if k >= 26 else max(-lr, lr - 0.1)
-        assert got.tolist() == pytest.approx([a, e, r], rel=1e-15), k
-        assert list(pf.command(k, [0.02, 0.1, -0.3])) == got.tolist()                # a list
-        assert np.asarray(pf.command(k, c.astype(np.float32)), float) == pytest.approx(got, rel=1e-6)   # another dtype
+        # 3 floats (Plant.set_command takes them as they are)
+        assert all(x.__class__ is float for x in got) and list(got) == pytest.approx([a, e, r], rel=1e-15), k
+        assert list(pf.command(k, [0.02, 0.1, -0.3])) == list(got)                 # a list
+        assert pf.command(k, c.astype(np.float32)) == pytest.approx(got, rel=1e-6)   # another dtype
+        fwd[k] = list(got)
     assert c.tolist() == [0.02, 0.1, -0.3]                                           # not modified
+    for k in (39, 5, 25, 12, 0, 29, 30, 19, 20):                                     # a function of k
+        assert list(pf.command(k, c)) == fwd[k], k
     # the command of a set without a command fault is the FC's, as given
     pf = F.PlantFaults([fs[-1]], 100.0, plant)
     assert pf and not pf.has_cmd and pf.command(5, c) is c
