@@ -110,6 +110,45 @@ def _cprofile_top(prof_dir: Path, n: int = 12) -> dict:
     return out
 
 
+#: the tick's chain (TOW_SIL_TRACE=1 events, tow_runtime.timing.TickTrace): (segment, from
+#: (node, event), to (node, event)); "next" = the plant's truth_out of tick k+1
+CHAIN = (("plant publishes -> sensors have the 4 truth messages", ("tow_plant", "truth_out"), ("tow_sensors", "in")),
+         ("sensors: truth, models, 4 encodes + publishes", ("tow_sensors", "in"), ("tow_sensors", "out")),
+         ("hop to the autopilot + its 4 takes/decodes", ("tow_sensors", "out"), ("tow_autopilot", "in")),
+         ("autopilot: core + command publish", ("tow_autopilot", "in"), ("tow_autopilot", "out")),
+         ("hop back: plant takes the command", ("tow_autopilot", "out"), ("tow_plant", "cmd_in")),
+         ("plant: command -> advance (rest of its drain, checks)", ("tow_plant", "cmd_in"), ("tow_plant", "advance")),
+         ("plant: advance + observe + encode + 7 publishes", ("tow_plant", "advance"), ("tow_plant", "next")))
+
+
+def trace_table(run_dir: Path) -> dict:
+    """Median / p90 (us) of each CHAIN segment over the ticks of a traced run, and of the tick
+    period; the tug's work and whether it ended after the command came (on the critical path)."""
+    import statistics
+    T = {}
+    for f in (run_dir / "trace").glob("*.json"):
+        with open(f) as fh:
+            T[f.stem] = {ev: dict(reversed(v)) for ev, v in json.load(fh).items()}  # first per tick
+    T.setdefault("tow_plant", {})["next"] = {k - 1: ns for k, ns in T["tow_plant"]["truth_out"].items()}
+    ks = [k for k in T["tow_plant"]["next"] if k >= 5 and all(
+        k in T.get(a[0], {}).get(a[1], {}) and k in T.get(b[0], {}).get(b[1], {}) for _n, a, b in CHAIN)]
+
+    def stats(v):
+        v = sorted(v)
+        return {"median_us": statistics.median(v), "p90_us": v[int(0.9 * (len(v) - 1))],
+                "mean_us": statistics.fmean(v)}
+    out = {"ticks": len(ks), "segments": {}}
+    for name, a, b in CHAIN:
+        out["segments"][name] = stats([(T[b[0]][b[1]][k] - T[a[0]][a[1]][k]) / 1e3 for k in ks])
+    out["tick"] = stats([(T["tow_plant"]["next"][k] - T["tow_plant"]["truth_out"][k]) / 1e3 for k in ks])
+    tug = T.get("tow_tug", {})
+    if "in" in tug and "out" in tug:
+        kt = [k for k in ks if k in tug["in"] and k in tug["out"]]
+        out["tug_work"] = stats([(tug["out"][k] - tug["in"][k]) / 1e3 for k in kt])
+        out["tug_after_command_share"] = sum(tug["out"][k] > T["tow_plant"]["cmd_in"][k] for k in kt) / max(len(kt), 1)
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--lockstep-s", type=float, default=10.0, help="simulated s of the lockstep run")
@@ -127,6 +166,9 @@ def main() -> int:
     ap.add_argument("--cprofile", action="store_true",
                     help="also a lockstep run (the first composition) with every node process under "
                          "cProfile from 'go' (TOW_SIL_CPROFILE); prints each process's top functions")
+    ap.add_argument("--trace", action="store_true",
+                    help="also a traced lockstep run per composition (TOW_SIL_TRACE=1): the median "
+                         "time of each step of the tick's chain")
     ap.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = ap.parse_args()
     res = {"load_average_before": os.getloadavg(), "cpus": os.cpu_count(), "executor": args.executor}
@@ -174,6 +216,13 @@ def main() -> int:
                                        "nodes": {r: {**breakdown(v, n, cb[v["process"]]),
                                                      "process": v["process"]}
                                                  for r, v in b["nodes"].items() if v.get("profile")}}
+        if args.trace:
+            res["trace"] = {}
+            for c in comps:
+                d = Path(tmp) / f"traced_{c}"
+                b = run(CASE1, "lockstep", d, args.lockstep_s, args.executor,
+                        extra=("--set", f"network.composition={c}"), env={"TOW_SIL_TRACE": "1"})
+                res["trace"][c] = {"real_time_factor": b["real_time_factor"], **trace_table(d)}
         if args.cprofile:
             pdir = Path(tmp) / "cprofile"
             b = run(CASE1, "lockstep", Path(tmp) / "cprofiled", args.lockstep_s, args.executor,
@@ -234,6 +283,16 @@ def main() -> int:
                   f"decode + compute), wait/take/dispatch {d['executor_ms']:.2f} "
                   f"({d['wakeups_per_tick']:.1f} wake-ups), other main-thread {d['other_ms']:.2f}, "
                   f"process's DDS threads {d['dds_threads_ms']:.2f}")
+    for c, tr in (res.get("trace") or {}).items():
+        print(f"trace {c} (traced lockstep run, {tr['real_time_factor']:.2f}x, {tr['ticks']} ticks): "
+              f"the tick's chain, median / p90 us")
+        for name, v in tr["segments"].items():
+            print(f"  {name:55s} {v['median_us']:7.0f} {v['p90_us']:7.0f}")
+        v = tr["tick"]
+        print(f"  {'tick (sum; mean ' + format(v['mean_us'], '.0f') + ')':55s} {v['median_us']:7.0f} {v['p90_us']:7.0f}")
+        if "tug_work" in tr:
+            print(f"  tug's work {tr['tug_work']['median_us']:.0f} us, off the chain; ended after the "
+                  f"command in {100 * tr['tug_after_command_share']:.0f} % of the ticks")
     C = res.get("cprofile")
     if C is not None:
         print(f"cProfile ({C['composition']}, {C['real_time_factor']:.2f}x under the profiler; own "

@@ -92,3 +92,42 @@ def test_subscription_wait_set_takes_every_message_in_order(ctx):
         ws.drain(50_000_000)
     assert got == sent
     node.destroy_node()
+
+
+def test_passive_time_source_reader_follows_the_clock_without_a_wake_up(ctx):
+    """The wait set's passive subscriptions: rclpy's TimeSource /clock reader (use_sim_time) is
+    not waited on (a /clock alone does not end the wait: a drain returns 0), is taken with the
+    drain of a waited-on /clock reader, and its raw-bytes callback (internals) sets the node's
+    ROS clock as rclpy's own clock_callback does; and a node's waited-on readers are drained in
+    creation order, the passive ones after them."""
+    from rclpy.parameter import Parameter
+    from tow_msgs_py.fastcdr import clock_cdr
+    from tow_msgs_py.internals import SubscriptionWaitSet
+    row = TP.topic(TP.CLOCK)
+    node = Node("ws_clock", context=ctx, enable_rosout=False, start_parameter_services=False,
+                parameter_overrides=[Parameter("use_sim_time", value=True)])
+    (ts_sub,) = [s for s in node.subscriptions if s.topic_name == TP.CLOCK]
+    pub = node.create_publisher(row.msg_class, TP.CLOCK, Q.profile(row.qos))
+    imu = TP.topic(TP.SENSOR_IMU)
+    node.create_subscription(imu.msg_class, TP.SENSOR_IMU, lambda m: None, Q.profile(imu.qos), raw=True)
+    alone = SubscriptionWaitSet(node, passive=[ts_sub])       # waits on the IMU reader only
+    end = time.monotonic() + 20.0
+    while pub.get_subscription_count() < 1 and time.monotonic() < end:
+        time.sleep(0.02)
+    pub.publish(clock_cdr(1_230_000_000))
+    time.sleep(0.2)
+    t0 = time.monotonic()
+    assert alone.drain(100_000_000) == 0           # the /clock is no wake-up: the wait times out
+    assert time.monotonic() - t0 >= 0.09 and node.get_clock().now().nanoseconds == 0
+    got = []
+    mine = node.create_subscription(row.msg_class, TP.CLOCK, lambda m: got.append(bytes(m)),
+                                    Q.profile(row.qos), raw=True)
+    ws = SubscriptionWaitSet(node, passive=[ts_sub])
+    while mine.get_publisher_count() < 1 and time.monotonic() < end:
+        ws.drain(20_000_000)
+    pub.publish(clock_cdr(4_560_000_001))
+    while not got and time.monotonic() < end:
+        ws.drain(50_000_000)
+    assert got == [clock_cdr(4_560_000_001)]
+    assert node.get_clock().now().nanoseconds == 4_560_000_001     # the passive one, taken too
+    node.destroy_node()

@@ -138,6 +138,10 @@ class SubscriptionWaitSet:
                 if id(s) in passive_ids:
                     same = frozenset(j for j, _s in waited if topic[j] == topic[i])
                     self._passive.append((i, same or None))
+                    fast = _time_source_callback(s)
+                    if fast is not None:        # the TimeSource's /clock: raw bytes, no message
+                        name, take, _t, _raw, _cb = self._entries[i]
+                        self._entries[i] = (name, take, s.msg_type, True, fast)
         except (ImportError, AttributeError, TypeError) as exc:
             raise RuntimeError(
                 f"executor 'waitset' uses rclpy internals (tow_msgs_py/internals.py, checked "
@@ -151,18 +155,22 @@ class SubscriptionWaitSet:
 
     def drain(self, timeout_ns: int) -> int:
         ws = self._ws
+        if not self._handles:               # nothing to wait on (rcl_wait refuses an empty set)
+            time.sleep(max(0, int(timeout_ns)) / 1e9)
+            return 0
         ws.clear_entities()
         for h in self._handles:
             ws.add_subscription(h)
         ws.wait(max(0, int(timeout_ns)))
         index = self._index
         todo = [index[p] for p in self._ready(ws, "subscription")]
-        if self._passive and todo:
-            ready = set(todo)
-            todo += [i for i, same in self._passive if same is None or not same.isdisjoint(ready)]
         if not todo:
             return 0
         todo.sort()
+        if self._passive:
+            # after the waited-on ones (the ROS clocks are not on any tick's critical path)
+            ready = set(todo)
+            todo += [i for i, same in self._passive if same is None or not same.isdisjoint(ready)]
         n = 0
         clock, cpu, current, entries = time.thread_time, self.cpu, self.current, self._entries
         prev = current[0]
@@ -183,3 +191,34 @@ class SubscriptionWaitSet:
         cpu[name] += clock() - t0
         current[0] = prev
         return n
+
+
+def _time_source_callback(sub):
+    """For the /clock subscription of an rclpy TimeSource (``use_sim_time``), a callback of the
+    raw CDR bytes doing what ``TimeSource.clock_callback`` does with the deserialized message
+    (the time, in nanoseconds, set on every clock the TimeSource drives, and kept as its last
+    time), without building a rosgraph_msgs/Clock and a Time.from_msg: ~15 -> ~5 us per take,
+    4 takes per tick in the composed process.  None when ``sub`` is not such a subscription or
+    this rclpy's TimeSource lacks the private attributes used (then rclpy's own callback)."""
+    cb = sub.callback
+    ts = getattr(cb, "__self__", None)
+    try:
+        from rclpy.clock import ClockType
+        from rclpy.time import Time
+        from rclpy.time_source import TimeSource
+    except ImportError:
+        return None
+    if not isinstance(ts, TimeSource) or getattr(cb, "__func__", None) is not TimeSource.clock_callback \
+            or not hasattr(ts, "_associated_clocks") or not hasattr(ts, "_last_time_set"):
+        return None
+    import struct
+    ros_time = ClockType.ROS_TIME
+    le, be = struct.Struct("<iI").unpack_from, struct.Struct(">iI").unpack_from
+
+    def clock_callback(data) -> None:
+        sec, nsec = (le if data[1] == 1 else be)(data, 4)    # builtin_interfaces/Time first
+        t = Time(seconds=sec, nanoseconds=nsec, clock_type=ros_time)    # = Time.from_msg
+        ts._last_time_set = t
+        for clock in ts._associated_clocks:
+            clock.set_ros_time_override(t)
+    return clock_callback

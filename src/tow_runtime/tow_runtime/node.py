@@ -30,6 +30,7 @@ from . import process as PR
 from .process import (SIGNAL_EXIT_S, Control, StopFlag, arm_exit_backstop, emit, fail,
                       hard_deadline, leave, log, run_main)
 from .protocol import NAMES
+from .timing import TickTrace
 
 
 class Host:
@@ -315,6 +316,9 @@ class Runtime:
         # TOW_SIL_NODE_PROFILE=1: CPU-time accounting of the main thread (publish, callbacks,
         # executor) reported in 'done' (bench/bench_network.py --breakdown); off by default
         # (it costs ~4 clock reads per message)
+        #: TOW_SIL_TRACE=1: per-tick event times (tow_runtime.timing.TickTrace), written to
+        #: out_dir/trace/<node>.json at 'done'
+        self.trace = TickTrace.from_env()
         self.prof = None
         if os.environ.get("TOW_SIL_NODE_PROFILE") == "1":
             self.prof = {"pub_s": 0.0, "pub_n": 0, "cb_s": 0.0, "cb_n": 0, "pub_in_cb_s": 0.0,
@@ -519,6 +523,8 @@ class Runtime:
             fields["profile"] = {**self.prof, "main_thread_run_s":
                                  time.thread_time() - getattr(self, "thread_cpu_at_go", 0.0),
                                  "gc_collections": [g["collections"] for g in gc.get_stats()]}
+        if self.trace is not None and self.p["out_dir"]:
+            self.trace.write(os.path.join(self.p["out_dir"], "trace", f"{self.name}.json"))
         if self.signal_num is not None:
             fields["signal"] = self.signal_num     # stopped by a signal before 'done'
         if self.link is not None:

@@ -2,6 +2,10 @@
 rules as the headless runner."""
 from __future__ import annotations
 
+import json
+import os
+import time
+
 
 def tick_index(t_ns: int, rate_hz: float) -> int:
     """The control tick k whose stamp is t_ns (nearest; see tow_msgs_py.convert.tick_ns)."""
@@ -19,3 +23,25 @@ class Every:
         return k % self.div == 0
 
 
+
+
+class TickTrace:
+    """Per-tick event times of one node (TOW_SIL_TRACE=1; bench/bench_network.py --trace): for
+    each event name, [tick, CLOCK_MONOTONIC ns] pairs (one clock for every process of the
+    machine, so the nodes' events line up into the tick's timeline).  ``mark(event, k)``
+    costs one clock read; a node without tracing has ``trace = None``."""
+
+    def __init__(self):
+        self.events: dict = {}
+
+    def mark(self, event: str, k: int) -> None:
+        self.events.setdefault(event, []).append((k, time.monotonic_ns()))
+
+    def write(self, path: str) -> None:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        with open(path, "w", encoding="utf-8") as fh:
+            json.dump(self.events, fh)
+
+    @staticmethod
+    def from_env():
+        return TickTrace() if os.environ.get("TOW_SIL_TRACE") == "1" else None

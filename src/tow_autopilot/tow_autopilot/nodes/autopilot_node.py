@@ -202,6 +202,8 @@ class AutopilotNode(TowNode):
     def on_tick(self, k: int, t_ns: int, meas) -> None:
         rt = self.rt
         rt.sim_ns = t_ns
+        if rt.trace is not None:
+            rt.trace.mark("in", k)
         if 0 <= self.kill_at <= k:
             # the scheduled node.autopilot kill fault (docs/faults.md): say so to the launcher
             # (so that the run's verdict knows this death was planned), then die as a crashed
@@ -220,6 +222,8 @@ class AutopilotNode(TowNode):
         else:
             cmd = self.fixed
         rt.publish(TP.SURFACE_CMD, X.surface_cmd_cdr(t_ns, cmd))
+        if rt.trace is not None:
+            rt.trace.mark("out", k)
         if status is not None and self.every_status(k):
             # the message tow_sim.wire.status_message gives the headless bag
             rt.publish(TP.AUTOPILOT_STATUS, X.status_cdr(t_ns, status))
@@ -242,7 +246,11 @@ class AutopilotNode(TowNode):
             if k < self.next_k:
                 return                       # a tick already given up
             buf = self.buf
-            slot = buf.setdefault(t_ns, {})
+            slot = buf.get(t_ns)
+            if slot is None:
+                slot = buf[t_ns] = {}
+                if self.rt.trace is not None:
+                    self.rt.trace.mark("first", k)
             slot[topic] = d
             gone = self.dropped_at(k)
             if len(slot) == 4 - len(gone):

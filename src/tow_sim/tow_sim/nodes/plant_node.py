@@ -183,6 +183,8 @@ class PlantNode(TowNode):
     # -- callbacks
     def on_cmd(self, msg) -> None:
         gate = self.gate
+        if self.rt.trace is not None:
+            self.rt.trace.mark("cmd_in", gate.tick())
         try:
             d = self.parse_cmd(msg)
         except C.SurfaceCmdError as exc:
@@ -362,6 +364,8 @@ class PlantNode(TowNode):
             if not rt.lockstep:
                 pacer.until_tick(k)
             self.publish_truth(k, t_ns, out)
+            if rt.trace is not None:
+                rt.trace.mark("truth_out", k)
             if self.every_diag(k):
                 self.periodic_diag(k)
             if loop.done():
@@ -381,6 +385,8 @@ class PlantNode(TowNode):
             gate.cmd = None
             self.traj = None
             pacer.compute_started()
+            if rt.trace is not None:
+                rt.trace.mark("advance", k)
             loop.advance(cmd)
             k += 1
             now = time.perf_counter()

@@ -111,6 +111,8 @@ class SensorsNode(TowNode):
 
     def on_tick(self, k: int, t_ns: int, slot: dict) -> None:
         rt = self.rt
+        if rt.trace is not None:
+            rt.trace.mark("in", k)
         rt.sim_ns = t_ns
         if 0 <= self.kill_at <= k:       # the scheduled kill: before tick k's samples
             die_by_fault(rt.p["kill_fault_id"], k, k / self.rate, rt.sent)
@@ -123,6 +125,8 @@ class SensorsNode(TowNode):
         for topic, data in sensor_cdr(meas, t_ns):
             if not missing or self.topic_key[topic] not in missing:
                 rt.publish(topic, data)
+        if rt.trace is not None:
+            rt.trace.mark("out", k)
         if self.every_diag(k):
             rt.diag("OK", "running", {"tick": k, "dropped_ticks": self.dropped})
         self.next_k = k + 1

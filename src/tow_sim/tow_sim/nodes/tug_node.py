@@ -66,6 +66,8 @@ class TugNode(TowNode):
     def on_tick(self, k: int, t_ns: int) -> None:
         rt, cfg = self.rt, self.cfg
         self.skipped += k - self.next_k
+        if rt.trace is not None:
+            rt.trace.mark("in", k)
         rt.sim_ns = t_ns
         if 0 <= self.kill_at <= k:       # the scheduled kill: before tick k's odometry and trajectory
             die_by_fault(rt.p["kill_fault_id"], k, k / self.rate, rt.sent)
@@ -74,6 +76,8 @@ class TugNode(TowNode):
                 rt.publish(topic, data)
         if k < self.last:
             rt.publish(TP.TUG_TRAJECTORY, X.tow_point_trajectory_cdr(t_ns, tug_samples(self.tug, cfg, k)))
+        if rt.trace is not None:
+            rt.trace.mark("out", k)
         if self.every_diag(k):
             rt.diag("OK", "running", {"tick": k, "skipped_ticks": self.skipped})
         self.next_k = k + 1
