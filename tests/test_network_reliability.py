@@ -226,6 +226,23 @@ def test_node_deadlocked_when_its_launcher_dies_is_ended(tmp_path):
 
 
 # ----------------------------------------------------------------------------- shared memory
+def _owned(base: str) -> bool:
+    """Fast DDS file ``base`` is owned by a living process (it holds flock on ``base_el``, as
+    tow_sim.launch.remove_zombie_shm judges)."""
+    import fcntl
+    try:
+        fd = os.open(os.path.join("/dev/shm", base + "_el"), os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    finally:
+        os.close(fd)         # closing the descriptor releases a lock it took
+    return False
+
+
 def test_a_run_leaves_none_of_its_shared_memory_behind(tmp_path):
     """Fast DDS's /dev/shm files of the run's own node processes (segments, port queues, their
     lock files and semaphores), seen in /proc/<pid>/maps and fds while the run goes on, are all
@@ -253,7 +270,12 @@ def test_a_run_leaves_none_of_its_shared_memory_behind(tmp_path):
         base = n[:-3] if n.endswith("_el") else n
         companions |= {base, base + "_el", "sem." + base + "_mutex"}
     assert len({n for n in seen if not n.endswith("_el")}) >= 8      # segments and ports seen
-    left = sorted(n for n in companions if os.path.exists(os.path.join("/dev/shm", n)))
+    # a file this run used that a living process of another run still owns (Fast DDS shares
+    # some ports between the participants of a machine, e.g. fastrtps_port7000) is not left
+    # behind: only files nobody owns are
+    left = sorted(n for n in companions if os.path.exists(os.path.join("/dev/shm", n))
+                  and not _owned(n[:-3] if n.endswith("_el") else n[len("sem."):-len("_mutex")]
+                                 if n.startswith("sem.") else n))
     assert not left, left
     assert summary(out)["shm_files_removed"] >= len(seen)
 

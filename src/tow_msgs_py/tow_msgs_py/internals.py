@@ -153,7 +153,11 @@ class SubscriptionWaitSet:
             self.cpu.setdefault(n.get_name(), 0.0)
         self.current = current if current is not None else [None]
 
-    def drain(self, timeout_ns: int) -> int:
+    def drain(self, timeout_ns: int, until=None) -> int:
+        """``until``: a condition checked after each node's messages; once it holds the drain
+        ends there and leaves what the other nodes' ready readers hold to the next drain (whose
+        wait returns at once): the plant's command ends the drain that takes it, the
+        recorder's and the tug's takes of that drain wait until the plant waits again."""
         ws = self._ws
         if not self._handles:               # nothing to wait on (rcl_wait refuses an empty set)
             time.sleep(max(0, int(timeout_ns)) / 1e9)
@@ -181,6 +185,9 @@ class SubscriptionWaitSet:
                 t = clock()
                 if name is not None:
                     cpu[name] += t - t0
+                    if until is not None and until():
+                        name = None
+                        break
                 name, t0 = node, t
                 current[0] = node
             got = take(msg_type, raw)
@@ -188,7 +195,8 @@ class SubscriptionWaitSet:
                 cb(got[0])
                 n += 1
                 got = take(msg_type, raw)
-        cpu[name] += clock() - t0
+        if name is not None:
+            cpu[name] += clock() - t0
         current[0] = prev
         return n
 

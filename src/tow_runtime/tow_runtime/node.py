@@ -137,13 +137,14 @@ class Host:
     def started(self) -> bool:
         return self._ws is not None
 
-    def spin_once(self, timeout_s: float) -> None:
+    def spin_once(self, timeout_s: float, until=None) -> None:
+        """``until``: the waiter's condition (the waitset drain may end early once it holds)."""
         if self._ws is not None:
             # executor 'waitset': wait (<= timeout_s) until a subscription has data, then take
             # everything every subscription holds, node by node, subscription by subscription in
             # creation order, message by message in arrival order, calling each callback.  One
             # wake-up serves a burst of messages (the EventsExecutor wakes once per message)
-            self._ws.drain(int(timeout_s * 1e9))
+            self._ws.drain(int(timeout_s * 1e9), until)
         else:
             self.executor.spin_once(timeout_sec=timeout_s)
 
@@ -418,14 +419,14 @@ class Runtime:
             cpu[name] += clock() - t0
         return cb
 
-    def _spin_once(self, timeout_s: float) -> None:
+    def _spin_once(self, timeout_s: float, until=None) -> None:
         prof = self.prof
         if prof is None:
-            self.host.spin_once(timeout_s)
+            self.host.spin_once(timeout_s, until)
             return
         n0 = prof["cb_n"]
         t0 = time.thread_time()
-        self.host.spin_once(timeout_s)
+        self.host.spin_once(timeout_s, until)
         prof["spin_s"] += time.thread_time() - t0
         prof["spin_n"] += 1
         prof["spin_active_n"] += prof["cb_n"] > n0
@@ -461,7 +462,7 @@ class Runtime:
             rem = 0.05 if end is None else min(0.05, end - time.monotonic())
             if rem <= 0:
                 break
-            self._spin_once(rem)
+            self._spin_once(rem, cond)
             if cond():
                 return True
         return cond()
