@@ -49,16 +49,18 @@ def run(scenario, mode, out, duration, executor, extra=(), env=None):
     return s
 
 
-def breakdown(node: dict, n: int, process_cb_s: float) -> dict:
+def breakdown(node: dict, n: int, process_cb_s: float, drives: bool = True) -> dict:
     """ms (or us) per tick of one node's TOW_SIL_NODE_PROFILE accounting (main-thread CPU).
     ``node_ms``: the node's own share of its process's main thread (summary.json node_cpu_s;
     composed: its callbacks, the plant the rest); ``dds_threads_ms``: its process's other
     threads (shared by the nodes of a composed process).  ``process_cb_s``: the callbacks of
-    every node of its process (the executor of the node that spins serves them all)."""
+    every node of its process (the executor of the node that spins serves them all);
+    ``drives``: the node runs its process's loop (alone, or the plant of a composed process;
+    the other nodes of a composed process only spin after the plant's end)."""
     p = node["profile"]
     pub_out = p["pub_s"] - p["pub_in_cb_s"]
     node_s = node["node_cpu_s"]
-    executor = p["spin_s"] - process_cb_s if p["spin_n"] else 0.0
+    executor = p["spin_s"] - process_cb_s if p["spin_n"] and drives else 0.0
     return {"cpu_ms": 1e3 * node["cpu_run_s"] / n, "node_ms": 1e3 * node_s / n,
             "publish_ms": 1e3 * p["pub_s"] / n,
             "pub_per_tick": p["pub_n"] / n, "us_per_publish": 1e6 * p["pub_s"] / max(p["pub_n"], 1),
@@ -213,7 +215,8 @@ def main() -> int:
                     if v.get("profile"):
                         cb[v["process"]] = cb.get(v["process"], 0.0) + v["profile"]["cb_s"]
                 res["breakdown"][c] = {"real_time_factor": b["real_time_factor"], "ticks": n,
-                                       "nodes": {r: {**breakdown(v, n, cb[v["process"]]),
+                                       "nodes": {r: {**breakdown(v, n, cb[v["process"]], drives=(
+                                                         v["process"] == r or r == "plant")),
                                                      "process": v["process"]}
                                                  for r, v in b["nodes"].items() if v.get("profile")}}
         if args.trace:

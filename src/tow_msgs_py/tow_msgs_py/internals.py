@@ -93,12 +93,13 @@ class SubscriptionWaitSet:
     context: a composed process; node by node), ours and rclpy's own (e.g. the TimeSource's
     /clock reader with use_sim_time), in creation order.
 
-    ``drain(timeout_ns)``: wait (<= timeout) until a subscription has data, then take everything
-    each subscription that the wait found ready holds (the others are not touched: a take costs
-    ~2.5 us, and a composed process has ~30 subscriptions), subscription by subscription in
-    creation order, message by message in arrival order, calling each callback; returns the
-    number of messages.  Data that arrives during the drain (a callback's own publications
-    included) is taken by the next one, whose wait then returns at once.
+    ``drain(timeout_ns)``: wait (<= timeout) until a subscription has data, then take one
+    message from each subscription that the wait found ready (the others are not touched: a
+    take costs ~2.5 us, and a composed process has ~30 subscriptions), subscription by
+    subscription in creation order, calling each callback; returns the number of messages.  A
+    reader holding more stays ready, and data that arrives during the drain (a callback's own
+    publications included) is ready too: the next drain's wait returns at once and takes them,
+    each reader's messages in arrival order.
 
     ``passive``: subscriptions that are not waited on (no wake-up of their own) and are taken in
     a drain where a waited-on subscription of the same topic was ready, or, if none has their
@@ -190,11 +191,13 @@ class SubscriptionWaitSet:
                         break
                 name, t0 = node, t
                 current[0] = node
+            # one message per ready reader and drain: a reader holding more stays ready and the
+            # next drain (its wait returns at once) takes the next one, in order; the take that
+            # would find a reader empty (~2.5 us, ~25 per tick in the bench process) is saved
             got = take(msg_type, raw)
-            while got is not None:
+            if got is not None:
                 cb(got[0])
                 n += 1
-                got = take(msg_type, raw)
         if name is not None:
             cpu[name] += clock() - t0
         current[0] = prev
