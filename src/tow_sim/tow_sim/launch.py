@@ -579,7 +579,10 @@ def run_network(cfg, args) -> dict:
                               f"fault {f.id!r}: no node of this run's bench publishes "
                               f"{f.target[len('link.'):]} (link faults act in the bench's publishing node"
                               f"{'; the flight computer is external' if external else ''})", f.target)
-    trim_json = trim_json_parameter(cfg) if (not external and cfg.controls.mode in ("trim", "autopilot")) else ""
+    # the autopilot's trim is computed once the bench's processes are started (their start-up,
+    # ~1 s of imports and kernel loading, overlaps the launcher's trim): see the start-up below
+    need_trim = not external and cfg.controls.mode in ("trim", "autopilot")
+    trim_json = ""
     common = {"scenario": scenario, "overrides_json": json.dumps(overrides), "seed": seed,
               "mode": mode, "control": "stdio", "executor": net.executor, "out_dir": out_dir,
               "lockstep_timeout_s": net.lockstep_timeout_s,
@@ -630,10 +633,13 @@ def run_network(cfg, args) -> dict:
             old_handlers[sig] = signal.signal(sig, on_signal)
     t_start = t_go = t_end = None
     try:
+        def role_params(role: str) -> None:
+            write_params(os.path.join(out_dir, "params", f"{role}.yaml"),
+                         {**common, "expect_json": json.dumps(expect[role]), **extra.get(role, {})})
+
         for role in roles:
-            pfile = os.path.join(out_dir, "params", f"{role}.yaml")
-            write_params(pfile, {**common, "expect_json": json.dumps(expect[role]),
-                                  **extra.get(role, {})})
+            if not (role == "autopilot" and need_trim):
+                role_params(role)
         say(f"{mode} network on ROS_DOMAIN_ID={domain} ({'network' if getattr(args, 'network', False) else 'loopback only'}): "
             + ", ".join(roles) + (" + external flight computer" if external else "")
             + (f" (composition bench: {', '.join(r for r in BENCH_ROLES if r in roles and r not in own_process)}"
@@ -654,6 +660,9 @@ def run_network(cfg, args) -> dict:
             for r in bench:
                 procs[r] = RoleProc(r, proc)
         for role in roles:
+            if role == "autopilot" and need_trim:
+                extra["autopilot"]["trim_json"] = trim_json_parameter(cfg)
+                role_params(role)
             if role not in bench:
                 procs[role] = NodeProc(role, os.path.join(out_dir, "params", f"{role}.yaml"),
                                        os.path.join(out_dir, "logs", f"{role}.log"), env, events,
@@ -903,10 +912,15 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         who = "the external flight computer" if external else "the autopilot node"
         n = (plant.commands or {}).get("lockstep_timeouts", 0) - \
             (plant.commands or {}).get("lockstep_timeouts_faulted", 0)
-        error = (f"flight computer silent: {who} sent no surface command for t = "
-                 f"{silent['t_s']:.2f} s (tick {silent['tick']}) within network.lockstep_timeout_s, "
-                 f"and no scheduled fault explains it ({max(n, 1)} such lockstep timeout(s))"
-                 + (f"; {plant.error}" if plant.error else ""))
+        if mode == "lockstep":
+            error = (f"flight computer silent: {who} sent no surface command for t = "
+                     f"{silent['t_s']:.2f} s (tick {silent['tick']}) within network.lockstep_timeout_s, "
+                     f"and no scheduled fault explains it ({max(n, 1)} such lockstep timeout(s))")
+        else:
+            error = (f"flight computer silent: {who} sent nothing for network.lockstep_timeout_s "
+                     f"of real time up to t = {silent['t_s']:.2f} s (tick {silent['tick']}), and no "
+                     f"scheduled fault explains it")
+        error += f"; {plant.error}" if plant.error else ""
         failed = "flight_computer"
     warnings = []
     if "recorder" in procs and procs["recorder"].done is not None and not rec.complete \

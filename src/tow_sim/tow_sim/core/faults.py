@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import zlib
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Optional
 
 import numpy as np
@@ -301,6 +302,10 @@ def tick_on(t_s: float, rate_hz: float) -> int:
     return max(0, int(math.ceil(t_s * rate_hz - 1e-6)))
 
 
+#: a fault's phase (before, in, after its window) -> DiagnosticStatus level and message
+_PHASES = (("OK", "scheduled"), ("WARN", "active"), ("OK", "ended"))
+
+
 class FaultSchedule:
     """The active windows of a fault list in control ticks: fault i is active on the ticks
     ``k_on[i] <= k < k_off[i]`` (k_off = a huge number for an open-ended fault)."""
@@ -316,6 +321,7 @@ class FaultSchedule:
         #: the ticks where some fault starts or ends (O(1) test per tick)
         self.change_ticks = frozenset(self.k_on) | frozenset(k for k in self.k_off if k != self.OPEN)
         self.last_tick = None          # the last tick that ran (note): the summary's times
+        self._status_lists: dict = {}  # phases of the faults -> the statuses (statuses())
 
     def __len__(self):
         return len(self.faults)
@@ -331,19 +337,20 @@ class FaultSchedule:
         self.last_tick = k
 
     # -- /tow/faults (due: ClosedLoop.fault_statuses)
-    def statuses(self, k: int) -> list[dict]:
+    def statuses(self, k: int) -> tuple:
         """One DiagnosticStatus per fault (tow_msgs_py.fastcdr.diagnostic_array_cdr dicts):
-        WARN while active, OK before ('scheduled') and after ('ended')."""
-        out = []
-        for i, f in enumerate(self.faults):
-            if k < self.k_on[i]:
-                lvl, msg = "OK", "scheduled"
-            elif k < self.k_off[i]:
-                lvl, msg = "WARN", "active"
-            else:
-                lvl, msg = "OK", "ended"
-            out.append({"name": f.id, "level": lvl, "message": msg, "hardware_id": f.target,
-                        "values": dict(self._desc[i])})
+        WARN while active, OK before ('scheduled') and after ('ended').  Built once per distinct
+        set of phases and the same object returned for it, read-only (a tuple of read-only
+        mappings: a caller cannot change what later calls return); Recorder.faults reuses its
+        encoding for the same object."""
+        phases = tuple(0 if k < on else (1 if k < off else 2) for on, off in zip(self.k_on, self.k_off))
+        out = self._status_lists.get(phases)
+        if out is None:
+            ro = MappingProxyType
+            out = self._status_lists[phases] = tuple(
+                ro({"name": f.id, "level": _PHASES[ph][0], "message": _PHASES[ph][1],
+                    "hardware_id": f.target, "values": ro(dict(self._desc[i]))})
+                for i, (f, ph) in enumerate(zip(self.faults, phases)))
         return out
 
     def summary(self) -> tuple[list[dict], list[str]]:
@@ -393,6 +400,15 @@ CHANNELS = ("rate_gyro", "accelerometer", "vertical_gyro", "tension", "cable_ang
 _TENSION = CHANNELS.index("tension")
 
 
+#: the sensor topic key of each channel of CHANNELS (a dropout removes the topic's channels)
+_TOPIC_OF_CHANNEL = tuple(next(t for _c, _a, t in SENSOR_TARGETS.values() if _c == ch) for ch in CHANNELS)
+
+
+def _measurements_class():
+    from tow_runtime.types import Measurements
+    return Measurements
+
+
 class SensorFaults:
     """Sensor faults on the outputs of the sensor pipeline (``Sensors.sample``), tick by tick.
 
@@ -425,7 +441,8 @@ class SensorFaults:
             ch_name, axes, topic = SENSOR_TARGETS[f.target]
             ch = CHANNELS.index(ch_name)
             idx = tuple(range(len(axes))) if f.axis is None else (axes.index(f.axis),)
-            st = [fault_rng(seed, f.id), [], 0] if f.kind == "noise" else []
+            # noise: [generator, iterator over the rows of the current block of draws]
+            st = [fault_rng(seed, f.id), iter(())] if f.kind == "noise" else []
             self.items.append((i, f, ch, idx, topic, len(self.state)))
             self.state.append(st)
             if f.kind == "delay":
@@ -437,6 +454,8 @@ class SensorFaults:
         self.fn = None           # the compiled stage of the active set (None: not built yet)
         self.missing = ()
         self._cache: dict = {}
+        #: the ticks to (re)build the stage at: the first tick of a run and every change
+        self.rebuild_ticks = self.sched.change_ticks | {0}
 
     def __bool__(self):
         return bool(self.items)
@@ -455,6 +474,7 @@ class SensorFaults:
                     missing.append(it[4])
             hit = self._cache[act] = (self._compile([self.items[j] for j in act]), tuple(missing))
         self.fn, self.missing = hit
+        self.meas = self.fn.meas
 
     def _compile(self, active):
         """One function (k, w, f, v, T, an, S, H) -> (w, f, v, T, an) for the active faults.
@@ -479,15 +499,30 @@ class SensorFaults:
         names = ("w", "f", "v", "T", "an")
         sizes = (3, 3, 2, 4, 2)
         body = [f"H[{h}].append({names[ch]})" for h, ch in enumerate(self.hist_ch)]
+        uid = iter(range(1 << 30))           # unique names of the temporaries
+        final: list = [None] * len(CHANNELS)  # per channel: the expressions of its faulted values
         for ch in range(len(CHANNELS)):
             mine = [it for it in active if it[2] == ch and it[1].kind != "dropout"]
             if not mine:
                 continue
-            p = f"x{ch}_"
-            xs = [f"{p}{j}" for j in range(sizes[ch])]
-            body.append(f"{', '.join(xs)} = {names[ch]}")
+            # the arithmetic is folded into one expression per axis, evaluated when the
+            # channel's tuple is built ((x + a) * b is the float operations x += a; x *= b in
+            # that order: the same bits); values read more than once are materialised in
+            # locals first, every temporary has its own name (no later statement reuses it)
+            nm = names[ch]
+            init = [f"{nm}[{j}]" for j in range(sizes[ch])]
+            e = list(init)
+            xs = [f"x{ch}_{j}" for j in range(sizes[ch])]
+
+            def materialise():
+                if e == init:
+                    body.append(f"{', '.join(xs)} = {nm}")
+                else:
+                    body.extend(f"{xs[j]} = {e[j]}" for j in range(len(e)) if e[j] != xs[j])
+                e[:] = xs
             for i, f, _ch, idx, _topic, slot in mine:
                 kind = f.kind
+                n = next(uid)
                 if kind in ("bias", "drift"):
                     if kind == "bias":
                         off = c(f.value)
@@ -495,52 +530,85 @@ class SensorFaults:
                         off = c(0.0)
                     else:
                         t_on = self.sched.k_on[i] / self.rate
-                        body.append(f"off = {c(f.rate)} * (k / {c(self.rate)} - {c(t_on)})")
-                        off = "off"
+                        off = f"off{n}"
+                        body.append(f"{off} = {c(f.rate)} * (k / {c(self.rate)} - {c(t_on)})")
                     if ch == _TENSION and f.axis is None:     # a load-cell offset along the force
+                        materialise()
                         a, b_, d = xs[:3]
                         body += [f"mag = sqrt({a} * {a} + {b_} * {b_} + {d} * {d})",
                                  "if mag > 0:",
                                  *(f"    {x} += {off} * {x} / mag" for x in (a, b_, d))]
                     else:
-                        body += [f"{xs[j]} += {off}" for j in idx]
+                        for j in idx:
+                            e[j] = f"({e[j]} + {off})"
                 elif kind == "scale":
                     fac = c(f.factor)
-                    body += [f"{xs[j]} *= {fac}" for j in idx]
+                    for j in idx:
+                        e[j] = f"({e[j]} * {fac})"
                 elif kind == "stuck":
+                    materialise()
                     body += [f"st = S[{slot}]",
                              "if not st:",
                              f"    st.append(({', '.join(xs)},))",
-                             "h = st[0]",
-                             *(f"{xs[j]} = h[{j}]" for j in idx)]
+                             f"h{n} = st[0]"]
+                    for j in idx:
+                        e[j] = f"h{n}[{j}]"
                 elif kind == "noise":
+                    # the rows of a block of 256 draws, one per tick, then the next block
                     body += [f"st = S[{slot}]",
-                             "buf = st[1]",
-                             "pos = st[2]",
-                             "if pos >= len(buf):",
-                             f"    buf = st[1] = (st[0].standard_normal((256, {len(idx)})) * {c(f.sigma)}).tolist()",
-                             "    pos = 0",
-                             "st[2] = pos + 1",
-                             "row = buf[pos]",
-                             *(f"{xs[j]} += row[{n}]" for n, j in enumerate(idx))]
+                             f"row{n} = next(st[1], None)",
+                             f"if row{n} is None:",
+                             f"    st[1] = it = iter((st[0].standard_normal((256, {len(idx)})) * {c(f.sigma)}).tolist())",
+                             f"    row{n} = next(it)"]
+                    for m, j in enumerate(idx):
+                        e[j] = f"({e[j]} + row{n}[{m}])"
                 elif kind == "delay":
                     h = self.hist_ch.index(ch)
-                    body += [f"dq = H[{h}]",
-                             f"n = len(dq) - {1 + int(f.ticks)}",
-                             "old = dq[n if n > 0 else 0]",            # the first one until there is history
-                             *(f"{xs[j]} = old[{j}]" for j in idx)]
+                    if self.hist[h].maxlen == 1 + int(f.ticks):
+                        # the channel's longest delay: its history holds exactly ticks + 1
+                        # outputs, the oldest is the one ticks periods back (the first one
+                        # until there is history)
+                        body.append(f"old{n} = H[{h}][0]")
+                    else:
+                        body += [f"dq = H[{h}]",
+                                 f"n = len(dq) - {1 + int(f.ticks)}",
+                                 f"old{n} = dq[n if n > 0 else 0]"]    # the first one until there is history
+                    for j in idx:
+                        e[j] = f"old{n}[{j}]"
                 elif kind == "nan":
-                    body += [f"{xs[j]} = NAN" for j in idx]
+                    for j in idx:
+                        e[j] = "NAN"
                 else:                                          # pragma: no cover - KINDS
                     raise AssertionError(kind)
             if ch == _TENSION:
+                # the magnitude of the faulted components (x3: the sensor's, replaced here)
+                body.extend(f"{xs[j]} = {e[j]}" for j in range(3) if e[j] != xs[j])
                 body.append(f"{xs[3]} = sqrt({xs[0]} * {xs[0]} + {xs[1]} * {xs[1]} + {xs[2]} * {xs[2]})")
-            body.append(f"{names[ch]} = ({', '.join(xs)},)")
-        body.append("return w, f, v, T, an")
-        src = "def _stage(k, w, f, v, T, an, S, H):\n" + "".join(f"    {ln}\n" for ln in body)
+                e[:] = xs
+            final[ch] = e
+        # the two ends of the same body: the five tuples (apply, the tests) and the sensor
+        # model's Measurements directly (Sensors.sample: no tuples built and taken apart again;
+        # a dropped-out topic's values NaN, Measurements.missing the dropped topics)
+        tup = [f"({', '.join(e)},)" if e is not None else names[ch] for ch, e in enumerate(final)]
+        missing = tuple(dict.fromkeys(it[4] for it in active if it[1].kind == "dropout"))
+        gone = {c for c in range(len(CHANNELS)) if _TOPIC_OF_CHANNEL[c] in missing}
+        fe = [["NAN"] * sizes[ch] if ch in gone else
+              (final[ch] if final[ch] is not None else [f"{names[ch]}[{j}]" for j in range(sizes[ch])])
+              for ch in range(len(CHANNELS))]
+        ns["MISSING"] = missing
+        ns["Measurements"] = _measurements_class()
+        ns["array"] = np.array
+        w_, f_, v_, T_, an_ = fe
+        meas = (f"return Measurements(t, {w_[0]}, {w_[1]}, {w_[2]}, {f_[0]}, {f_[1]}, {f_[2]}, "
+                f"{v_[0]}, {v_[1]}, array(({T_[0]}, {T_[1]}, {T_[2]})), {T_[3]}, {an_[0]}, {an_[1]}, MISSING)")
+        src = ("def _stage(k, w, f, v, T, an, S, H):\n" + "".join(f"    {ln}\n" for ln in body)
+               + f"    return {', '.join(tup)}\n"
+               + "def _meas(k, t, w, f, v, T, an, S, H):\n" + "".join(f"    {ln}\n" for ln in body)
+               + f"    {meas}\n")
         exec(compile(src, "<tow_sim.core.faults sensor stage>", "exec"), ns)
         fn = ns["_stage"]
         fn.source = src                       # for debugging and the tests
+        fn.meas = ns["_meas"]
         return fn
 
     def apply(self, k: int, vals: list) -> tuple:
@@ -595,8 +663,11 @@ class PlantFaults:
         # the position limit of each surface (the aileron has its own: actuator.limits_rad)
         self.lims = (float(plant.actp[dyn.A_MAXA]), self.lim, self.lim)
         self.has_cmd = any(f.kind in ("stuck", "hardover", "bias") for _i, f, _s, _h in self.act)
-        self._cmd_act = None          # the compiled command stage of the active set (False: none)
+        self._cmd_act = False         # the compiled command stage of the active set (False: none)
         self._cmd_fns: dict = {}
+        #: the ticks [lo, hi) between two changes that _cmd_act was selected for
+        self._cmd_lo, self._cmd_hi = 0, -1
+        self._changes = sorted(self.sched.change_ticks)
 
     def __bool__(self):
         return bool(self.act or self.reel or self.cable)
@@ -657,26 +728,38 @@ class PlantFaults:
             if k == sched.k_on[i]:
                 plant.break_cable()          # permanent (no end_s)
 
-    def command(self, k: int, cmd: np.ndarray) -> np.ndarray:
+    def command(self, k: int, cmd):
         """The command into the actuator model at tick k (the FC's command, faulted):
         in list order, ``bias`` c_s = clip(c_s + value, -lim_s, lim_s), ``hardover`` c_s =
         direction lim_s, ``stuck`` c_s = the holding command.  Compiled per active set like
         the sensor stage (one straight-line function on Python floats: the values of the same
-        operations on a float64 array; tests/test_faults_compiled.py)."""
-        if not self.has_cmd:
-            return cmd
-        if self._cmd_act is None or k in self.sched.change_ticks:
-            sched = self.sched
-            act = tuple(j for j, it in enumerate(self.act)
-                        if it[1].kind != "effectiveness" and sched.active(it[0], k))
-            self._cmd_act = self._cmd_fns.get(act)
-            if self._cmd_act is None:
-                self._cmd_act = self._cmd_fns[act] = self._compile_command(act) if act else False
+        operations on a float64 array, np.clip's for a NaN too; tests/test_faults_compiled.py),
+        selected for the span of ticks between two changes that holds k (a function of k, in
+        any order of calls).  Returns ``cmd`` itself when no command fault is active, else a
+        tuple of 3 floats (``Plant.set_command`` takes it without building an array twice)."""
+        if not self._cmd_lo <= k < self._cmd_hi:
+            if not self.has_cmd:
+                return cmd
+            self._select_command(k)
         fn = self._cmd_act
         return fn(cmd, self.act) if fn else cmd
 
+    def _select_command(self, k: int) -> None:
+        import bisect
+        ch = self._changes
+        i = bisect.bisect_right(ch, k)
+        self._cmd_lo = ch[i - 1] if i > 0 else 0
+        self._cmd_hi = ch[i] if i < len(ch) else FaultSchedule.OPEN
+        sched = self.sched
+        act = tuple(j for j, it in enumerate(self.act)
+                    if it[1].kind != "effectiveness" and sched.active(it[0], k))
+        fn = self._cmd_fns.get(act)
+        if fn is None:
+            fn = self._cmd_fns[act] = self._compile_command(act) if act else False
+        self._cmd_act = fn
+
     def _compile_command(self, act):
-        ns = {"array": np.array, "asarray": np.asarray, "ndarray": np.ndarray, "f64": np.float64}
+        ns = {"asarray": np.asarray, "ndarray": np.ndarray, "f64": np.float64}
         body = ["if cmd.__class__ is ndarray and cmd.dtype == f64:",
                 "    c0, c1, c2 = cmd.tolist()",
                 "else:",
@@ -685,14 +768,16 @@ class PlantFaults:
             _i, f, s, _hold = self.act[j]
             lim = self.lims[s]
             if f.kind == "bias":
+                # clip as np.clip does (a NaN stays NaN: the plant refuses it as without a fault)
                 ns[f"hi{j}"], ns[f"lo{j}"], ns[f"v{j}"] = lim, -lim, f.value
-                body.append(f"c{s} = max(lo{j}, min(hi{j}, c{s} + v{j}))")
+                body += [f"c{s} = c{s} + v{j}",
+                         f"c{s} = lo{j} if c{s} < lo{j} else (hi{j} if c{s} > hi{j} else c{s})"]
             elif f.kind == "hardover":
                 ns[f"h{j}"] = float(f.direction * lim)
                 body.append(f"c{s} = h{j}")
             else:                                    # stuck: the holding command (set by apply)
                 body.append(f"c{s} = float(A[{j}][3])")
-        body.append("return array((c0, c1, c2))")
+        body.append("return (c0, c1, c2)")
         src = "def _command(cmd, A):\n" + "".join(f"    {ln}\n" for ln in body)
         exec(compile(src, "<tow_sim.core.faults command stage>", "exec"), ns)
         return ns["_command"]
