@@ -7,13 +7,18 @@
   2. network start-up: launcher start -> every node matched (and the whole run's overhead);
   3. real-time mode (Case 1, 5 nodes) at 100 Hz over 60 s: step jitter p50/p99/max (plant publication time minus
      the ideal wall time of the tick), missed command deadlines, plant overruns.
-  4. with --breakdown: one more lockstep run with TOW_SIL_NODE_PROFILE=1, and per node the
-     CPU per tick split into publish (per message), subscription callbacks (decode + compute,
-     per message), executor wait/take/dispatch (per wake-up), background (DDS) threads.
+  4. with --breakdown: one more lockstep run per composition with TOW_SIL_NODE_PROFILE=1, and
+     per node its own CPU per tick (summary.json node_cpu_s: in the composed process its
+     callbacks, the plant the rest) split into publish (per message), subscription callbacks
+     (decode + compute, per message), executor wait/take/dispatch (per wake-up), and its
+     process's other (DDS) threads;
+  5. with --trace: a traced lockstep run per composition (TOW_SIL_TRACE=1): the median / p90
+     of each step of the tick's chain (plant -> sensors -> autopilot -> plant);
+  6. with --cprofile: a lockstep run with every node process under cProfile from 'go'.
 Goals (issue 4): lockstep >= 10x real time; real-time p99 < 2 ms with no missed deadline.
 
-    python bench/bench_network.py [--lockstep-s 10] [--realtime-s 60] [--executor waitset]
-                                  [--breakdown] [--json FILE]
+    python bench/bench_network.py [--lockstep-s 10] [--realtime-s 60 | 0] [--executor waitset]
+                                  [--repeat N] [--breakdown] [--trace] [--cprofile] [--json FILE]
 The machine's load average is printed with the figures: other processes on the same cores
 change every number here.
 """
