@@ -93,12 +93,13 @@ class SubscriptionWaitSet:
     context: a composed process; node by node), ours and rclpy's own (e.g. the TimeSource's
     /clock reader with use_sim_time), in creation order.
 
-    ``drain(timeout_ns)``: wait (<= timeout) until a subscription has data, then take everything
-    each subscription that the wait found ready holds (the others are not touched: a take costs
-    ~2.5 us, and a composed process has ~30 subscriptions), subscription by subscription in
-    creation order, message by message in arrival order, calling each callback; returns the
-    number of messages.  Data that arrives during the drain (a callback's own publications
-    included) is taken by the next one, whose wait then returns at once.
+    ``drain(timeout_ns)``: wait (<= timeout) until a subscription has data, then take one
+    message from each subscription that the wait found ready (the others are not touched: a
+    take costs ~2.5 us, and a composed process has ~30 subscriptions), subscription by
+    subscription in creation order, calling each callback; returns the number of messages.  A
+    reader holding more stays ready, and data that arrives during the drain (a callback's own
+    publications included) is ready too: the next drain's wait returns at once and takes them,
+    each reader's messages in arrival order.
 
     ``passive``: subscriptions that are not waited on (no wake-up of their own) and are taken in
     a drain where a waited-on subscription of the same topic was ready, or, if none has their
@@ -138,6 +139,10 @@ class SubscriptionWaitSet:
                 if id(s) in passive_ids:
                     same = frozenset(j for j, _s in waited if topic[j] == topic[i])
                     self._passive.append((i, same or None))
+                    fast = _time_source_callback(s)
+                    if fast is not None:        # the TimeSource's /clock: raw bytes, no message
+                        name, take, _t, _raw, _cb = self._entries[i]
+                        self._entries[i] = (name, take, s.msg_type, True, fast)
         except (ImportError, AttributeError, TypeError) as exc:
             raise RuntimeError(
                 f"executor 'waitset' uses rclpy internals (tow_msgs_py/internals.py, checked "
@@ -149,20 +154,28 @@ class SubscriptionWaitSet:
             self.cpu.setdefault(n.get_name(), 0.0)
         self.current = current if current is not None else [None]
 
-    def drain(self, timeout_ns: int) -> int:
+    def drain(self, timeout_ns: int, until=None) -> int:
+        """``until``: a condition checked after each node's messages; once it holds the drain
+        ends there and leaves what the other nodes' ready readers hold to the next drain (whose
+        wait returns at once): the plant's command ends the drain that takes it, the
+        recorder's and the tug's takes of that drain wait until the plant waits again."""
         ws = self._ws
+        if not self._handles:               # nothing to wait on (rcl_wait refuses an empty set)
+            time.sleep(max(0, int(timeout_ns)) / 1e9)
+            return 0
         ws.clear_entities()
         for h in self._handles:
             ws.add_subscription(h)
         ws.wait(max(0, int(timeout_ns)))
         index = self._index
         todo = [index[p] for p in self._ready(ws, "subscription")]
-        if self._passive and todo:
-            ready = set(todo)
-            todo += [i for i, same in self._passive if same is None or not same.isdisjoint(ready)]
         if not todo:
             return 0
         todo.sort()
+        if self._passive:
+            # after the waited-on ones (the ROS clocks are not on any tick's critical path)
+            ready = set(todo)
+            todo += [i for i, same in self._passive if same is None or not same.isdisjoint(ready)]
         n = 0
         clock, cpu, current, entries = time.thread_time, self.cpu, self.current, self._entries
         prev = current[0]
@@ -173,13 +186,50 @@ class SubscriptionWaitSet:
                 t = clock()
                 if name is not None:
                     cpu[name] += t - t0
+                    if until is not None and until():
+                        name = None
+                        break
                 name, t0 = node, t
                 current[0] = node
+            # one message per ready reader and drain: a reader holding more stays ready and the
+            # next drain (its wait returns at once) takes the next one, in order; the take that
+            # would find a reader empty (~2.5 us, ~25 per tick in the bench process) is saved
             got = take(msg_type, raw)
-            while got is not None:
+            if got is not None:
                 cb(got[0])
                 n += 1
-                got = take(msg_type, raw)
-        cpu[name] += clock() - t0
+        if name is not None:
+            cpu[name] += clock() - t0
         current[0] = prev
         return n
+
+
+def _time_source_callback(sub):
+    """For the /clock subscription of an rclpy TimeSource (``use_sim_time``), a callback of the
+    raw CDR bytes doing what ``TimeSource.clock_callback`` does with the deserialized message
+    (the time, in nanoseconds, set on every clock the TimeSource drives, and kept as its last
+    time), without building a rosgraph_msgs/Clock and a Time.from_msg: ~15 -> ~5 us per take,
+    4 takes per tick in the composed process.  None when ``sub`` is not such a subscription or
+    this rclpy's TimeSource lacks the private attributes used (then rclpy's own callback)."""
+    cb = sub.callback
+    ts = getattr(cb, "__self__", None)
+    try:
+        from rclpy.clock import ClockType
+        from rclpy.time import Time
+        from rclpy.time_source import TimeSource
+    except ImportError:
+        return None
+    if not isinstance(ts, TimeSource) or getattr(cb, "__func__", None) is not TimeSource.clock_callback \
+            or not hasattr(ts, "_associated_clocks") or not hasattr(ts, "_last_time_set"):
+        return None
+    import struct
+    ros_time = ClockType.ROS_TIME
+    le, be = struct.Struct("<iI").unpack_from, struct.Struct(">iI").unpack_from
+
+    def clock_callback(data) -> None:
+        sec, nsec = (le if data[1] == 1 else be)(data, 4)    # builtin_interfaces/Time first
+        t = Time(seconds=sec, nanoseconds=nsec, clock_type=ros_time)    # = Time.from_msg
+        ts._last_time_set = t
+        for clock in ts._associated_clocks:
+            clock.set_ros_time_override(t)
+    return clock_callback
