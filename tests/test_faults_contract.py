@@ -73,11 +73,14 @@ def test_statuses_scheduled_active_ended():
         assert a["name"] == "a" and a["hardware_id"] == "sensors.tension"
         assert b["name"] == "b" and b["hardware_id"] == "cable"
         assert a["values"] == F.describe(fs[0]) and b["values"] == F.describe(fs[1])
-    # built once per set of phases, the same (read-only) list returned for each tick of it; its
-    # values are the status's own copy of the description, not the schedule's
+    # built once per set of phases, the same read-only statuses returned for each tick of it
     assert s.statuses(15) is s.statuses(19) and s.statuses(15) is not s.statuses(10)
-    s.statuses(15)[0]["values"]["kind"] = "changed"
-    assert F.describe(fs[0])["kind"] == "bias" and s.statuses(10)[0]["values"]["kind"] == "bias"
+    with pytest.raises(TypeError):
+        s.statuses(15)[0]["values"]["kind"] = "changed"
+    with pytest.raises(TypeError):
+        s.statuses(15)[0]["level"] = "ERROR"
+    assert s.statuses(15)[0]["values"]["kind"] == "bias" and s.statuses(15)[0]["level"] == "WARN"
+    assert F.describe(fs[0])["kind"] == "bias"
 
 
 def _summary(faults, last, rate=100.0):
@@ -115,6 +118,9 @@ def test_summary_activation_and_end_times():
     # the window ends on the last tick + 1: ended at that tick's time
     rows, _ = _summary([fc(id="e", target="reel", kind="jam", start_s=0.5, end_s=1.0)], 99)
     assert (rows["e"]["ended_s"], rows["e"]["active_ticks"]) == (1.0, 50)
+    # the run's last tick is the window's second-last: not ended within the run
+    rows, _ = _summary([fc(id="e", target="reel", kind="jam", start_s=0.5, end_s=1.01)], 99)
+    assert (rows["e"]["ended_s"], rows["e"]["active_ticks"]) == (None, 50)
     # no tick ran at all: nothing became active
     rows, warns = _summary([fc(id="z", target="reel", kind="jam", start_s=0.0)], None)
     assert rows["z"]["activated_s"] is None and rows["z"]["active_ticks"] == 0 and len(warns) == 1
@@ -217,6 +223,10 @@ def test_fault_option_parses_yaml_scalars_and_refuses_the_rest():
     assert P("id=n,ticks=3,sigma=1.0e-3,axis=,end_s=2") == {"id": "n", "ticks": 3, "sigma": 0.001, "axis": "", "end_s": 2}
     assert P("a=b=c") == {"a": "b=c"}
     assert math.isnan(P("value=.nan")["value"])
+    for text in ("", " , ,"):
+        with pytest.raises(ValueError) as ei:
+            P(text)
+        assert str(ei.value) == "empty fault"
     for text, msg in (("", "empty fault"), (" , ,", "empty fault"), ("id=a,start_s", "expected key=value, got 'start_s'"),
                       ("=3", "empty key in '=3'"), (" =3", "empty key in '=3'"),
                       ("id=a,id=b", "key 'id' given twice"), ("id=[1]", "value of 'id' must be a scalar ('[1]')"),
@@ -298,6 +308,7 @@ def test_check_schedule_refuses_a_node_killed_twice():
           fc(id="e", target="node.sensors", kind="kill", start_s=3.0)]
     assert F.check_schedule(ks, _run()) == [(2, "target", "fault 'c': node.tug is killed twice"),
                                             (3, "target", "fault 'd': node.autopilot is killed twice")]
+    assert F.check_schedule(ks[:1] + ks[2:3], _run()) == [(1, "target", "fault 'c': node.tug is killed twice")]
 
 
 def test_kill_tick_of_a_node():
@@ -481,7 +492,10 @@ def test_stuck_holds_every_axis_and_is_released_after_the_window():
 def plant():
     from tow_sim.closedloop import ClosedLoop
     from tow_sim.core.config import load_scenario
-    return ClosedLoop(load_scenario("config/scenarios/case1_lateral_maneuver.yaml")).plant
+    # an actuator with a gain error and Eq. (14)'s feed-through (K != 1, eps != 0: the holding
+    # command's algebra shows), a reel between 49 and 50.3 m around Case 1's 50 m
+    sets = ["actuator.gain=1.1", "actuator.scale_error=0.05", "reel.min_length_m=49.0", "reel.max_length_m=50.3"]
+    return ClosedLoop(load_scenario("config/scenarios/case1_lateral_maneuver.yaml", sets)).plant
 
 
 def _lims(plant):
@@ -492,7 +506,8 @@ def _lims(plant):
 def test_actuator_command_faults_are_their_definitions(plant):
     """docs/faults.md: bias c + value clipped to the surface's own limit (the aileron's is
     smaller), hardover direction x limit, in list order, only in the window; the command is
-    accepted as any float sequence."""
+    accepted as any float sequence.  As ClosedLoop does: apply(k) (which selects the command
+    stage at the change ticks) before command(k) at every tick."""
     la, le, lr = _lims(plant)
     assert la < le == lr
     fs = [fc(id="ab", target="actuators.aileron", kind="bias", value=0.03, start_s=0.1, end_s=0.2),
@@ -504,6 +519,7 @@ def test_actuator_command_faults_are_their_definitions(plant):
     pf = F.PlantFaults(fs, 100.0, plant)
     assert pf and pf.has_cmd and pf.lims == (la, le, lr)
     c = np.array([0.02, 0.1, -0.3])
+    fwd = {}
     for k in range(40):
         pf.apply(k, plant)                    # first at every tick (ClosedLoop.observe)
         got = pf.command(k, c)
@@ -514,15 +530,21 @@ def test_actuator_command_faults_are_their_definitions(plant):
             r = max(-lr, r - 0.1)
         if k >= 25:
             r = lr if k >= 26 else max(-lr, lr - 0.1)
-        assert list(got) == pytest.approx([a, e, r], rel=1e-15), k
-        assert list(pf.command(k, [0.02, 0.1, -0.3])) == list(got)            # a list
+        # 3 floats (Plant.set_command takes them as they are)
+        assert all(x.__class__ is float for x in got) and list(got) == pytest.approx([a, e, r], rel=1e-15), k
+        assert list(pf.command(k, [0.02, 0.1, -0.3])) == list(got)                 # a list
         assert pf.command(k, c.astype(np.float32)) == pytest.approx(got, rel=1e-6)   # another dtype
+        fwd[k] = list(got)
     assert c.tolist() == [0.02, 0.1, -0.3]                                           # not modified
+    for k in (39, 5, 25, 12, 0, 29, 30, 19, 20):                                     # a function of k
+        assert list(pf.command(k, c)) == fwd[k], k
     # the command of a set without a command fault is the FC's, as given
     pf = F.PlantFaults([fs[-1]], 100.0, plant)
     assert pf and not pf.has_cmd and pf.command(5, c) is c
     pf = F.PlantFaults([fc(id="j", target="reel", kind="jam", start_s=0.1)], 100.0, plant)
     assert pf and pf.command(20, c) is c
+    pf = F.PlantFaults([fc(id="b", target="actuators.rudder", kind="bias", value=0.1, start_s=0.1)], 100.0, plant)
+    assert pf.command(0, c) is c                                     # before the window: the FC's command itself
     assert not F.PlantFaults([fc(id="s", target="sensors.tension", kind="nan", start_s=0.1)], 100.0, plant)
     assert F.PlantFaults([fc(id="c", target="cable", kind="break", start_s=0.1)], 100.0, plant)
 
@@ -554,7 +576,7 @@ def test_stuck_actuator_is_held_at_rest_where_it_is_or_driven_to_its_position(pl
     assert plant.y[[ia + 1, ia + 4]].tolist() == y_e.tolist()
     got = pf.command(0, np.array([0.3, 0.3, 0.3]))
     assert list(got) == pytest.approx([d[0] / (K + eps), 0.1 / (K + eps), -lim[2] / (K + eps)], rel=1e-15)
-    pf.apply(50, plant)                       # apply(k) runs first at every tick (ClosedLoop.observe)
+    pf.apply(50, plant)
     assert pf.command(50, np.array([0.3, 0.3, 0.3]))[1] == 0.3                           # released at end_s
 
 
@@ -578,3 +600,96 @@ def test_effectiveness_scales_the_surface_s_derivatives_in_its_window(plant):
         assert plant.vehp[others].tolist() == v0[others].tolist()
         pf.apply(k + 1, plant)                 # no change between the change ticks
         assert plant.vehp[getattr(dyn, "V_CLDA")] == pytest.approx(v0[getattr(dyn, "V_CLDA")] * facs[0], rel=1e-15)
+
+
+def test_plant_faults_leave_the_actuator_state_alone_but_at_a_stuck_fault_s_first_tick(plant):
+    ia = 6 * plant.n + 7
+    plant.y[ia:ia + 6] = [0.01, 0.02, -0.03, 0.4, -0.5, 0.6]
+    plant.cmd[:] = [0.01, 0.02, -0.03]
+    fs = [fc(id="b", target="actuators.aileron", kind="bias", value=0.01, start_s=0.1, end_s=0.2),
+          fc(id="h", target="actuators.elevator", kind="hardover", direction=1, start_s=0.1),
+          fc(id="e", target="actuators.rudder", kind="effectiveness", factor=0.5, start_s=0.1),
+          fc(id="s", target="actuators.rudder", kind="stuck", start_s=0.3, end_s=0.4)]
+    pf = F.PlantFaults(fs, 100.0, plant)
+    y0 = plant.y.copy()
+    for k in (0, 10, 20, 40):                  # the change ticks other than the stuck fault's start
+        pf.apply(k, plant)
+        assert plant.y.tolist() == y0.tolist(), k
+    pf.apply(30, plant)
+    assert plant.y[ia + 5] == 0.0 and plant.y[ia + 2] != y0[ia + 2]
+    y1 = plant.y.copy()
+    pf.apply(40, plant)                        # the stuck fault's end: released, not re-held
+    assert plant.y.tolist() == y1.tolist()
+
+
+def test_the_faulted_command_from_the_first_tick_and_a_sensor_stage_asked_first_inside_a_window(plant):
+    """A fault active from tick 0 acts on the first command (the stage is selected at
+    construction), one that starts later from its first tick (apply selects it there) to its
+    end; a sensor stage asked first at a tick inside a window applies the fault at once."""
+    fs = [fc(id="b", target="actuators.elevator", kind="bias", value=0.01, start_s=0.0, end_s=0.2),
+          fc(id="h", target="actuators.aileron", kind="hardover", direction=-1, start_s=0.1, end_s=0.15)]
+    c = np.array([0.0, 0.02, 0.0])
+    pf = F.PlantFaults(fs, 100.0, plant)
+    la = _lims(plant)[0]
+    assert list(pf.command(0, c)) == pytest.approx([0.0, 0.03, 0.0])
+    for k in range(25):
+        pf.apply(k, plant)
+        want = [-la if 10 <= k < 15 else 0.0, 0.03 if k < 20 else 0.02, 0.0]
+        assert list(pf.command(k, c)) == pytest.approx(want), k
+    # a fault from tick 1: tick 0 (not a change tick, apply does nothing there) is the FC's command
+    pf = F.PlantFaults([fc(id="b1", target="actuators.rudder", kind="bias", value=0.01, start_s=0.01)], 100.0, plant)
+    pf.apply(0, plant)
+    assert pf.command(0, c) is c
+    pf.apply(1, plant)
+    assert list(pf.command(1, c)) == pytest.approx([0.0, 0.02, 0.01])
+    sf = F.SensorFaults([fc(id="v", target="sensors.vertical_gyro", kind="bias", value=1.0, start_s=0.1, end_s=0.2)], 100.0, 0)
+    w = [(0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.5, 0.25), (1.0, 0.0, 0.0, 1.0), (0.0, 0.0)]
+    sf.apply(15, w)
+    assert w[2] == (1.5, 1.25)
+    # the compiled stage is straight-line code (issue 12: no loop per fault and tick)
+    assert "for " not in sf.fn.source and "while " not in sf.fn.source and sf.fn.source.startswith("def _stage(")
+
+
+def test_reel_runaway_to_either_bound_and_held_where_the_window_ends(plant):
+    """docs/faults.md: pays out (+) or reels in (-) at rate_m_s from the length it has, up to
+    reel.max_length_m / min_length_m; when the window ends the brake holds the length reached."""
+    L0 = float(plant.reel(0.0)[0])
+    assert L0 == 50.0
+    p_before = plant.reel.params.copy()
+    fs = [fc(id="out", target="reel", kind="runaway", rate_m_s=0.5, start_s=0.1, end_s=0.3)]
+    pf = F.PlantFaults(fs, 100.0, plant)
+    plant.t = 0.1
+    pf.apply(10, plant)
+    assert plant.reel(0.1)[0] == pytest.approx(50.0, rel=1e-12)
+    assert plant.reel(0.2)[:2] == pytest.approx((50.05, 0.5), rel=1e-12)
+    assert plant.reel(0.7)[:2] == pytest.approx((50.3, 0.0), rel=1e-12)            # the max bound
+    plant.t = 0.3
+    pf.apply(30, plant)                                                            # the brake
+    assert plant.reel(0.3)[:2] == pytest.approx((50.1, 0.0), rel=1e-12)
+    assert plant.reel(9.0)[:2] == pytest.approx((50.1, 0.0), rel=1e-12)
+    plant.reel.params[:] = p_before
+    pf = F.PlantFaults([fc(id="in", target="reel", kind="runaway", rate_m_s=-2.0, start_s=0.0)], 100.0, plant)
+    plant.t = 0.0
+    pf.apply(0, plant)
+    assert plant.reel(0.25)[:2] == pytest.approx((49.5, -2.0), rel=1e-12)
+    assert plant.reel(3.0)[:2] == pytest.approx((49.0, 0.0), rel=1e-12)             # the min bound
+    plant.reel.params[:] = p_before
+    pf = F.PlantFaults([fc(id="slow", target="reel", kind="runaway", rate_m_s=0.2, start_s=0.0)], 100.0, plant)
+    pf.apply(0, plant)
+    assert plant.reel(1.0)[:2] == pytest.approx((50.2, 0.2), rel=1e-12)
+    assert plant.reel(5.0)[:2] == pytest.approx((50.3, 0.0), rel=1e-12)
+
+
+def test_sensor_faults_after_other_faults_in_the_list_and_a_bounded_delay_history():
+    fs = [fc(id="j", target="reel", kind="jam", start_s=0.0),
+          fc(id="a", target="actuators.rudder", kind="bias", value=0.1, start_s=0.0),
+          fc(id="b", target="sensors.vertical_gyro", kind="bias", value=1.0, start_s=0.0),
+          fc(id="l", target="sensors.imu.gyro", kind="delay", ticks=3, start_s=0.0),
+          fc(id="m", target="sensors.imu.gyro", kind="delay", ticks=2, axis="p", start_s=0.0)]
+    nom, out, _ = _drive(fs, n=200)
+    assert out[5][2] == pytest.approx([x + 1.0 for x in nom[5][2]], rel=1e-15)
+    sf = F.SensorFaults(fs, 100.0, 0)
+    rng = np.random.default_rng(0)
+    for k in range(200):
+        sf.apply(k, _vals(rng))
+    assert [len(h) for h in sf.hist] == [4]          # ticks + 1 of the longest delay, not the run

@@ -142,6 +142,9 @@ class PlantNode(TowNode):
         self.gate = CommandGate(cfg.actuator.limits_rad, self.trim_cmd, net.failsafe, rt.lockstep,
                                 rate, report=rt.diag,
                                 explain=SilenceExplainer(cfg.faults, rate, cfg.sensors is not None))
+        if not rt.lockstep:     # real time: silent = nothing for lockstep_timeout_s of wall time
+            self.gate.silent_after_ns = int(round(net.lockstep_timeout_s * 1e9))
+            self.gate.silent_first_ns = int(round(max(net.lockstep_timeout_s, net.startup_timeout_s) * 1e9))
         self.traj = None
         self.traj_missing = 0
         self.traj_mismatch = 0
@@ -183,6 +186,8 @@ class PlantNode(TowNode):
     # -- callbacks
     def on_cmd(self, msg) -> None:
         gate = self.gate
+        if self.rt.trace is not None:
+            self.rt.trace.mark("cmd_in", gate.tick())
         try:
             d = self.parse_cmd(msg)
         except C.SurfaceCmdError as exc:
@@ -275,8 +280,13 @@ class PlantNode(TowNode):
         (matched, not answering): loud, once; the run fails (the launcher), on_timeout decides
         whether it flies on."""
         net = self.net
-        msg = (f"flight computer silent: no surface command stamped t={k / self.rate:.3f} s within "
-               f"{wait_limit:g} s (network.lockstep_timeout_s) and no scheduled fault explains it; "
+        if self.rt.lockstep:
+            what = (f"no surface command stamped t={k / self.rate:.3f} s within {wait_limit:g} s "
+                    f"(network.lockstep_timeout_s)")
+        else:
+            what = (f"real time: nothing on {TP.SURFACE_CMD} for {wait_limit:g} s "
+                    f"(network.lockstep_timeout_s) up to t={k / self.rate:.3f} s")
+        msg = (f"flight computer silent: {what} and no scheduled fault explains it; "
                f"the run fails (failsafe '{net.failsafe}', network.on_timeout={net.on_timeout})")
         self.rt.diag("ERROR", msg, {"tick": k})
         emit("fc_silent", node=self.rt.name, t=k / self.rate, tick=k, message=msg)
@@ -362,6 +372,8 @@ class PlantNode(TowNode):
             if not rt.lockstep:
                 pacer.until_tick(k)
             self.publish_truth(k, t_ns, out)
+            if rt.trace is not None:
+                rt.trace.mark("truth_out", k)
             if self.every_diag(k):
                 self.periodic_diag(k)
             if loop.done():
@@ -377,10 +389,14 @@ class PlantNode(TowNode):
                 # realtime: collect commands until just before the next tick's wall time
                 pacer.collect(k)
                 cmd = gate.realtime_command()
+                if gate.silent is not None and gate.silent["tick"] == k:
+                    self.fc_silent(k, self.net.lockstep_timeout_s)
             self.check_traj(k)
             gate.cmd = None
             self.traj = None
             pacer.compute_started()
+            if rt.trace is not None:
+                rt.trace.mark("advance", k)
             loop.advance(cmd)
             k += 1
             now = time.perf_counter()
