@@ -486,3 +486,26 @@ def test_an_unreachable_scheduler_exits_2_with_one_line(small, tmp_path, monkeyp
     assert main(["campaign", small[0], "--out", str(tmp_path / "o"), "--scheduler", "tcp://127.0.0.1:9"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in err[0], err
+
+
+def test_a_cluster_without_workers_stops_the_campaign_instead_of_waiting(small, tmp_path, monkeypatch):
+    """A cluster that has (or is left with) no worker - a nanny that could not restart its
+    worker under load, a remote cluster scaled to zero - used to be waited for forever (once 25
+    minutes in a -n 2 test run at load 13-20).  After NO_WORKER_LIMIT_S without any worker the
+    campaign stops: the rows done stand, `interrupted` says why, --resume runs the rest."""
+    from distributed import LocalCluster
+
+    monkeypatch.setattr(E, "NO_WORKER_LIMIT_S", 2.0)
+    import threading
+
+    out: dict = {}
+    with LocalCluster(n_workers=0, processes=True, host="127.0.0.1", dashboard_address=None) as lc:
+        th = threading.Thread(target=lambda: out.update(s=E.run_campaign(
+            load_campaign(small[0]), str(tmp_path / "none"), scheduler=lc.scheduler_address,
+            progress=False, log=lambda m: None)), daemon=True)
+        th.start()
+        th.join(120.0)            # the 2 s limit, not forever (generous: a loaded machine)
+        assert not th.is_alive(), "the campaign waited for a worker that never comes"
+    s = out["s"]
+    assert s["interrupted"] and "no Dask worker for 2 s" in s["interrupted"], s
+    assert s["rows"] == 0 and s["missing"] == 4

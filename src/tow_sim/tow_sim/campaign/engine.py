@@ -47,6 +47,17 @@ class CampaignError(RuntimeError):
     """A campaign that cannot start or go on (bad output directory, resume mismatch); exit 2."""
 
 
+class NoWorkers(RuntimeError):
+    """The cluster has had no worker for ``NO_WORKER_LIMIT_S`` with runs left (a nanny that could
+    not restart its worker, a remote cluster scaled to zero): the campaign stops instead of
+    waiting forever; the rows done stand and ``--resume`` runs the rest."""
+
+
+#: how long the client waits for a worker while runs are left (s; a worker restart by the
+#: watchdog or a nanny after a crash takes ~2-20 s on a loaded machine)
+NO_WORKER_LIMIT_S = 120.0
+
+
 # --------------------------------------------------------------------------- cluster
 @contextlib.contextmanager
 def cluster(workers: int | None = None, scheduler: str | None = None, warm: bool = True):
@@ -369,6 +380,9 @@ def run_campaign(camp: Campaign, out_dir: str, workers: int | None = None, sched
                                      batch_max)
     except KeyboardInterrupt:
         interrupted = "interrupted"
+    except NoWorkers as exc:
+        interrupted = str(exc)
+        log(f"{camp.name}: {exc}; stopped (the rows done stand, --resume runs the rest)")
     finally:
         pr.close()
         journal.close()
@@ -381,6 +395,14 @@ def run_campaign(camp: Campaign, out_dir: str, workers: int | None = None, sched
                "missing": len(camp) - len(rows), "counts": counts, "wall_s": time.monotonic() - t0,
                "columns": cols, "interrupted": interrupted}
     return summary
+
+
+def _n_workers(client) -> int:
+    """Workers the scheduler knows now (-1 when it cannot be asked: not taken as none)."""
+    try:
+        return len(client.scheduler_info()["workers"])
+    except Exception:  # noqa: BLE001
+        return -1
 
 
 def _threads(client) -> int:
@@ -397,7 +419,8 @@ def batch_size(left: int, slots: int, largest: int = BATCH_MAX) -> int:
     return max(1, min(int(largest), -(-int(left) // (2 * max(1, int(slots))))))
 
 
-def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_max: int = BATCH_MAX) -> list[dict]:
+def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_max: int = BATCH_MAX,
+              no_worker_limit_s: float | None = None) -> list[dict]:
     """Submit as many tasks as the cluster has threads, one more as each finishes: a worker holds
     only the task it executes (a crash or a restart by the watchdog touches no other task; the
     scheduler would otherwise assign a short campaign's tasks to the workers all at once).
@@ -407,7 +430,10 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_m
     once.  When a batch's worker dies, its rows received so far stand; the run that was executing
     (the first without a row) is run again alone, and gets the crash row if it kills its worker
     again; the batch's other runs go back to the queue.  The watchdog times each run (the time
-    since the batch's last row), so a stuck run is a timeout row whatever its batch."""
+    since the batch's last row), so a stuck run is a timeout row whatever its batch.  A cluster
+    without any worker for ``no_worker_limit_s`` (default NO_WORKER_LIMIT_S) raises
+    :class:`NoWorkers` (seen: a one-worker LocalCluster whose nanny did not restart the worker
+    at load 13-20 waited 25 minutes)."""
     import collections
 
     from distributed import as_completed
@@ -428,6 +454,8 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_m
     hard = 2.0 * camp.cfg.timeout_s + grace_s
     last_poll = 0.0
     slots = _threads(client)
+    limit = NO_WORKER_LIMIT_S if no_worker_limit_s is None else float(no_worker_limit_s)
+    no_worker_since = None
     n_sub = 0
     task_of: dict = {}
 
@@ -522,6 +550,14 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_m
             if now - last_poll > 1.0:
                 last_poll = now
                 slots = _threads(client)
+                if _n_workers(client) == 0:
+                    no_worker_since = now if no_worker_since is None else no_worker_since
+                    if now - no_worker_since > limit:
+                        drain()
+                        raise NoWorkers(f"no Dask worker for {limit:g} s with {len(tasks) + len(queue) + len(alone)} "
+                                        f"task(s) of runs left (the cluster lost its workers)")
+                else:
+                    no_worker_since = None
                 try:
                     proc = client.processing()
                 except Exception:  # noqa: BLE001

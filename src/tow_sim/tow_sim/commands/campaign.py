@@ -52,8 +52,10 @@ def run(args) -> int:
           + ", ".join(f"{k} {v}" for k, v in c.items() if v)
           + f" -> {os.path.join(args.out, 'results.parquet')}")
     if s["interrupted"]:
-        print(f"tow-sil campaign: interrupted with {s['missing']} rows missing; --resume completes them", file=sys.stderr)
-        return 130
+        why = "" if s["interrupted"] == "interrupted" else f" ({s['interrupted']})"
+        print(f"tow-sil campaign: interrupted{why} with {s['missing']} rows missing; --resume completes them",
+              file=sys.stderr)
+        return 130 if s["interrupted"] == "interrupted" else 1
     if s["missing"]:
         print(f"tow-sil campaign: {s['missing']} of {s['runs']} rows not run yet (--limit); --resume runs them",
               file=sys.stderr)
