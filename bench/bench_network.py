@@ -7,13 +7,18 @@
   2. network start-up: launcher start -> every node matched (and the whole run's overhead);
   3. real-time mode (Case 1, 5 nodes) at 100 Hz over 60 s: step jitter p50/p99/max (plant publication time minus
      the ideal wall time of the tick), missed command deadlines, plant overruns.
-  4. with --breakdown: one more lockstep run with TOW_SIL_NODE_PROFILE=1, and per node the
-     CPU per tick split into publish (per message), subscription callbacks (decode + compute,
-     per message), executor wait/take/dispatch (per wake-up), background (DDS) threads.
+  4. with --breakdown: one more lockstep run per composition with TOW_SIL_NODE_PROFILE=1, and
+     per node its own CPU per tick (summary.json node_cpu_s: in the composed process its
+     callbacks, the plant the rest) split into publish (per message), subscription callbacks
+     (decode + compute, per message), executor wait/take/dispatch (per wake-up), and its
+     process's other (DDS) threads;
+  5. with --trace: a traced lockstep run per composition (TOW_SIL_TRACE=1): the median / p90
+     of each step of the tick's chain (plant -> sensors -> autopilot -> plant);
+  6. with --cprofile: a lockstep run with every node process under cProfile from 'go'.
 Goals (issue 4): lockstep >= 10x real time; real-time p99 < 2 ms with no missed deadline.
 
-    python bench/bench_network.py [--lockstep-s 10] [--realtime-s 60] [--executor waitset]
-                                  [--breakdown] [--json FILE]
+    python bench/bench_network.py [--lockstep-s 10] [--realtime-s 60 | 0] [--executor waitset]
+                                  [--repeat N] [--breakdown] [--trace] [--cprofile] [--json FILE]
 The machine's load average is printed with the figures: other processes on the same cores
 change every number here.
 """
@@ -49,16 +54,18 @@ def run(scenario, mode, out, duration, executor, extra=(), env=None):
     return s
 
 
-def breakdown(node: dict, n: int, process_cb_s: float) -> dict:
+def breakdown(node: dict, n: int, process_cb_s: float, drives: bool = True) -> dict:
     """ms (or us) per tick of one node's TOW_SIL_NODE_PROFILE accounting (main-thread CPU).
     ``node_ms``: the node's own share of its process's main thread (summary.json node_cpu_s;
     composed: its callbacks, the plant the rest); ``dds_threads_ms``: its process's other
     threads (shared by the nodes of a composed process).  ``process_cb_s``: the callbacks of
-    every node of its process (the executor of the node that spins serves them all)."""
+    every node of its process (the executor of the node that spins serves them all);
+    ``drives``: the node runs its process's loop (alone, or the plant of a composed process;
+    the other nodes of a composed process only spin after the plant's end)."""
     p = node["profile"]
     pub_out = p["pub_s"] - p["pub_in_cb_s"]
     node_s = node["node_cpu_s"]
-    executor = p["spin_s"] - process_cb_s if p["spin_n"] else 0.0
+    executor = p["spin_s"] - process_cb_s if p["spin_n"] and drives else 0.0
     return {"cpu_ms": 1e3 * node["cpu_run_s"] / n, "node_ms": 1e3 * node_s / n,
             "publish_ms": 1e3 * p["pub_s"] / n,
             "pub_per_tick": p["pub_n"] / n, "us_per_publish": 1e6 * p["pub_s"] / max(p["pub_n"], 1),
@@ -110,6 +117,45 @@ def _cprofile_top(prof_dir: Path, n: int = 12) -> dict:
     return out
 
 
+#: the tick's chain (TOW_SIL_TRACE=1 events, tow_runtime.timing.TickTrace): (segment, from
+#: (node, event), to (node, event)); "next" = the plant's truth_out of tick k+1
+CHAIN = (("plant publishes -> sensors have the 4 truth messages", ("tow_plant", "truth_out"), ("tow_sensors", "in")),
+         ("sensors: truth, models, 4 encodes + publishes", ("tow_sensors", "in"), ("tow_sensors", "out")),
+         ("hop to the autopilot + its 4 takes/decodes", ("tow_sensors", "out"), ("tow_autopilot", "in")),
+         ("autopilot: core + command publish", ("tow_autopilot", "in"), ("tow_autopilot", "out")),
+         ("hop back: plant takes the command", ("tow_autopilot", "out"), ("tow_plant", "cmd_in")),
+         ("plant: command -> advance (rest of its drain, checks)", ("tow_plant", "cmd_in"), ("tow_plant", "advance")),
+         ("plant: advance + observe + encode + 7 publishes", ("tow_plant", "advance"), ("tow_plant", "next")))
+
+
+def trace_table(run_dir: Path) -> dict:
+    """Median / p90 (us) of each CHAIN segment over the ticks of a traced run, and of the tick
+    period; the tug's work and whether it ended after the command came (on the critical path)."""
+    import statistics
+    T = {}
+    for f in (run_dir / "trace").glob("*.json"):
+        with open(f) as fh:
+            T[f.stem] = {ev: dict(reversed(v)) for ev, v in json.load(fh).items()}  # first per tick
+    T.setdefault("tow_plant", {})["next"] = {k - 1: ns for k, ns in T["tow_plant"]["truth_out"].items()}
+    ks = [k for k in T["tow_plant"]["next"] if k >= 5 and all(
+        k in T.get(a[0], {}).get(a[1], {}) and k in T.get(b[0], {}).get(b[1], {}) for _n, a, b in CHAIN)]
+
+    def stats(v):
+        v = sorted(v)
+        return {"median_us": statistics.median(v), "p90_us": v[int(0.9 * (len(v) - 1))],
+                "mean_us": statistics.fmean(v)}
+    out = {"ticks": len(ks), "segments": {}}
+    for name, a, b in CHAIN:
+        out["segments"][name] = stats([(T[b[0]][b[1]][k] - T[a[0]][a[1]][k]) / 1e3 for k in ks])
+    out["tick"] = stats([(T["tow_plant"]["next"][k] - T["tow_plant"]["truth_out"][k]) / 1e3 for k in ks])
+    tug = T.get("tow_tug", {})
+    if "in" in tug and "out" in tug:
+        kt = [k for k in ks if k in tug["in"] and k in tug["out"]]
+        out["tug_work"] = stats([(tug["out"][k] - tug["in"][k]) / 1e3 for k in kt])
+        out["tug_after_command_share"] = sum(tug["out"][k] > T["tow_plant"]["cmd_in"][k] for k in kt) / max(len(kt), 1)
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--lockstep-s", type=float, default=10.0, help="simulated s of the lockstep run")
@@ -127,6 +173,9 @@ def main() -> int:
     ap.add_argument("--cprofile", action="store_true",
                     help="also a lockstep run (the first composition) with every node process under "
                          "cProfile from 'go' (TOW_SIL_CPROFILE); prints each process's top functions")
+    ap.add_argument("--trace", action="store_true",
+                    help="also a traced lockstep run per composition (TOW_SIL_TRACE=1): the median "
+                         "time of each step of the tick's chain")
     ap.add_argument("--json", default=None, help="also write the figures to this JSON file")
     args = ap.parse_args()
     res = {"load_average_before": os.getloadavg(), "cpus": os.cpu_count(), "executor": args.executor}
@@ -171,9 +220,17 @@ def main() -> int:
                     if v.get("profile"):
                         cb[v["process"]] = cb.get(v["process"], 0.0) + v["profile"]["cb_s"]
                 res["breakdown"][c] = {"real_time_factor": b["real_time_factor"], "ticks": n,
-                                       "nodes": {r: {**breakdown(v, n, cb[v["process"]]),
+                                       "nodes": {r: {**breakdown(v, n, cb[v["process"]], drives=(
+                                                         v["process"] == r or r == "plant")),
                                                      "process": v["process"]}
                                                  for r, v in b["nodes"].items() if v.get("profile")}}
+        if args.trace:
+            res["trace"] = {}
+            for c in comps:
+                d = Path(tmp) / f"traced_{c}"
+                b = run(CASE1, "lockstep", d, args.lockstep_s, args.executor,
+                        extra=("--set", f"network.composition={c}"), env={"TOW_SIL_TRACE": "1"})
+                res["trace"][c] = {"real_time_factor": b["real_time_factor"], **trace_table(d)}
         if args.cprofile:
             pdir = Path(tmp) / "cprofile"
             b = run(CASE1, "lockstep", Path(tmp) / "cprofiled", args.lockstep_s, args.executor,
@@ -234,6 +291,16 @@ def main() -> int:
                   f"decode + compute), wait/take/dispatch {d['executor_ms']:.2f} "
                   f"({d['wakeups_per_tick']:.1f} wake-ups), other main-thread {d['other_ms']:.2f}, "
                   f"process's DDS threads {d['dds_threads_ms']:.2f}")
+    for c, tr in (res.get("trace") or {}).items():
+        print(f"trace {c} (traced lockstep run, {tr['real_time_factor']:.2f}x, {tr['ticks']} ticks): "
+              f"the tick's chain, median / p90 us")
+        for name, v in tr["segments"].items():
+            print(f"  {name:55s} {v['median_us']:7.0f} {v['p90_us']:7.0f}")
+        v = tr["tick"]
+        print(f"  {'tick (sum; mean ' + format(v['mean_us'], '.0f') + ')':55s} {v['median_us']:7.0f} {v['p90_us']:7.0f}")
+        if "tug_work" in tr:
+            print(f"  tug's work {tr['tug_work']['median_us']:.0f} us, off the chain; ended after the "
+                  f"command in {100 * tr['tug_after_command_share']:.0f} % of the ticks")
     C = res.get("cprofile")
     if C is not None:
         print(f"cProfile ({C['composition']}, {C['real_time_factor']:.2f}x under the profiler; own "

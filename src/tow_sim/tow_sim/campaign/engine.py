@@ -12,9 +12,11 @@
 * A run that raises, reaches its wall-clock limit or kills its worker is a row (status error /
   timeout / crash).  On our LocalCluster the scheduler gives a task that was running on a dying
   worker no second try (``allowed-failures: 0``) and hands a worker one task at a time
-  (``worker-saturation: 1.0``), so a crash is charged to its own run only.  A run stuck past
-  2 x its limit + 10 s (in compiled code that the per-tick check cannot interrupt) has its worker
-  restarted by a watchdog and becomes a timeout row.
+  (``worker-saturation: 1.0``); a batch whose worker dies keeps the rows it sent, its executing
+  run is run again alone (the crash row if it kills that worker too) and its other runs are
+  queued again, so a crash is charged to its own run only.  A run stuck past 2 x its limit + 10 s
+  (in compiled code that the per-tick check cannot interrupt) has its worker restarted by a
+  watchdog and becomes a timeout row.
 * ``map_unordered`` is the engine's fan-out for other callers (``tow-sil stability-boundary``).
 """
 from __future__ import annotations
@@ -45,6 +47,17 @@ class CampaignError(RuntimeError):
     """A campaign that cannot start or go on (bad output directory, resume mismatch); exit 2."""
 
 
+class NoWorkers(RuntimeError):
+    """The cluster has had no worker for ``NO_WORKER_LIMIT_S`` with runs left (a nanny that could
+    not restart its worker, a remote cluster scaled to zero): the campaign stops instead of
+    waiting forever; the rows done stand and ``--resume`` runs the rest."""
+
+
+#: how long the client waits for a worker while runs are left (s; a worker restart by the
+#: watchdog or a nanny after a crash takes ~2-20 s on a loaded machine)
+NO_WORKER_LIMIT_S = 120.0
+
+
 # --------------------------------------------------------------------------- cluster
 @contextlib.contextmanager
 def cluster(workers: int | None = None, scheduler: str | None = None, warm: bool = True):
@@ -67,10 +80,18 @@ def cluster(workers: int | None = None, scheduler: str | None = None, warm: bool
     else:
         n = int(workers) if workers else (os.cpu_count() or 1)
         # the worker's statistical profiler keeps a call-tree history that grew the RSS by 32 MB
-        # per 100 Case 1 runs (1.2 MB without it, bench_campaign): off
+        # per 100 Case 1 runs (1.2 MB without it, bench_campaign): off.  Lighter background work
+        # (an idle 2-worker cluster: 6.8 % of a core -> 1.2 %, docs/campaigns.md): the event
+        # loops' health tick every 1 s (20 ms), the system monitor every 5 s (500 ms; it feeds the
+        # dashboard, which we do not start), the memory limit checked every 1 s (100 ms), no work
+        # stealing (the client hands each worker thread one task at a time: nothing to steal)
         with dask.config.set({"distributed.scheduler.allowed-failures": 0,
                               "distributed.scheduler.worker-saturation": 1.0,
+                              "distributed.scheduler.work-stealing": False,
                               "distributed.worker.profile.enabled": False,
+                              "distributed.worker.memory.monitor-interval": "1s",
+                              "distributed.admin.tick.interval": "1s",
+                              "distributed.admin.system-monitor.interval": "5s",
                               "distributed.worker.daemon": False}):
             lc = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                               dashboard_address=None, silence_logs=logging.ERROR)
@@ -359,6 +380,9 @@ def run_campaign(camp: Campaign, out_dir: str, workers: int | None = None, sched
                                      batch_max)
     except KeyboardInterrupt:
         interrupted = "interrupted"
+    except NoWorkers as exc:
+        interrupted = str(exc)
+        log(f"{camp.name}: {exc}; stopped (the rows done stand, --resume runs the rest)")
     finally:
         pr.close()
         journal.close()
@@ -371,6 +395,14 @@ def run_campaign(camp: Campaign, out_dir: str, workers: int | None = None, sched
                "missing": len(camp) - len(rows), "counts": counts, "wall_s": time.monotonic() - t0,
                "columns": cols, "interrupted": interrupted}
     return summary
+
+
+def _n_workers(client) -> int:
+    """Workers the scheduler knows now (-1 when it cannot be asked: not taken as none)."""
+    try:
+        return len(client.scheduler_info()["workers"])
+    except Exception:  # noqa: BLE001
+        return -1
 
 
 def _threads(client) -> int:
@@ -387,7 +419,8 @@ def batch_size(left: int, slots: int, largest: int = BATCH_MAX) -> int:
     return max(1, min(int(largest), -(-int(left) // (2 * max(1, int(slots))))))
 
 
-def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_max: int = BATCH_MAX) -> list[dict]:
+def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_max: int = BATCH_MAX,
+              no_worker_limit_s: float | None = None) -> list[dict]:
     """Submit as many tasks as the cluster has threads, one more as each finishes: a worker holds
     only the task it executes (a crash or a restart by the watchdog touches no other task; the
     scheduler would otherwise assign a short campaign's tasks to the workers all at once).
@@ -397,7 +430,10 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_m
     once.  When a batch's worker dies, its rows received so far stand; the run that was executing
     (the first without a row) is run again alone, and gets the crash row if it kills its worker
     again; the batch's other runs go back to the queue.  The watchdog times each run (the time
-    since the batch's last row), so a stuck run is a timeout row whatever its batch."""
+    since the batch's last row), so a stuck run is a timeout row whatever its batch.  A cluster
+    without any worker for ``no_worker_limit_s`` (default NO_WORKER_LIMIT_S) raises
+    :class:`NoWorkers` (seen: a one-worker LocalCluster whose nanny did not restart the worker
+    at load 13-20 waited 25 minutes)."""
     import collections
 
     from distributed import as_completed
@@ -418,6 +454,8 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_m
     hard = 2.0 * camp.cfg.timeout_s + grace_s
     last_poll = 0.0
     slots = _threads(client)
+    limit = NO_WORKER_LIMIT_S if no_worker_limit_s is None else float(no_worker_limit_s)
+    no_worker_since = None
     n_sub = 0
     task_of: dict = {}
 
@@ -452,14 +490,17 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_m
             k = batch_size(len(queue), slots, batch_max)
             submit([queue.pop() for _ in range(min(k, len(queue)))])
 
-    def drain() -> None:
+    def drain(ended: tuple | None = None) -> None:
+        """Journal the rows that arrived as events (of the tasks in flight, and of ``ended``: the
+        (key, tasks) of a batch whose worker just died)."""
         while inbox:
             row = inbox.popleft()
             if not isinstance(row, dict) or "index" not in row:
                 continue
             key = task_of.get(row["index"])
-            if key in tasks:
-                t = next((x for x in tasks[key][0] if x["index"] == row["index"]), None)
+            ts = tasks[key][0] if key in tasks else (ended[1] if ended and key == ended[0] else None)
+            if ts is not None:
+                t = next((x for x in ts if x["index"] == row["index"]), None)
                 seen[key] = time.monotonic()
                 add_row(dict(row), t)
 
@@ -483,7 +524,7 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_m
                     # lost with the scheduler or cancelled by it: not the runs' doing, no row (--resume reruns them)
                     f.release()
                     continue
-                drain()                               # rows sent before the worker went
+                drain((f.key, ts))                    # rows sent before the worker went
                 exc = f.exception()
                 name = type(exc).__name__
                 left = [t for t in ts if t["index"] not in got]
@@ -509,6 +550,14 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_m
             if now - last_poll > 1.0:
                 last_poll = now
                 slots = _threads(client)
+                if _n_workers(client) == 0:
+                    no_worker_since = now if no_worker_since is None else no_worker_since
+                    if now - no_worker_since > limit:
+                        drain()
+                        raise NoWorkers(f"no Dask worker for {limit:g} s with {len(tasks) + len(queue) + len(alone)} "
+                                        f"task(s) of runs left (the cluster lost its workers)")
+                else:
+                    no_worker_since = None
                 try:
                     proc = client.processing()
                 except Exception:  # noqa: BLE001
