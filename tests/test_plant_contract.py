@@ -200,3 +200,44 @@ def test_retrieval_merges_the_top_segment():
     assert merges and p.n == 5 - len(merges) and [e.n_after for e in merges] == list(range(4, 4 - len(merges), -1))
     assert p.r_top() >= 0.25 * 2.0 - 1e-9
     assert np.max(np.abs(p.segment_length_errors())) < 1e-8
+
+
+def test_cable_events_leave_the_actuator_state_alone_and_the_cable_mass_is_reported():
+    """Eq. (14)'s surfaces are driven by the command only: a split, a merge and a break change
+    the cable's masses, never a deflection or its rate.  From the same actuator state and held
+    command, a deploying plant that breaks its cable and a retrieving plant end with the actuator
+    state of a plant whose reel holds (no event).  The outputs report the cable mass in the air,
+    mu L(t), and the mass reeled in since t = 0, mu (L0 - L)."""
+    act0 = np.array([0.02, -0.01, 0.03, 0.5, -0.4, 0.2])     # deflections (rad), rates (rad/s)
+    c = np.array([0.01, -0.02, 0.015])
+
+    def run(*sets, brk=False):
+        p = plant_of(*sets, "sim.duration_s=4")
+        trim_by_angles(p, 1.0 * D, 0.0)
+        p.y[6 * p.n + 7:6 * p.n + 13] = act0
+        p.set_command(c)
+        hist = []
+        for k in range(600):                                  # step by step: the state right after each event
+            if brk and k == 300:
+                p.break_cable()
+            p.step(1)
+            hist.append(p.act.copy())
+        p.hist = np.array(hist)
+        return p
+
+    ref = run(*SHORT)
+    reel = ["reel.profile=constant_rate", "reel.end_s=3.0"]
+    dep = run("cable.length_m=6", "cable.n_segments=3", "cable.deploy_segment_length_m=2.0", *reel,
+              "reel.rate_max_mps=2.0", brk=True)
+    ret = run("cable.length_m=10", "cable.n_segments=5", *reel, "reel.rate_max_mps=-2.0")
+    assert not ref.events
+    assert [e.kind for e in dep.events][-1] == "break" and "split" in [e.kind for e in dep.events]
+    assert "merge" in [e.kind for e in ret.events]
+    assert np.max(np.abs(ref.act - act0)) > 1e-3                # the actuators moved meanwhile
+    for p in (dep, ret):
+        assert np.allclose(p.hist, ref.hist, rtol=0.0, atol=1e-12), np.max(np.abs(p.hist - ref.hist))
+    o = ret.outputs()
+    L = ret.reel(ret.t)[0]
+    assert L < 10.0 - 1.0
+    assert o.mass_in_air_kg == pytest.approx(ret.mu * L, rel=1e-12)
+    assert o.mass_reeled_kg == pytest.approx(ret.mu * (10.0 - L), rel=1e-12)
