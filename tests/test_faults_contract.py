@@ -636,6 +636,11 @@ def test_the_faulted_command_from_the_first_tick_and_a_sensor_stage_asked_first_
         pf.apply(k, plant)
         want = [-la if 10 <= k < 15 else 0.0, 0.03 if k < 20 else 0.02, 0.0]
         assert list(pf.command(k, c)) == pytest.approx(want), k
+    # asked in any order, without apply (a function of k): inside, before, after the window
+    pf = F.PlantFaults([fc(id="w", target="actuators.elevator", kind="bias", value=0.01, start_s=0.1, end_s=0.2)],
+                       100.0, plant)
+    for k, de in ((15, 0.03), (5, 0.02), (25, 0.02), (12, 0.03), (0, 0.02), (19, 0.03), (20, 0.02), (10, 0.03)):
+        assert list(pf.command(k, c)) == pytest.approx([0.0, de, 0.0]), k
     # a fault from tick 1: tick 0 (not a change tick, apply does nothing there) is the FC's command
     pf = F.PlantFaults([fc(id="b1", target="actuators.rudder", kind="bias", value=0.01, start_s=0.01)], 100.0, plant)
     pf.apply(0, plant)
