@@ -30,6 +30,7 @@ from . import process as PR
 from .process import (SIGNAL_EXIT_S, Control, StopFlag, arm_exit_backstop, emit, fail,
                       hard_deadline, leave, log, run_main)
 from .protocol import NAMES
+from .timing import TickTrace
 
 
 class Host:
@@ -136,13 +137,14 @@ class Host:
     def started(self) -> bool:
         return self._ws is not None
 
-    def spin_once(self, timeout_s: float) -> None:
+    def spin_once(self, timeout_s: float, until=None) -> None:
+        """``until``: the waiter's condition (the waitset drain may end early once it holds)."""
         if self._ws is not None:
             # executor 'waitset': wait (<= timeout_s) until a subscription has data, then take
             # everything every subscription holds, node by node, subscription by subscription in
             # creation order, message by message in arrival order, calling each callback.  One
             # wake-up serves a burst of messages (the EventsExecutor wakes once per message)
-            self._ws.drain(int(timeout_s * 1e9))
+            self._ws.drain(int(timeout_s * 1e9), until)
         else:
             self.executor.spin_once(timeout_sec=timeout_s)
 
@@ -315,6 +317,9 @@ class Runtime:
         # TOW_SIL_NODE_PROFILE=1: CPU-time accounting of the main thread (publish, callbacks,
         # executor) reported in 'done' (bench/bench_network.py --breakdown); off by default
         # (it costs ~4 clock reads per message)
+        #: TOW_SIL_TRACE=1: per-tick event times (tow_runtime.timing.TickTrace), written to
+        #: out_dir/trace/<node>.json at 'done'
+        self.trace = TickTrace.from_env()
         self.prof = None
         if os.environ.get("TOW_SIL_NODE_PROFILE") == "1":
             self.prof = {"pub_s": 0.0, "pub_n": 0, "cb_s": 0.0, "cb_n": 0, "pub_in_cb_s": 0.0,
@@ -414,14 +419,14 @@ class Runtime:
             cpu[name] += clock() - t0
         return cb
 
-    def _spin_once(self, timeout_s: float) -> None:
+    def _spin_once(self, timeout_s: float, until=None) -> None:
         prof = self.prof
         if prof is None:
-            self.host.spin_once(timeout_s)
+            self.host.spin_once(timeout_s, until)
             return
         n0 = prof["cb_n"]
         t0 = time.thread_time()
-        self.host.spin_once(timeout_s)
+        self.host.spin_once(timeout_s, until)
         prof["spin_s"] += time.thread_time() - t0
         prof["spin_n"] += 1
         prof["spin_active_n"] += prof["cb_n"] > n0
@@ -457,7 +462,7 @@ class Runtime:
             rem = 0.05 if end is None else min(0.05, end - time.monotonic())
             if rem <= 0:
                 break
-            self._spin_once(rem)
+            self._spin_once(rem, cond)
             if cond():
                 return True
         return cond()
@@ -519,6 +524,8 @@ class Runtime:
             fields["profile"] = {**self.prof, "main_thread_run_s":
                                  time.thread_time() - getattr(self, "thread_cpu_at_go", 0.0),
                                  "gc_collections": [g["collections"] for g in gc.get_stats()]}
+        if self.trace is not None and self.p["out_dir"]:
+            self.trace.write(os.path.join(self.p["out_dir"], "trace", f"{self.name}.json"))
         if self.signal_num is not None:
             fields["signal"] = self.signal_num     # stopped by a signal before 'done'
         if self.link is not None:

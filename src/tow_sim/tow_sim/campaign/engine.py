@@ -12,9 +12,11 @@
 * A run that raises, reaches its wall-clock limit or kills its worker is a row (status error /
   timeout / crash).  On our LocalCluster the scheduler gives a task that was running on a dying
   worker no second try (``allowed-failures: 0``) and hands a worker one task at a time
-  (``worker-saturation: 1.0``), so a crash is charged to its own run only.  A run stuck past
-  2 x its limit + 10 s (in compiled code that the per-tick check cannot interrupt) has its worker
-  restarted by a watchdog and becomes a timeout row.
+  (``worker-saturation: 1.0``); a batch whose worker dies keeps the rows it sent, its executing
+  run is run again alone (the crash row if it kills that worker too) and its other runs are
+  queued again, so a crash is charged to its own run only.  A run stuck past 2 x its limit + 10 s
+  (in compiled code that the per-tick check cannot interrupt) has its worker restarted by a
+  watchdog and becomes a timeout row.
 * ``map_unordered`` is the engine's fan-out for other callers (``tow-sil stability-boundary``).
 """
 from __future__ import annotations
@@ -67,10 +69,18 @@ def cluster(workers: int | None = None, scheduler: str | None = None, warm: bool
     else:
         n = int(workers) if workers else (os.cpu_count() or 1)
         # the worker's statistical profiler keeps a call-tree history that grew the RSS by 32 MB
-        # per 100 Case 1 runs (1.2 MB without it, bench_campaign): off
+        # per 100 Case 1 runs (1.2 MB without it, bench_campaign): off.  Lighter background work
+        # (an idle 2-worker cluster: 6.8 % of a core -> 1.2 %, docs/campaigns.md): the event
+        # loops' health tick every 1 s (20 ms), the system monitor every 5 s (500 ms; it feeds the
+        # dashboard, which we do not start), the memory limit checked every 1 s (100 ms), no work
+        # stealing (the client hands each worker thread one task at a time: nothing to steal)
         with dask.config.set({"distributed.scheduler.allowed-failures": 0,
                               "distributed.scheduler.worker-saturation": 1.0,
+                              "distributed.scheduler.work-stealing": False,
                               "distributed.worker.profile.enabled": False,
+                              "distributed.worker.memory.monitor-interval": "1s",
+                              "distributed.admin.tick.interval": "1s",
+                              "distributed.admin.system-monitor.interval": "5s",
                               "distributed.worker.daemon": False}):
             lc = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                               dashboard_address=None, silence_logs=logging.ERROR)
@@ -452,14 +462,17 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_m
             k = batch_size(len(queue), slots, batch_max)
             submit([queue.pop() for _ in range(min(k, len(queue)))])
 
-    def drain() -> None:
+    def drain(ended: tuple | None = None) -> None:
+        """Journal the rows that arrived as events (of the tasks in flight, and of ``ended``: the
+        (key, tasks) of a batch whose worker just died)."""
         while inbox:
             row = inbox.popleft()
             if not isinstance(row, dict) or "index" not in row:
                 continue
             key = task_of.get(row["index"])
-            if key in tasks:
-                t = next((x for x in tasks[key][0] if x["index"] == row["index"]), None)
+            ts = tasks[key][0] if key in tasks else (ended[1] if ended and key == ended[0] else None)
+            if ts is not None:
+                t = next((x for x in ts if x["index"] == row["index"]), None)
                 seen[key] = time.monotonic()
                 add_row(dict(row), t)
 
@@ -483,7 +496,7 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_m
                     # lost with the scheduler or cancelled by it: not the runs' doing, no row (--resume reruns them)
                     f.release()
                     continue
-                drain()                               # rows sent before the worker went
+                drain((f.key, ts))                    # rows sent before the worker went
                 exc = f.exception()
                 name = type(exc).__name__
                 left = [t for t in ts if t["index"] not in got]
