@@ -65,16 +65,19 @@ def _make(base):
     lease = dds.allocate_domain_id()
     out = base / "run"
     try:
-        proc = start_tow_sil("run", SCEN, "--mode", "lockstep", "--domain-id", lease.domain_id,
-                             "--out", out, "--quiet", "--set", "sim.duration_s=30.0")
-        # the plant's output: its own log, or the bench process's (network.composition default)
-        plant_log = "bench.log" if NetworkConfig().composition == "bench" else "plant.log"
-        assert wait_for_file_text(out / "logs" / plant_log, '"event": "progress"', 120, proc), "no start"
+        # the operator starts first: its rclpy start-up and discovery (~1-4 s) would otherwise
+        # race the run itself (30 s of Case-1-like lockstep is ~3 s at 10x: a CI run once ended
+        # before the operator had matched, and no command arrived)
         stop, sent = threading.Event(), []
         matched, go, all_sent = threading.Event(), threading.Event(), threading.Event()
         th = threading.Thread(target=_operator, args=(lease.domain_id, [BAD, GOOD], stop, sent,
                                                       matched, go, all_sent), daemon=True)
         th.start()
+        proc = start_tow_sil("run", SCEN, "--mode", "lockstep", "--domain-id", lease.domain_id,
+                             "--out", out, "--quiet", "--set", "sim.duration_s=30.0")
+        # the plant's output: its own log, or the bench process's (network.composition default)
+        plant_log = "bench.log" if NetworkConfig().composition == "bench" else "plant.log"
+        assert wait_for_file_text(out / "logs" / plant_log, '"event": "progress"', 120, proc), "no start"
         # a lockstep run is faster than the operator's start-up: the plant's process is held
         # (SIGSTOP) from its first progress line (the pitch SCAS on in the first statuses) until
         # both commands are out, so that the run goes on long after the switch whatever the speed
