@@ -158,14 +158,16 @@ def test_realtime_takes_late_commands_as_the_newest_valid_one():
 
 def test_realtime_silence_is_nothing_for_the_timeout_unless_a_fault_explains_it():
     """Real time never waits, so a silent flight computer shows as ticks without a command: it
-    is silent once nothing (valid, late, rejected or undecodable) came for silent_after_ns
-    (before its first command: silent_first_ns); the ticks a scheduled fault explains restart
+    is silent once nothing (valid, late, rejected or undecodable) came for silent_after_s
+    (before its first command: silent_first_s); the ticks a scheduled fault explains restart
     the count."""
     from tow_sim.core.faults import SilenceExplainer
     ex = SilenceExplainer(_faults("id=d,target=link./tow/autopilot/surface_cmd,kind=drop,probability=1,"
                                   "start_s=0.10,end_s=0.30"), 100.0, True)
-    g = CommandGate(LIM, TRIM, "hold", False, 100.0, explain=ex)
-    g.silent_after_ns, g.silent_first_ns = 5 * NS, 8 * NS
+    def fresh():
+        return CommandGate(LIM, TRIM, "hold", False, 100.0, explain=ex, silent_after_s=0.05,
+                           silent_first_s=0.08)
+    g = fresh()
 
     def tick(k, cmd=None, late=None, reject=False):
         g.begin_tick(k * NS)
@@ -179,8 +181,7 @@ def test_realtime_silence_is_nothing_for_the_timeout_unless_a_fault_explains_it(
         return g.silent
     assert [tick(k) for k in range(8)] == [None] * 8        # no first command yet: 8 ticks
     assert tick(8) == {"t_s": 0.08, "tick": 8}
-    g.silent = None
-    g._heard_ns = 0
+    g = fresh()
     tick(0, cmd=[0.0, 0.0, 0.0])                           # heard at tick 0
     assert [tick(k) for k in range(1, 5)] == [None] * 4 and tick(5)["tick"] == 5   # 5 ticks after
     g.silent = None

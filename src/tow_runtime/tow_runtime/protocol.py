@@ -95,8 +95,9 @@ class FcLost(Event):
 
 @dataclass
 class FcSilent(Event):
-    """The plant's first lockstep timeout that no scheduled fault explains (a matched flight
-    computer that does not answer): the run fails."""
+    """A matched flight computer that does not answer, and no scheduled fault explains it: the
+    plant's first such lockstep timeout, or in real time the first tick after
+    network.lockstep_timeout_s without anything from it.  The run fails."""
     NAME: ClassVar[str] = "fc_silent"
     t: float = 0.0
     tick: int = 0

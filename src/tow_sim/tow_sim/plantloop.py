@@ -36,7 +36,7 @@ class CommandGate:
     ``report(level, message, values)``: a /diagnostics status (the node's ``Runtime.diag``)."""
 
     def __init__(self, limits_rad, trim_cmd, failsafe: str, lockstep: bool, rate_hz: float,
-                 report=None, explain=None):
+                 report=None, explain=None, silent_after_s=None, silent_first_s=None):
         if failsafe not in ("neutral", "hold"):
             raise ValueError(f"failsafe: neutral or hold (got {failsafe!r})")
         self.lim = np.asarray(limits_rad, float)
@@ -63,12 +63,15 @@ class CommandGate:
         self.timeouts = 0
         self.timeouts_faulted = 0
         self.silent = None           # {"t_s", "tick"} of the first unexplained timeout
-        #: real time: a flight computer from which nothing came for this long (ns of the
-        #: plant's time = wall time; the first command: ``silent_first_ns``) is silent too,
-        #: unless a scheduled fault explains the ticks without a command (None: not checked)
-        self.silent_after_ns = None
-        self.silent_first_ns = None
-        self._heard_ns = 0           # the tick at which something last came (or was explained)
+        #: real time: a flight computer from which nothing came for ``silent_after_s`` (s of
+        #: the plant's time = wall time; before its first command ``silent_first_s``, at least
+        #: the former) is silent too, unless a scheduled fault explains the ticks without a
+        #: command (None: not checked; lockstep has its own rule, ``timeout``)
+        ns = (lambda s: None if s is None else int(round(float(s) * 1e9)))
+        self.silent_after_ns = ns(silent_after_s)
+        self.silent_first_ns = ns(max(silent_after_s, silent_first_s or 0.0)) \
+            if silent_after_s is not None else None
+        self._heard_ns = None        # the tick at which something last came or was explained
         self.failsafe_ticks = 0
         self.held_ticks = 0
         self._reported: dict = {}
@@ -203,13 +206,12 @@ class CommandGate:
         if self.explain(k) is not None:
             self._heard_ns = self.tick_ns
             return
-        limit = self.silent_after_ns if self.last_valid_ns >= 0 or self.rejected_any() \
-            else max(self.silent_after_ns, self.silent_first_ns or 0)
-        if self.silent is None and self.tick_ns - self._heard_ns >= limit:
+        if self._heard_ns is None:                  # nothing yet: the start-up allowance
+            since, limit = 0, self.silent_first_ns
+        else:
+            since, limit = self._heard_ns, self.silent_after_ns
+        if self.silent is None and self.tick_ns - since >= limit:
             self.silent = {"t_s": k / self.rate, "tick": k}
-
-    def rejected_any(self) -> bool:
-        return any(self.rejected.values())
 
     def counts(self) -> dict:
         """The plant's ``commands`` results (tow_sim.runsummary.command_keys maps them to

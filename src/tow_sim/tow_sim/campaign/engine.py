@@ -397,19 +397,18 @@ def run_campaign(camp: Campaign, out_dir: str, workers: int | None = None, sched
     return summary
 
 
-def _n_workers(client) -> int:
-    """Workers the scheduler knows now (-1 when it cannot be asked: not taken as none)."""
+def _workers(client) -> tuple[int, int]:
+    """(workers, threads) the scheduler knows now, from one request; (-1, 1) when it cannot be
+    asked (not taken as "no worker"; one slot)."""
     try:
-        return len(client.scheduler_info()["workers"])
+        ws = client.scheduler_info()["workers"]
     except Exception:  # noqa: BLE001
-        return -1
+        return -1, 1
+    return len(ws), max(1, sum(int(w.get("nthreads", 1)) for w in ws.values()))
 
 
 def _threads(client) -> int:
-    try:
-        return max(1, sum(int(w.get("nthreads", 1)) for w in client.scheduler_info()["workers"].values()))
-    except Exception:  # noqa: BLE001
-        return 1
+    return _workers(client)[1]
 
 
 def batch_size(left: int, slots: int, largest: int = BATCH_MAX) -> int:
@@ -549,8 +548,8 @@ def _run_dask(client, camp, out_dir, todo, run_fn, pr, journal, grace_s, batch_m
             now = time.monotonic()
             if now - last_poll > 1.0:
                 last_poll = now
-                slots = _threads(client)
-                if _n_workers(client) == 0:
+                n_workers, slots = _workers(client)
+                if n_workers == 0:
                     no_worker_since = now if no_worker_since is None else no_worker_since
                     if now - no_worker_since > limit:
                         drain()

@@ -141,10 +141,10 @@ class PlantNode(TowNode):
             rt.publisher(t)
         self.gate = CommandGate(cfg.actuator.limits_rad, self.trim_cmd, net.failsafe, rt.lockstep,
                                 rate, report=rt.diag,
-                                explain=SilenceExplainer(cfg.faults, rate, cfg.sensors is not None))
-        if not rt.lockstep:     # real time: silent = nothing for lockstep_timeout_s of wall time
-            self.gate.silent_after_ns = int(round(net.lockstep_timeout_s * 1e9))
-            self.gate.silent_first_ns = int(round(max(net.lockstep_timeout_s, net.startup_timeout_s) * 1e9))
+                                explain=SilenceExplainer(cfg.faults, rate, cfg.sensors is not None),
+                                # real time: silent = nothing for lockstep_timeout_s of wall time
+                                silent_after_s=None if rt.lockstep else net.lockstep_timeout_s,
+                                silent_first_s=net.startup_timeout_s)
         self.traj = None
         self.traj_missing = 0
         self.traj_mismatch = 0
