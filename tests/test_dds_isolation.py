@@ -276,6 +276,13 @@ def test_shm_port_queue_test_hook():
     for bad in ("0", "x", "4096"):
         with pytest.raises(ValueError, match="TOW_SIL_FAULT_SHM_PORT_QUEUE"):
             dds.ros_env(3, base={"TOW_SIL_FAULT_SHM_PORT_QUEUE": bad})
+    # TOW_SIL_FAULT_DEFAULT_HEARTBEAT: the same without the data-writer profile (Fast DDS's 3 s)
+    old = dds.ros_env(3, base={"TOW_SIL_FAULT_DEFAULT_HEARTBEAT": "1"})["FASTDDS_DEFAULT_PROFILES_FILE"]
+    text = pathlib.Path(old).read_text()
+    assert "<data_writer" not in text and "heartbeatPeriod" not in text
+    assert text.count("\n") == shipped.count("\n") - (shipped.count("\n", shipped.index("<data_writer"),
+                                                                     shipped.index("</data_writer>")) + 1)
+    assert "<port_queue_capacity>2048</port_queue_capacity>" in text and "interfaceWhiteList" in text
 
 
 def test_ros_env_variables():

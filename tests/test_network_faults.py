@@ -172,7 +172,8 @@ def test_stalled_recorder_holds_the_plant_back_and_misses_nothing(faults):
     and must be repaired after it: with Fast DDS's default 3 s heartbeat period (before the
     shipped profile set 50 ms) the repair came after the writers had published 100 more
     samples, and 2 of 4 such runs lost 1-11 messages (CI once lost a /tug/odom this way with
-    the default 512-message queue); with 50 ms, 4 of 4 complete (load 11)."""
+    the default 512-message queue); with 50 ms, 4 of 4 complete (load 11).  The comparison is
+    `python bench/bench_dds_repair.py`."""
     r = _get(faults, "stall_recorder")
     s = r["summary"]
     assert r["rc"] == 0, r["stderr"]

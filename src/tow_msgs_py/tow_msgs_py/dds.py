@@ -24,7 +24,9 @@ Test hook (fault injection, not a user setting): ``TOW_SIL_FAULT_SHM_PORT_QUEUE=
 points the profile variables at a copy of the shipped profile whose shared-memory transport has a
 port queue of N messages (shipped: 2048), written once to the temp directory.  A small queue makes
 the transport drop samples on every burst (as a stalled reader does), so a test can show that the
-reliable repair (heartbeat period in the profile) recovers every one of them.
+reliable repair (heartbeat period in the profile) recovers every one of them;
+``TOW_SIL_FAULT_DEFAULT_HEARTBEAT=1`` drops the profile's data-writer section (Fast DDS's default
+3 s heartbeat, the setting before the fix) so that ``bench/bench_dds_repair.py`` can compare.
 
 ``network=True`` (real flight computer on another host): the profile variables are removed and
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``; Fast DDS then uses its default transports.
@@ -44,6 +46,7 @@ PROFILE_FILENAME = "fastdds_loopback.xml"
 DOMAIN_LOCK_DIR = "/tmp/tow-sil-domains"
 DOMAIN_ID_RANGE = range(1, 101)      # 1..100
 FAULT_SHM_QUEUE_VAR = "TOW_SIL_FAULT_SHM_PORT_QUEUE"
+FAULT_DEFAULT_HEARTBEAT_VAR = "TOW_SIL_FAULT_DEFAULT_HEARTBEAT"
 
 _PKG_DIR = os.path.dirname(os.path.abspath(__file__))
 _REMOVE_ALWAYS = ("ROS_LOCALHOST_ONLY", "ROS_DISCOVERY_SERVER", "ROS_SUPER_CLIENT")
@@ -66,23 +69,33 @@ def repo_profile_path() -> str | None:
     return p if os.path.isfile(p) else None
 
 
-def _small_queue_profile(value: str) -> str:
-    """The shipped profile with the SHM port queue set to ``value`` messages (test hook)."""
-    try:
-        n = int(value)
-    except ValueError:
-        n = 0
-    if not 1 <= n <= 2048:
-        raise ValueError(f"{FAULT_SHM_QUEUE_VAR}={value!r}: an integer 1..2048 expected")
+def _fault_profile(queue: str | None, default_heartbeat: bool) -> str:
+    """The shipped profile with the SHM port queue set to ``queue`` messages (None: as shipped)
+    and, with ``default_heartbeat``, without its data-writer profile (Fast DDS's 3 s heartbeat:
+    the setting before the fix, for bench/bench_dds_repair.py).  Test hooks."""
+    import re
     import tempfile
     with open(profile_path()) as fh:
         text = fh.read()
-    import re
-    text, count = re.subn(r"<port_queue_capacity>\d+</port_queue_capacity>",
-                          f"<port_queue_capacity>{n}</port_queue_capacity>", text)
-    if count != 1:
-        raise RuntimeError(f"{profile_path()}: one SHM port_queue_capacity expected")
-    path = os.path.join(tempfile.gettempdir(), f"tow-sil-fastdds-shm-queue-{n}-{os.getuid()}.xml")
+    tag = []
+    if queue is not None:
+        try:
+            n = int(queue)
+        except ValueError:
+            n = 0
+        if not 1 <= n <= 2048:
+            raise ValueError(f"{FAULT_SHM_QUEUE_VAR}={queue!r}: an integer 1..2048 expected")
+        text, count = re.subn(r"<port_queue_capacity>\d+</port_queue_capacity>",
+                              f"<port_queue_capacity>{n}</port_queue_capacity>", text)
+        if count != 1:
+            raise RuntimeError(f"{profile_path()}: one SHM port_queue_capacity expected")
+        tag.append(f"shm-queue-{n}")
+    if default_heartbeat:
+        text, count = re.subn(r"\n *<data_writer .*?</data_writer>", "", text, flags=re.S)
+        if count != 1:
+            raise RuntimeError(f"{profile_path()}: one data_writer profile expected")
+        tag.append("default-heartbeat")
+    path = os.path.join(tempfile.gettempdir(), f"tow-sil-fastdds-{'-'.join(tag)}-{os.getuid()}.xml")
     tmp = f"{path}.{os.getpid()}"
     with open(tmp, "w") as fh:
         fh.write(text)
@@ -110,8 +123,9 @@ def ros_env(domain_id: int, network: bool = False,
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
     else:
         path = profile_path()
-        if env.get(FAULT_SHM_QUEUE_VAR):
-            path = _small_queue_profile(env[FAULT_SHM_QUEUE_VAR])
+        if env.get(FAULT_SHM_QUEUE_VAR) or env.get(FAULT_DEFAULT_HEARTBEAT_VAR):
+            path = _fault_profile(env.get(FAULT_SHM_QUEUE_VAR) or None,
+                                  bool(env.get(FAULT_DEFAULT_HEARTBEAT_VAR)))
         for k in _PROFILE_VARS:
             env[k] = path
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"
