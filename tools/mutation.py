@@ -14,8 +14,8 @@ tests that call each mutated function) and the kill rate is printed:
 
 Numba kernels: mutmut 3 skips decorated functions, so the work tree's copy of a module has its
 ``@njit(...)`` lines removed and the run sets NUMBA_DISABLE_JIT=1 (the kernels then run as Python:
-slow, which is why dynamics.py has a narrow test list).  ``@property`` functions stay unmutated
-(mutmut cannot trampoline them).  Survivors are listed per module (``mutmut show NAME`` in the
+slow, which is why dynamics.py's list is the kernel-level test_dynamics_contract.py, no plant
+runs).  ``@property`` functions stay unmutated (mutmut cannot trampoline them).  Survivors are listed per module (``mutmut show NAME`` in the
 work tree's directory prints a mutant's diff); docs/testing.md records them with their test or the
 reason they are equivalent.  Not part of ``make test``.
 """
@@ -64,7 +64,8 @@ TESTS = {
                                "test_autopilot_config_checks.py"],
     "tow_sim/core/trim.py": ["test_trim_contract.py"],
     "tow_sim/core/plant.py": ["test_plant_contract.py", "test_cable_break.py", "test_plant_components.py"],
-    "tow_sim/core/dynamics.py": ["test_wake_biot_savart.py", "test_plant_components.py::test_cable_coefficients_sec_iv",
+    "tow_sim/core/dynamics.py": ["test_dynamics_contract.py", "test_wake_biot_savart.py",
+                                 "test_plant_components.py::test_cable_coefficients_sec_iv",
                                  "test_plant_components.py::test_actuator_second_order_scale_error_and_limits",
                                  "test_core_units.py"],
 }
