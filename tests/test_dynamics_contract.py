@@ -284,7 +284,7 @@ def test_gust_is_the_interpolated_frozen_field():
     rng = np.random.default_rng(13)
     tail, data = turb_tail(rng)
     flowp = np.concatenate([np.array([0.0, 2.0, -1.0, 0.5, 0.0, 0.0, 0.0]), tail])
-    for k in range(14):
+    for k in range(16):
         tug = np.zeros(31)
         tug[0:3] = rng.normal(0, 50, 3)
         tug[3:6] = [100.0, 10.0, -5.0] if k % 2 else [0.0, 0.0, 80.0]      # climbing / vertical air path
@@ -292,11 +292,35 @@ def test_gust_is_the_interpolated_frozen_field():
         x = tug[0:3] + rng.normal(0, 60, 3) + (300.0 if k == 3 else 0.0)    # k = 3: beyond the field's end
         if k == 5:
             x = tug[0:3] - 500.0 * tug[3:6] / np.linalg.norm(tug[3:6])       # before its start
+        if k == 7:
+            t = flowp[dyn.F_TURB_T0]                                         # the field starts at t0
+        if k in (8, 9):                                                      # the first sample interval
+            e = (tug[3:6] - [2.0, -1.0, 0.5]) / np.linalg.norm(tug[3:6] - [2.0, -1.0, 0.5])
+            x = tug[0:3] + e * (-120.0 + 0.4 * 7.0 - 100.0 * t) + 3.0 * np.cross(e, [0.0, 0.0, 1.0])
+        if k == 10:
+            tug[3:6] = [2.0, -1.0, 80.5]                                     # air path straight down
         got = dyn._gust(flowp, t, tug, 2.0, -1.0, 0.5, *x)
         np.testing.assert_allclose(got, hand_gust(flowp, data, t, tug, x), atol=1e-12)
         tot = dyn._air_t(flowp, t, tug, True, *x)
         np.testing.assert_allclose(tot, np.array([2.0, -1.0, 0.5]) + hand_gust(flowp, data, t, tug, x), atol=1e-12)
         assert dyn._air_t(flowp, t, tug, False, *x) == (2.0, -1.0, 0.5)
+
+
+def test_wake_is_downwash_between_the_tips_and_upwash_outboard():
+    """The sense of the circulation (Kutta-Joukowski, lift up; test_wake_biot_savart.py has the
+    numerical Biot-Savart): 10 m behind the wing on the centre line each semi-infinite tip
+    vortex at h = b'/2 induces Gamma/(2 pi h) (1 + 10/sqrt(10^2 + h^2))/2 downward (+z NED);
+    outboard of the right tip at 2h from the centre line the air goes up.  The reference
+    formulation shares _air, so this is the dense tests' guard of the sign."""
+    p = plant_of(*WAKE, n=2, L=8.0)
+    tug = np.zeros(31)
+    tug[3] = 100.0
+    gam, half, rc = p.flowp[dyn.F_GAMMA], p.flowp[dyn.F_HALF], p.flowp[dyn.F_RC]
+    one = gam / (2 * math.pi * half) * 0.5 * (1 + 10 / math.hypot(10, half)) * (1 - math.exp(-half ** 2 / rc ** 2))
+    assert dyn._air(p.flowp, tug, -10.0, 0.0, 0.0) == pytest.approx((0.0, 0.0, 2 * one), abs=1e-12)
+    assert 2 * one == pytest.approx(2.68, abs=0.01)
+    assert dyn._air(p.flowp, tug, -10.0, 2 * half, 0.0)[2] < -0.5
+    assert dyn._air(p.flowp, tug, -10.0, -2 * half, 0.0)[2] < -0.5
 
 
 # ------------------------------------------------------------------------ deriv vs reference
@@ -455,9 +479,11 @@ def test_deriv_aux_fields_are_their_formulas():
 def test_wake_strips_are_the_hand_least_squares():
     """N spanwise stations y_i on the body y axis: the mean air replaces the c.g. air, and
     p_wash = -sum y_i w_i / sum y_i^2 (w_i: body-z air at station i) adds to p in C_l_p."""
-    p = plant_of(*WAKE, "flow.wake_core_radius_m=0.6", "vehicle.wing_span_m=1.5",
-                 "vehicle.wake_strip_points=5", n=2, L=8.0)
+    p = plant_of(*WAKE, "flow.wake_core_radius_m=0.6", "vehicle.wing_span_m=1.5", TURN,
+                 "flow.wind_ned_mps=[2.0, -1.0, 0.5]", "vehicle.wake_strip_points=5", n=2, L=8.0)
     rng = np.random.default_rng(18)
+    tail, data = turb_tail(rng, t0=0.0, xi0=-80.0, dxi=2.0)
+    p.flowp = np.concatenate([p.flowp, tail])
     t = 0.2
     y = chain_state(p, rng, t)
     tug = p.tug.raw(t)
@@ -470,12 +496,12 @@ def test_wake_strips_are_the_hand_least_squares():
     for yi in stations:
         a = np.zeros(3)
         dyn.air_velocity(p.flowp, tug, *(y[0:3] + yi * R[:, 1]), a)
-        airs.append(a)
+        airs.append(a + hand_gust(p.flowp, data, t, tug, y[0:3] + yi * R[:, 1]))
     airs = np.array(airs)
     mean = airs.mean(axis=0)
     wz = airs @ R[:, 2]
     p_wash = -np.dot(stations, wz) / np.dot(stations, stations)
-    got = dyn._wake_strips(p.flowp, t, tug, False, p.vehp, *y[0:3], *R[:, 1], *R[:, 2])
+    got = dyn._wake_strips(p.flowp, t, tug, True, p.vehp, *y[0:3], *R[:, 1], *R[:, 2])
     np.testing.assert_allclose(got, [*mean, p_wash], rtol=1e-12)
     assert abs(p_wash) > 0.05
     cmd = np.zeros(3)
@@ -582,6 +608,111 @@ def test_unilateral_broken_cable_top_tension_zero():
     close(dy, dy_ref, 1e-8)
 
 
+def segment_rates(p, y, t):
+    """c_s = d_s . d_s' - r_s r_s' and vs = |v_lower| + |v_upper| of every segment."""
+    n = p.n
+    tug = p.tug.raw(t)
+    X = y[:3 * n].reshape(n, 3).copy()
+    V = y[3 * n:6 * n].reshape(n, 3).copy()
+    R = quat_to_matrix(y[6 * n:6 * n + 4] / np.linalg.norm(y[6 * n:6 * n + 4]))
+    rho = p.vehp[dyn.V_RHOX:dyn.V_RHOZ + 1]
+    X[0] += R @ rho
+    V[0] += R @ np.cross(y[6 * n + 4:6 * n + 7], rho)
+    pts = np.vstack([X, tug[18:21]])
+    vel = np.vstack([V, tug[21:24]])
+    rd = np.zeros(n)
+    rd[n - 1] = p.reel(t)[1]
+    d = np.diff(pts, axis=0)
+    c = (d * np.diff(vel, axis=0)).sum(axis=1) - lengths(p, t) * rd
+    return c, np.linalg.norm(vel[:-1], axis=1) + np.linalg.norm(vel[1:], axis=1), d
+
+
+@pytest.mark.parametrize("inside", [True, False])
+def test_unilateral_classification_bands(inside):
+    """A taut segment separates when d.d' - r r' < -SEP_TOL r (|v_lower| + |v_upper|) and is slack
+    when |d| < (1 - SLACK_TOL) r: states 0.1 % inside / outside the separation band on every
+    segment (offset attachment, rotating vehicle, turning tug, reel paying out), and 10 % inside /
+    outside the slack band, read from deriv's classification wk[:, WK_TAUT]."""
+    n = 3
+    p = plant_of("cable.tension_model=unilateral", OFFSET, TURN, *PAYOUT, n=n, L=12.0)
+    rng = np.random.default_rng(35)
+    t = 0.6
+    y = chain_state(p, rng, t)
+    V = y[3 * n:6 * n].reshape(n, 3)
+    f = (1.0 - 1e-3) if inside else (1.0 + 1e-3)
+    for s in range(n - 1, -1, -1):
+        for _ in range(4):
+            c, vs, d = segment_rates(p, y, t)
+            target = -f * dyn.SEP_TOL * lengths(p, t)[s] * vs[s]
+            V[s] += (c[s] - target) / (d[s] @ d[s]) * d[s]
+    c, vs, d = segment_rates(p, y, t)
+    np.testing.assert_allclose(c, -f * dyn.SEP_TOL * lengths(p, t) * vs, rtol=1e-5)
+    wk = np.zeros((n, dyn.WK_COLS_UNILATERAL))
+    kernel(p, t, y, np.zeros(3), wk=wk)
+    np.testing.assert_array_equal(wk[:, dyn.WK_TAUT], 1.0 if inside else 0.0)
+    # the slack band: the top segment shortened by 0.9 or 1.1 SLACK_TOL (P stays, the chain moves up)
+    y2 = chain_state(p, rng, t, shrink=[1.0, 1.0, 1.0 - (0.9 if inside else 1.1) * dyn.SLACK_TOL], vdev=0.0)
+    c, vs, d = segment_rates(p, y2, t)
+    y2[3 * n + 6:3 * n + 9] += c[2] / (d[2] @ d[2]) * d[2]              # not separating (the reel pays out)
+    wk = np.zeros((n, dyn.WK_COLS_UNILATERAL))
+    kernel(p, t, y2, np.zeros(3), wk=wk)
+    assert wk[2, dyn.WK_TAUT] == (1.0 if inside else 0.0)
+
+
+def folded_pair(p, t, stretch):
+    """n = 2, folded: segment 1 trails straight back from P (stretched by ``stretch``), segment 0
+    runs forward and down from mass 1 to the vehicle at 60 deg: moving mass 1 toward P shortens
+    segment 0.  Velocities: all P's."""
+    tug = p.tug.raw(t)
+    r = lengths(p, t)
+    X1 = tug[18:21] - r[1] * (1.0 + stretch) * np.array([1.0, 0.0, 0.0])
+    X0 = X1 + r[0] * np.array([0.5, 0.0, math.sqrt(0.75)])
+    y = np.zeros(6 * 2 + 13)
+    y[0:3], y[3:6] = X0, X1
+    y[6:9] = y[9:12] = tug[21:24]
+    y[12] = 1.0
+    return y
+
+
+@pytest.mark.parametrize("held0", [0.0, 1.0])
+def test_unilateral_projection_releases_a_segment_that_would_have_to_push(held0):
+    """Positions: pulling the stretched segment 1 back moves mass 1 toward P, which shortens
+    segment 0: a pull-only segment 0 goes (slightly) slack and the vehicle stays where it is; held
+    (bilateral), it keeps its length and the vehicle follows.  Velocities: mass 1 and the vehicle
+    moving back together (segment 1 lengthening, segment 0 at a constant length): the snap of
+    segment 1 would make segment 0 push, so it is released and the vehicle's velocity stays;
+    held, the vehicle is snapped along."""
+    p = plant_of("cable.tension_model=unilateral", n=2, L=8.0)
+    t = 0.1
+    held = np.array([held0, 0.0])
+    y = folded_pair(p, t, 1e-4)
+    y0 = y.copy()
+    proj(p, t, y, held=held, stats=np.zeros(6))
+    e, c, J = residuals(p, y, t, 2)
+    assert abs(e[1]) < 1e-13
+    if held0:
+        assert abs(e[0]) < 1e-13 and np.abs(y[0:3] - y0[0:3]).max() > 1e-6
+    else:
+        assert e[0] < -1e-5
+        np.testing.assert_array_equal(y[0:3], y0[0:3])
+    y = folded_pair(p, t, 0.0)
+    y[6:12] -= [1.0, 0.0, 0.0, 1.0, 0.0, 0.0]
+    y0 = y.copy()
+    stats = np.zeros(6)
+    proj(p, t, y, held=held, stats=stats)
+    e, c, J = residuals(p, y, t, 2)
+    assert abs(c[1]) < 1e-9 and stats[4] == 1.0
+    if held0:
+        assert abs(c[0]) < 1e-9 and np.abs(y[6:9] - y0[6:9]).max() > 1e-3
+    else:
+        assert c[0] < -1e-3
+        np.testing.assert_array_equal(y[6:9], y0[6:9])
+    m1 = p.node_masses(t)[1]
+    imp = m1 * (y[9:12] - y0[9:12]) @ (-J[1, 3:6] / np.linalg.norm(J[1, 3:6]))
+    if not held0:
+        assert stats[5] == pytest.approx(imp, rel=1e-9)          # the snap impulse on mass 1 (N s)
+
+
 # ------------------------------------------------------------------------ the solvers
 def tridiag(rng, n):
     """A random symmetric positive-definite tridiagonal matrix (diagonally dominant)."""
@@ -595,59 +726,144 @@ def tridiag(rng, n):
 
 def test_tridiagonal_solve_is_numpys():
     rng = np.random.default_rng(21)
-    for n in (1, 2, 5):
-        dg, lo, up, K = tridiag(rng, n)
+    for n in (1, 2, 5, 8):
+        dg, lo, up, K = spd_tridiag(rng, n)
         b = rng.normal(size=n)
         x = b.copy()
         dyn._tridiag_solve(dg.copy(), lo, up, x, n)
         np.testing.assert_allclose(x, np.linalg.solve(K, b), rtol=1e-12, atol=1e-14)
 
 
-def test_lcp_is_complementary_and_unique():
+def spd_tridiag(rng, n):
+    """A general symmetric positive-definite tridiagonal K = B B^T (B lower bidiagonal; not
+    diagonally dominant: block pivoting then needs its backup passes and Murty's exchanges).
+    lo[0] and up[n-1] couple to nothing: NaN, so any use of them shows."""
+    B = np.diag(rng.uniform(0.2, 2.0, n)) + np.diag(rng.normal(0.0, 1.5, n - 1), -1)
+    K = B @ B.T
+    lo = np.r_[math.nan, np.diag(K, -1)]
+    up = np.r_[np.diag(K, 1), math.nan]
+    return np.diag(K).copy(), lo, up, K
+
+
+def pivoting_passes(K, q, cand, act, tol, maxit):
+    """The documented rule (Judice & Pires 1994, block principal pivoting), written again with
+    dense algebra: each pass solves the active rows (z = 0 on the others), counts the
+    infeasible indices (active z < -tol, inactive candidate w = K z - q < -tol); all of them
+    change sides while the count falls below its best so far, or for at most 3 passes without
+    that progress; then only the largest infeasible index changes side (Murty).  Returns
+    (passes, negated at maxit; the final active set; the number of Murty exchanges)."""
+    n = len(q)
+    act = act.astype(bool).copy()
+    cand = cand.astype(bool)
+    best, backup, murty = n + 1, 3, 0
+    for it in range(maxit):
+        z = np.zeros(n)
+        if act.any():
+            z[act] = np.linalg.solve(K[np.ix_(act, act)], q[act])
+        w = K @ z - q
+        bad = cand & ((act & (z < -tol)) | (~act & (w < -tol)))
+        ninf = int(bad.sum())
+        if ninf == 0:
+            return it + 1, act, murty
+        if ninf < best or backup > 0:
+            if ninf < best:
+                best, backup = ninf, 3
+            else:
+                backup -= 1
+            act = act ^ bad
+        else:
+            last = np.flatnonzero(bad)[-1]
+            act[last] = not act[last]
+            murty += 1
+    return -maxit, act, murty
+
+
+# seeds of 8 x 8 problems (spd_tridiag, q, half the indices active at the start) whose pivoting
+# reaches Murty's exchanges (found by a search with pivoting_passes; checked below)
+MURTY_SEEDS = (4563, 6696, 7509)
+
+
+def lcp_cases():
     rng = np.random.default_rng(22)
-    nontrivial = 0
-    for k in range(30):
-        n = 1 + k % 5
-        dg, lo, up, K = tridiag(rng, n)
+    for k in range(60):
+        n = 1 + k % 8
+        dg, lo, up, K = spd_tridiag(rng, n)
         q = rng.normal(size=n)
-        cand = (rng.random(n) < 0.8).astype(float)
-        act = cand.copy() if k % 3 else np.zeros(n)                 # cold starts too
+        cand = (rng.random(n) < 0.85).astype(float)
+        act = cand * (rng.random(n) < 0.5) if k % 2 else cand.copy()       # cold and warm starts
+        yield dg, lo, up, K, q, cand, act
+    for seed in MURTY_SEEDS:
+        rng = np.random.default_rng(seed)
+        dg, lo, up, K = spd_tridiag(rng, 8)
+        q = rng.normal(size=8)
+        yield dg, lo, up, K, q, np.ones(8), (rng.random(8) < 0.5).astype(float)
+
+
+def test_lcp_is_complementary_unique_and_follows_the_pivoting_rule():
+    seen = {"released": 0, "backup": 0, "murty": 0}
+    for dg, lo, up, K, q, cand, act in lcp_cases():
+        n = len(q)
         z, w, cd, cb = (np.zeros(n) for _ in range(4))
         tol = np.full(n, 1e-12)
+        passes, act_ref, murty = pivoting_passes(K, q, cand, act, 1e-12, 4 * n + 20)
         res = dyn._lcp_tridiag(dg, lo, up, q, cand, act, tol, tol, z, w, cd, cb, n, 4 * n + 20)
-        assert res > 0
+        assert res == passes and res > 0
+        np.testing.assert_array_equal(act != 0, act_ref)
         # brute force: the unique active set with z >= 0 on it and w >= 0 off it
-        best = None
-        for sub in itertools.product([0, 1], repeat=n):
-            a = np.array(sub, bool) & (cand != 0)
-            if tuple(a) != tuple(np.array(sub, bool)):
+        sols = []
+        for sub in itertools.product([False, True], repeat=n):
+            a = np.array(sub) & (cand != 0)
+            if not np.array_equal(a, np.array(sub)):
                 continue
             zz = np.zeros(n)
             if a.any():
                 zz[a] = np.linalg.solve(K[np.ix_(a, a)], q[a])
             ww = K @ zz - q
             if np.all(zz[a] >= -1e-12) and np.all(ww[(cand != 0) & ~a] >= -1e-12):
-                assert best is None
-                best = (a, zz, ww)
-        a, zz, ww = best
-        np.testing.assert_allclose(z, zz, atol=1e-10)
-        ww_c = K @ z - q
+                sols.append((a, zz))
+        assert len(sols) == 1
+        a, zz = sols[0]
+        np.testing.assert_allclose(z, zz, atol=1e-9 * (1 + np.abs(zz).max()))
+        assert np.array_equal(act != 0, a)
+        wc = K @ z - q
         for s in range(n):
             if cand[s] == 0:
                 assert z[s] == 0.0
             elif act[s] != 0:
-                assert abs(ww_c[s]) < 1e-10
+                assert abs(wc[s]) < 1e-9 * (1 + np.abs(q).max())
             else:
-                assert z[s] == 0.0 and w[s] == pytest.approx(ww_c[s], abs=1e-12) and w[s] >= -1e-12
-        assert np.array_equal(act != 0, a)
-        nontrivial += int((cand != 0).any() and not a[cand != 0].all())
-    assert nontrivial >= 5
+                assert z[s] == 0.0 and w[s] == pytest.approx(wc[s], abs=1e-12) and w[s] >= -1e-12
+        seen["released"] += int(((cand != 0) & ~a).any())
+        seen["backup"] += int(res > 2)
+        seen["murty"] += int(murty > 0)
+        # started from its own solution: one pass
+        act2 = (act != 0).astype(float)
+        assert dyn._lcp_tridiag(dg, lo, up, q, cand, act2, tol, tol, z, w, cd, cb, n, 4 * n + 20) == 1
+        assert not np.isnan(z).any()
+    assert min(seen.values()) >= 2, seen
     # a pass limit too small for a cold start: the negated count
-    dg, lo, up, K = tridiag(np.random.default_rng(1), 4)
+    dg, lo, up, K = spd_tridiag(np.random.default_rng(1), 4)
     q = np.ones(4)
     z, w, cd, cb = (np.zeros(4) for _ in range(4))
     tol = np.full(4, 1e-12)
     assert dyn._lcp_tridiag(dg, lo, up, q, np.ones(4), np.zeros(4), tol, tol, z, w, cd, cb, 4, 1) == -1
+
+
+def test_lcp_bookkeeping():
+    """_lcp_stats: a failed deriv LCP (negative count) is counted in stats[0], the most passes
+    kept in stats[1]; returns the number of segments without tension."""
+    wk = np.zeros((4, dyn.WK_COLS_UNILATERAL))
+    stats = np.array([0.0, 2.0, 7.0, 7.0, 7.0, 7.0])
+    wk[0, dyn.WK_LCP] = 3.0
+    assert dyn._lcp_stats(wk, np.array([0.0, 5.0, 0.0, 1.0]), 4, stats) == 2
+    assert list(stats) == [0.0, 3.0, 7.0, 7.0, 7.0, 7.0]
+    wk[0, dyn.WK_LCP] = 1.0
+    assert dyn._lcp_stats(wk, np.array([1.0, 5.0, 2.0, 1.0]), 4, stats) == 0
+    assert list(stats) == [0.0, 3.0, 7.0, 7.0, 7.0, 7.0]
+    wk[0, dyn.WK_LCP] = -36.0
+    assert dyn._lcp_stats(wk, np.array([0.0, 0.0, 0.0, 0.0]), 3, stats) == 3
+    assert dyn._lcp_stats(wk, np.zeros(4), 4, stats) == 4
+    assert list(stats) == [2.0, 3.0, 7.0, 7.0, 7.0, 7.0]
 
 
 # ------------------------------------------------------------------------ projection
@@ -750,12 +966,19 @@ def test_projection_iterations_converge_quadratically():
     assert e1 == pytest.approx(np.abs(residuals(p, y1, t, n)[0]).max(), rel=1e-6)
 
 
-def test_unilateral_projection_with_every_segment_held_is_the_bilateral_one():
+@pytest.mark.parametrize("case", ["reeling in", "offset, turning, rotating", "broken"])
+def test_unilateral_projection_with_every_segment_held_is_the_bilateral_one(case):
     n = 4
-    p = plant_of("cable.tension_model=unilateral", *REELIN, n=n, L=16.0)
+    sets = {"reeling in": REELIN, "offset, turning, rotating": [OFFSET, TURN, *PAYOUT], "broken": [OFFSET]}[case]
+    p = plant_of("cable.tension_model=unilateral", *sets, n=n, L=16.0)
     rng = np.random.default_rng(26)
     t = 0.7
-    y = chain_state(p, rng, t, shrink=1.0 + rng.normal(0.0, 1e-5, n))
+    y = chain_state(p, rng, t, shrink=1.0 + rng.normal(0.0, 1e-5, n) + (case == "broken") * np.r_[0, 0, 0, 0.4])
+    y[6 * n:6 * n + 4] *= 0.9
+    ns = n
+    if case == "broken":
+        p.cablep[dyn.C_BROKEN] = 1.0
+        ns = n - 1
     yb = y.copy()
     cb = p.cablep.copy()
     cb[dyn.C_TENSION] = 0.0
@@ -766,11 +989,36 @@ def test_unilateral_projection_with_every_segment_held_is_the_bilateral_one():
     np.testing.assert_allclose(yu, yb, rtol=1e-12, atol=1e-12)
     assert eu == pytest.approx(eb, abs=1e-15)
     assert np.all(stats == 0.0)
-    # the bilateral entry point hands a unilateral cable to project_unilateral (all segments free)
+    e, c, J = residuals(p, yu, t, ns)
+    assert np.abs(e).max() < 1e-13 and np.abs(c).max() < 1e-9
+    assert m_orthogonal(p, J, yu[3 * n:6 * n] - y[3 * n:6 * n], t, case == "broken") < 1e-9
+    # the bilateral entry point hands a unilateral cable to project_unilateral (no segment held)
     y2 = y.copy()
     proj(p, t, y2)
-    e, c, J = residuals(p, y2, t, n)
+    e, c, J = residuals(p, y2, t, ns)
     assert np.all(e < 1e-13) and np.all(c <= 1e-9)
+    np.testing.assert_allclose(y2[6 * n:6 * n + 4], y[6 * n:6 * n + 4] / 0.9, rtol=1e-15)
+
+
+def test_unilateral_projection_error_measure():
+    """Held segments count both ways, the others only when longer than r (iters = 0: measured,
+    nothing moved)."""
+    n = 3
+    p = plant_of("cable.tension_model=unilateral", OFFSET, n=n, L=12.0)
+    rng = np.random.default_rng(34)
+    t = 0.3
+    y = chain_state(p, rng, t, shrink=[1.0 - 4e-5, 1.0 + 3e-5, 0.7])
+    y0 = y.copy()
+    err = proj(p, t, y, iters=0, held=np.array([1.0, 0.0, 0.0]), stats=np.zeros(6))
+    assert err == pytest.approx(4e-5, rel=1e-6)
+    np.testing.assert_array_equal(y[:3 * n], y0[:3 * n])
+    err = proj(p, t, y0.copy(), iters=0, held=np.array([0.0, 0.0, 0.0]), stats=np.zeros(6))
+    assert err == pytest.approx(3e-5, rel=1e-6)
+    y1 = y0.copy()
+    err = proj(p, t, y1, iters=1, held=np.array([0.0, 0.0, 0.0]), stats=np.zeros(6))
+    e, c, J = residuals(p, y1, t, n)
+    assert 0.0 < err < 1e-8 and err == pytest.approx(max(e.max(), 0.0), rel=1e-6)
+    assert -1e-4 < e[0] < 0.0 and e[2] == pytest.approx(-0.3, abs=1e-4)    # the short ones stay short
 
 
 def test_unilateral_projection_snaps_and_leaves_slack_alone():
