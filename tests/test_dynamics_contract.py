@@ -1115,34 +1115,51 @@ def test_rk4_and_euler_steps_are_the_hand_combinations():
 
 
 def test_unilateral_rk4_step_uses_stage_one_classification_and_held_segments():
-    n = 3
-    p = plant_of("cable.tension_model=unilateral", n=n, L=12.0)
-    rng = np.random.default_rng(29)
-    t0, h = 0.2, 0.002
-    y = chain_state(p, rng, t0, shrink=[1.0, 0.9, 1.0], vdev=0.5)
-    stats = np.zeros(6)
-    ya = y.copy()
-    integ(p, t0, ya, 1, h, 0, True, stats=stats)
-    cp2 = p.cablep.copy()
-    cp2[dyn.C_TENSION] = 2.0
-    wk = np.zeros((n, dyn.WK_COLS_UNILATERAL))
-    k1, T1 = kernel(p, t0, y, p.cmd, wk=wk)
-    k2, _ = kernel(p, t0 + h / 2, y + h / 2 * k1, p.cmd, cablep=cp2, wk=wk)
-    k3, _ = kernel(p, t0 + h / 2, y + h / 2 * k2, p.cmd, cablep=cp2, wk=wk)
-    k4, T4 = kernel(p, t0 + h, y + h * k3, p.cmd, cablep=cp2, wk=wk)
-    yh = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    s = np.zeros(6)
-    proj(p, t0 + h, yh, held=(T4 > 0).astype(float), stats=s)
-    np.testing.assert_allclose(ya, yh, rtol=1e-12, atol=1e-12)
-    assert T1[1] == 0.0 and stats[3] >= 1.0 and stats[1] >= 1.0 and stats[0] == 0.0
-    # Euler: held from its single evaluation
-    ye = y.copy()
-    se = np.zeros(6)
-    integ(p, t0, ye, 1, h, 1, True, stats=se)
-    k1, T1 = kernel(p, t0, y, p.cmd)
-    y1 = y + h * k1
-    proj(p, t0 + h, y1, held=(T1 > 0).astype(float), stats=np.zeros(6))
-    np.testing.assert_allclose(ye, y1, rtol=1e-12, atol=1e-12)
+    """RK4: stage 1 classifies (C_TENSION = 1), stages 2-4 keep it (C_TENSION = 2), the
+    projection after the step holds the segments in tension at stage 4; Euler: held from its one
+    evaluation.  The states are chosen so that holding matters (a held segment comes out of the
+    step shortening: released, it would not be projected)."""
+    n = 4
+    p = plant_of("cable.tension_model=unilateral", n=n, L=16.0)
+    mattered = {0: 0, 1: 0}
+    for seed in range(4):
+        rng = np.random.default_rng(290 + seed)
+        t0, h = 0.2, 0.01
+        y = chain_state(p, rng, t0, shrink=[1.0, 0.9, 1.0, 1.0], vdev=4.0)
+        V = y[3 * n:6 * n].reshape(n, 3)
+        for s_ in (3, 2, 0):                            # the taut segments at a constant length
+            c, vs, d = segment_rates(p, y, t0)
+            V[s_] += c[s_] / (d[s_] @ d[s_]) * d[s_]
+        stats = np.array([0.0, 0.0, 0.0, 0.0, 10.0, 0.0])
+        ya = y.copy()
+        integ(p, t0, ya, 1, h, 0, True, stats=stats)
+        cp2 = p.cablep.copy()
+        cp2[dyn.C_TENSION] = 2.0
+        wk = np.zeros((n, dyn.WK_COLS_UNILATERAL))
+        k1, T1 = kernel(p, t0, y, p.cmd, wk=wk)
+        k2, _ = kernel(p, t0 + h / 2, y + h / 2 * k1, p.cmd, cablep=cp2, wk=wk)
+        k3, _ = kernel(p, t0 + h / 2, y + h / 2 * k2, p.cmd, cablep=cp2, wk=wk)
+        k4, T4 = kernel(p, t0 + h, y + h * k3, p.cmd, cablep=cp2, wk=wk)
+        yh = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        free = yh.copy()
+        s = np.zeros(6)
+        proj(p, t0 + h, yh, held=(T4 > 0).astype(float), stats=s)
+        np.testing.assert_allclose(ya, yh, rtol=1e-12, atol=1e-12)
+        assert T1[1] == 0.0 and stats[3] == np.sum(T1 == 0.0) and stats[1] >= 1.0 and stats[0] == 0.0
+        assert stats[4] == 10.0 + s[4]
+        proj(p, t0 + h, free, held=np.zeros(n), stats=np.zeros(6))
+        mattered[0] += int(np.abs(free - yh).max() > 1e-9)
+        # Euler: held from its single evaluation
+        ye = y.copy()
+        integ(p, t0, ye, 1, h, 1, True, stats=np.zeros(6))
+        k1, T1 = kernel(p, t0, y, p.cmd)
+        y1 = y + h * k1
+        free = y1.copy()
+        proj(p, t0 + h, y1, held=(T1 > 0).astype(float), stats=np.zeros(6))
+        np.testing.assert_allclose(ye, y1, rtol=1e-12, atol=1e-12)
+        proj(p, t0 + h, free, held=np.zeros(n), stats=np.zeros(6))
+        mattered[1] += int(np.abs(free - y1).max() > 1e-9)
+    assert min(mattered.values()) >= 1, mattered
 
 
 def test_orders_of_convergence():
@@ -1180,10 +1197,10 @@ def test_integration_stops_when_the_top_segment_leaves_its_band():
 
 
 # ------------------------------------------------------------------------ outputs
-@pytest.mark.parametrize("broken", [False, True])
-def test_outputs_fields_are_their_formulas(broken):
-    n = 3
-    p = plant_of(*WAKE, *PAYOUT, TURN, OFFSET, n=n, L=12.0)
+@pytest.mark.parametrize("n, broken, tension", [(3, False, "bilateral"), (3, True, "bilateral"),
+                                                (2, False, "unilateral"), (2, True, "unilateral")])
+def test_outputs_fields_are_their_formulas(n, broken, tension):
+    p = plant_of(*WAKE, *PAYOUT, TURN, OFFSET, f"cable.tension_model={tension}", n=n, L=4.0 * n)
     rng = np.random.default_rng(32)
     t = 0.9
     y = chain_state(p, rng, t)
@@ -1225,6 +1242,35 @@ def test_outputs_fields_are_their_formulas(broken):
     assert seg[n - 1] == pytest.approx((inner if broken else L) - inner, abs=1e-14)
     # the smallest tension is the smallest of all segments, wherever it sits
     assert not np.isnan(ob).any()
+
+
+def test_outputs_smallest_tension_wherever_it_sits_and_pitch_at_90_deg():
+    """O_TMIN is the smallest tension of the segments that exist, the top one included (a broken
+    cable's T[n-1] = 0 excluded); at theta = +-90 deg the Euler pitch is +-pi/2 (the asin argument
+    2 (q0 q2 - q3 q1) rounds to 1 + 2e-16 and is clipped)."""
+    n = 3
+    p = plant_of(n=n, L=12.0)
+    where = set()
+    for seed in range(12):
+        rng = np.random.default_rng(360 + seed)
+        y = chain_state(p, rng, 0.2, vdev=6.0)
+        ob = np.zeros(dyn.O_FIXED + 8 * n)
+        for broken in (0.0, 1.0):
+            p.cablep[dyn.C_BROKEN] = broken
+            dyn.outputs(0.2, y, n, p.seglen, p.tug.pieces, p.tug.scal, p.tug.glx, p.tug.glw, p.reel.params,
+                        p.flowp, p.vehp, p.cablep, p.envp, p.actp, p.extm, np.zeros(3), ob)
+            T = ob[dyn.O_FIXED + 6 * n:dyn.O_FIXED + 7 * n]
+            ex = T[:n - 1] if broken else T
+            assert ob[dyn.O_TMIN] == ex.min()
+            where.add((broken, int(np.argmin(ex))))
+        p.cablep[dyn.C_BROKEN] = 0.0
+    assert {(0.0, 1), (0.0, 2), (1.0, 1)} <= where, where
+    for sgn in (1.0, -1.0):
+        y = chain_state(p, np.random.default_rng(37), 0.2)
+        y[6 * n:6 * n + 4] = [math.sqrt(0.5), 0.0, sgn * math.sqrt(0.5), 0.0]
+        dyn.outputs(0.2, y, n, p.seglen, p.tug.pieces, p.tug.scal, p.tug.glx, p.tug.glw, p.reel.params,
+                    p.flowp, p.vehp, p.cablep, p.envp, p.actp, p.extm, np.zeros(3), ob)
+        assert ob[dyn.O_EUL + 1] == sgn * math.pi / 2
 
 
 def test_outputs_single_mass_cable_angle_from_p():
