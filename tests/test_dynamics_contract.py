@@ -992,7 +992,7 @@ def test_unilateral_projection_with_every_segment_held_is_the_bilateral_one(case
     e, c, J = residuals(p, yu, t, ns)
     assert np.abs(e).max() < 1e-13 and np.abs(c).max() < 1e-9
     assert m_orthogonal(p, J, yu[3 * n:6 * n] - y[3 * n:6 * n], t, case == "broken") < 1e-9
-    # the bilateral entry point hands a unilateral cable to project_unilateral (no segment held)
+    # the bilateral entry point hands a unilateral cable to project_unilateral, every segment held
     y2 = y.copy()
     proj(p, t, y2)
     e, c, J = residuals(p, y2, t, ns)
@@ -1120,7 +1120,7 @@ def test_unilateral_rk4_step_uses_stage_one_classification_and_held_segments():
     evaluation.  The states are chosen so that holding matters (a held segment comes out of the
     step shortening: released, it would not be projected)."""
     n = 4
-    p = plant_of("cable.tension_model=unilateral", n=n, L=16.0)
+    p = plant_of("cable.tension_model=unilateral", TURN, n=n, L=16.0)
     mattered = {0: 0, 1: 0}
     for seed in range(4):
         rng = np.random.default_rng(290 + seed)
@@ -1194,6 +1194,11 @@ def test_integration_stops_when_the_top_segment_leaves_its_band():
     assert integ(p, 0.0, y.copy(), 10, h, 1, False, r_hi=r0 + 0.15 + 1e-9)[0] == 4
     assert integ(p, 0.0, y.copy(), 10, h, 1, False, r_lo=r0 + 0.051, r_hi=r0 + 1.0)[0] == 1
     assert integ(p, 0.0, y.copy(), 10, h, 1, False, r_lo=r0 - 1.0, r_hi=r0 + 1.0)[0] == 10
+    # the band is closed: a top segment exactly on r_lo or r_hi is inside
+    inner = p.seglen[:n - 1].sum()
+    on = [reel_eval(p.reel.params, k * h)[0] - inner for k in (1, 2)]
+    assert integ(p, 0.0, y.copy(), 2, h, 1, False, r_lo=on[0], r_hi=r0 + 1.0)[0] == 2
+    assert integ(p, 0.0, y.copy(), 2, h, 1, False, r_lo=r0 - 1.0, r_hi=on[1])[0] == 2
 
 
 # ------------------------------------------------------------------------ outputs
