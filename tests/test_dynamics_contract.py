@@ -998,6 +998,16 @@ def test_unilateral_projection_with_every_segment_held_is_the_bilateral_one(case
     e, c, J = residuals(p, y2, t, ns)
     assert np.all(e < 1e-13) and np.all(c <= 1e-9)
     np.testing.assert_allclose(y2[6 * n:6 * n + 4], y[6 * n:6 * n + 4] / 0.9, rtol=1e-15)
+    # the cable moving with P (no body rates; the reel at rest or paying out): nothing to snap,
+    # whatever is held
+    if case == "reeling in":
+        return
+    y3 = chain_state(p, rng, t, vdev=0.0)
+    y3[6 * n + 4:6 * n + 7] = 0.0
+    for held in (np.zeros(n), np.r_[np.ones(ns), np.zeros(n - ns)]):
+        stats = np.zeros(6)
+        proj(p, t, y3.copy(), held=held, stats=stats)
+        assert np.all(stats == 0.0), stats
 
 
 def test_unilateral_projection_error_measure():
