@@ -1,9 +1,9 @@
 """Fault injection: cost, and the figures of the shipped fault scenarios (docs/faults.md).
 
   cost       Case 1 headless (tow_sim.headless.run_headless, 20 s), real-time factor on CPU time
-             with no fault, with 10 faults active from t = 0.5 s to the end, and with no fault
-             and the fault machinery's hooks compiled out (compiled_out); interleaved, pinned to
-             one CPU, best of --repeat
+             with no fault against 10 faults active from t = 0.5 s to the end, and no fault
+             against no fault with the fault machinery's hooks compiled out (compiled_out);
+             --repeat interleaved pairs pinned to one CPU, the median of the paired ratios
   turbulence Case 1 without, in light and in moderate Dryden turbulence (seed 0)
   scenarios  each config/scenarios/faults_*.yaml headless (in-process ClosedLoop, truth every
              tick) against the same scenario without its faults, and the figures docs/faults.md
@@ -109,10 +109,34 @@ class compiled_out:
         return False
 
 
+def _paired(label_a, label_b, run_a, run_b, repeat):
+    """``repeat`` pairs of runs, the order alternated (ab, ba, ab, ...): the real-time factors
+    of each, and the per-pair cost ratios rtf_a / rtf_b - 1 (= cpu_b / cpu_a - 1).  A pair's two
+    runs see the same load, so the ratio is robust to the load changing between pairs, where a
+    best-of over whole runs is not (one lucky run of either variant moves it by percents)."""
+    ra, rb = [], []
+    for r in range(repeat):
+        if r % 2 == 0:
+            ra.append(run_a()), rb.append(run_b())
+        else:
+            rb.append(run_b()), ra.append(run_a())
+    for name, vals in ((label_a, ra), (label_b, rb)):
+        print(f"  Case 1 headless 20 s, {name:38s}: real-time factor (CPU) best {max(vals):6.1f}, median "
+              f"{np.median(vals):6.1f}  (runs: {' '.join(f'{v:.0f}' for v in vals)})", flush=True)
+    pr = (np.array(ra) / np.array(rb) - 1) * 100
+    # the median's 90 % interval by a seeded bootstrap over the pairs
+    rng = np.random.default_rng(0)
+    boot = np.median(pr[rng.integers(0, len(pr), (2000, len(pr)))], axis=1)
+    lo, hi = np.percentile(boot, [5, 95])
+    q1, q3 = np.percentile(pr, [25, 75])
+    return ra, rb, pr, float(np.median(pr)), float(lo), float(hi), float(q1), float(q3)
+
+
 def cost(repeat: int, compiled: bool = True) -> None:
-    """Case 1 headless 20 s (run_headless, bag and summary written), CPU real-time factor, the
-    variants interleaved ``repeat`` times (the order reversed every other repeat) and pinned to
-    one CPU; best of the repeats, and the median of the per-repeat (paired) ratios."""
+    """Case 1 headless 20 s (run_headless, bag and summary written), CPU real-time factor:
+    ``repeat`` interleaved pairs (no fault, 10 faults) pinned to one CPU; the cost is the median
+    of the per-pair ratios (with its bootstrap 90 % interval); best-of figures for reference.
+    Then the same for no fault against no fault with the fault machinery compiled out."""
     from tow_sim.core.config import load_scenario
     from tow_sim import headless
     try:
@@ -121,42 +145,30 @@ def cost(repeat: int, compiled: bool = True) -> None:
         pass
     cfgs = {"no fault": load_scenario(CASE1, [], []), "10 faults": load_scenario(CASE1, [], TEN)}
 
-    def one(cfg):
-        with tempfile.TemporaryDirectory() as d:
-            return headless.run_headless(cfg, d, progress=False)["real_time_factor_cpu"]
+    def one(cfg, out=False):
+        with (compiled_out() if out else _nullctx()) as co:
+            with tempfile.TemporaryDirectory() as d:
+                r = headless.run_headless(cfg, d, progress=False)["real_time_factor_cpu"]
+            if out:
+                one.cut = co.cut
+            return r
 
-    variants = [("no fault", "no fault", False), ("10 faults", "10 faults", False),
-                ("no fault, fault machinery compiled out", "no fault", True)][:3 if compiled else 2]
-    for _n, c, out in variants:                    # warm (numba caches, imports)
-        with (compiled_out() if out else _nullctx()):
-            one(cfgs[c])
-    rtf: dict = {v[0]: [] for v in variants}
-    for r in range(repeat):
-        # alternate the order (ABC, CBA, ...): no variant always runs first or last in a repeat
-        for name, c, out in (variants if r % 2 == 0 else variants[::-1]):
-            with (compiled_out() if out else _nullctx()) as co:
-                rtf[name].append(one(cfgs[c]))
-                if out:
-                    cut = co.cut
-    for name, vals in rtf.items():
-        print(f"  Case 1 headless 20 s, {name:38s}: real-time factor (CPU) best {max(vals):6.1f}  "
-              f"(runs: {' '.join(f'{v:.0f}' for v in vals)})", flush=True)
-    nf, ten = max(rtf["no fault"]), max(rtf["10 faults"])
-    half = max(1, repeat // 2)
-    a, b = max(rtf["no fault"][:half]), max(rtf["no fault"][half:] or rtf["no fault"])
-    print(f"  10 active faults cost {100 * (nf / ten - 1):+.1f} % CPU time of the no-fault run, best of "
-          f"{repeat} each (issue 12: < 5 %)")
-    # paired: each repeat's 10-fault run against the no-fault run just before it (the same
-    # load), the median and quartiles of those ratios: robust to the load changing between repeats
-    pr = np.array([n / t - 1 for n, t in zip(rtf["no fault"], rtf["10 faults"])]) * 100
-    q1, med, q3 = np.percentile(pr, [25, 50, 75])
-    print(f"  paired (each repeat's runs side by side): median {med:+.1f} %, quartiles {q1:+.1f} / {q3:+.1f} %, "
-          f"{int(np.sum(pr < 5.0))} of {repeat} repeats below +5 %")
+    for c in cfgs.values():                     # warm (numba caches, imports)
+        one(c)
+    one(cfgs["no fault"], True)
+    ra, rb, pr, med, lo, hi, q1, q3 = _paired("no fault", "10 faults", lambda: one(cfgs["no fault"]),
+                                              lambda: one(cfgs["10 faults"]), repeat)
+    print(f"  10 active faults cost (median of {repeat} paired ratios): {med:+.1f} %, 90 % interval of the median "
+          f"{lo:+.1f} / {hi:+.1f} %, quartiles {q1:+.1f} / {q3:+.1f} %, {int(np.sum(pr < 5.0))} of {repeat} pairs "
+          f"below +5 % (issue 12: < 5 %)")
+    print(f"  best of {repeat} each: {100 * (max(ra) / max(rb) - 1):+.1f} %")
     if compiled:
-        off = max(rtf["no fault, fault machinery compiled out"])
-        print(f"  compiled out: {'; '.join(cut)}")
-        print(f"  fault machinery with no fault scheduled: {100 * (off / nf - 1):+.1f} % CPU against compiled out")
-    print(f"  run-to-run noise of the same no-fault run (best of each half of the repeats): {100 * abs(a / b - 1):.1f} %")
+        _a, _b, pr2, med2, lo2, hi2, _q1, _q3 = _paired(
+            "no fault", "no fault, fault machinery compiled out", lambda: one(cfgs["no fault"]),
+            lambda: one(cfgs["no fault"], True), repeat)
+        print(f"  compiled out: {'; '.join(one.cut)}")
+        print(f"  fault machinery with no fault scheduled: {-med2:+.1f} % CPU against compiled out (median of "
+              f"{repeat} paired ratios, 90 % interval {-hi2:+.1f} / {-lo2:+.1f} %)")
 
 
 def split(repeat: int) -> None:

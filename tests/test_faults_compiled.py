@@ -292,3 +292,56 @@ def test_the_measurements_end_equals_the_tuples_end(case):
                m.tension_N, m.phi_t, m.theta_t]
         assert struct.pack("<14d", *got) == struct.pack("<14d", *want), (k, y.fn.source)
         assert m.missing == miss and m.tension_body_N.dtype == np.float64
+
+
+def test_every_stage_and_status_set_is_built_at_setup_not_in_the_tick_loop(monkeypatch):
+    """The compiled sensor stages, the command stages and the /tow/faults status sets of every
+    span between fault changes are made when the loop is constructed (setup): a headless run
+    compiles nothing and builds no status set once ticking (no ~0.3 ms compile inside a real-time
+    tick at a fault's start), and the run's faults still act (the surfaces and the sensors differ
+    from the fault-free run inside the windows, the statuses change at the window edges)."""
+    from tow_sim.closedloop import ClosedLoop
+    from tow_sim.core import faults as FM
+    from tow_sim.core.config import load_scenario
+    fl = ["id=b,target=sensors.imu.gyro,kind=bias,axis=p,value=0.01,start_s=0.1,end_s=0.2",
+          "id=d,target=sensors.cable_angle,kind=delay,ticks=2,start_s=0.15",
+          "id=n,target=sensors.imu.accel,kind=noise,sigma=0.1,start_s=0.05,end_s=0.25",
+          "id=a,target=actuators.aileron,kind=bias,value=0.01,start_s=0.1,end_s=0.2",
+          "id=e,target=actuators.elevator,kind=hardover,direction=1,start_s=0.2"]
+    cfg = load_scenario("config/scenarios/case1_lateral_maneuver.yaml", ["sim.duration_s=0.3"], fl)
+    loop = ClosedLoop(cfg)
+    calls = []
+    for cls, name in ((FM.SensorFaults, "_compile"), (FM.PlantFaults, "_compile_command")):
+        monkeypatch.setattr(cls, name, lambda *a, _n=name, **k: calls.append(_n))
+    n_sets = len(loop.faults._status_lists)
+    assert n_sets == len(loop.faults.status_sets()) >= 4       # phases at 0, 0.05, 0.1, 0.15, 0.2, 0.25
+    seen, cmds = [], []
+    while not loop.done():
+        out = loop.observe()
+        meas = loop.sense(out)
+        cmd, _ = loop.control(meas)
+        st = loop.fault_statuses()
+        if st is not None:
+            seen.append(tuple(s["level"] for s in st))
+        loop.advance(cmd)
+        cmds.append(loop.plant.cmd.copy())
+    assert calls == [] and len(loop.faults._status_lists) == n_sets
+    # the faults acted: the aileron bias inside its window, the elevator at its limit after 0.2 s
+    lim = loop.plant_faults.lims[1]
+    assert cmds[25][1] == lim and cmds[5][1] != lim
+    # statuses in list order b, d, n, a, e: all but e active in [0.15, 0.2), d and e at the end
+    assert ("WARN", "WARN", "WARN", "WARN", "OK") in seen and seen[-1] == ("OK", "WARN", "OK", "OK", "WARN")
+
+
+def test_a_deep_copy_of_the_loop_shares_the_status_sets_and_keeps_its_own_state():
+    """The plant node warms up on a deep copy of its ClosedLoop: the status sets built at setup
+    (read-only) copy by reference, the copy's schedule notes its own last tick."""
+    from tow_sim.closedloop import ClosedLoop
+    from tow_sim.core.config import load_scenario
+    fl = ["id=b,target=sensors.imu.gyro,kind=bias,axis=p,value=0.01,start_s=0.1"]
+    loop = ClosedLoop(load_scenario("config/scenarios/case1_lateral_maneuver.yaml", ["sim.duration_s=0.3"], fl))
+    c = copy.deepcopy(loop)
+    assert c.faults is not loop.faults and c.faults.statuses(20) is loop.faults.statuses(20)
+    c.faults.note(7)
+    assert loop.faults.last_tick is None and c.faults.last_tick == 7
+    assert c.faults._status_lists is not loop.faults._status_lists

@@ -122,6 +122,7 @@ class ClosedLoop:
         if cfg.faults:
             from .core.faults import FaultSchedule, PlantFaults
             self.faults = FaultSchedule(cfg.faults, self.rate)
+            self.faults.status_sets()       # built at setup, not in the tick loop
             pf = PlantFaults(cfg.faults, self.rate, self.plant)
             self.plant_faults = pf if pf else None
         #: the faulted surface command (PlantFaults.command), None without command faults

@@ -20,6 +20,7 @@ Where each group acts (the same core code in headless and SIL runs):
 """
 from __future__ import annotations
 
+import copy
 import math
 import zlib
 from dataclasses import dataclass
@@ -326,6 +327,15 @@ class FaultSchedule:
     def __len__(self):
         return len(self.faults)
 
+    def __deepcopy__(self, memo):
+        # the nodes warm up on deep copies of their cores: the status sets are read-only
+        # (mapping proxies, which do not copy) and shared; the copy has its own table of them
+        # and its own last tick
+        new = copy.copy(self)
+        new._status_lists = dict(self._status_lists)
+        memo[id(self)] = new
+        return new
+
     def active(self, i: int, k: int) -> bool:
         return self.k_on[i] <= k < self.k_off[i]
 
@@ -337,6 +347,12 @@ class FaultSchedule:
         self.last_tick = k
 
     # -- /tow/faults (due: ClosedLoop.fault_statuses)
+    def status_sets(self) -> tuple:
+        """Every distinct status set the run can publish (one per span between changes), built
+        now: the owner of /tow/faults calls it at setup, so that no tick of the loop builds one."""
+        sets = {id(s): s for s in (self.statuses(k) for k in sorted({0} | self.change_ticks))}
+        return tuple(sets.values())
+
     def statuses(self, k: int) -> tuple:
         """One DiagnosticStatus per fault (tow_msgs_py.fastcdr.diagnostic_array_cdr dicts):
         WARN while active, OK before ('scheduled') and after ('ended').  Built once per distinct
@@ -456,6 +472,11 @@ class SensorFaults:
         self._cache: dict = {}
         #: the ticks to (re)build the stage at: the first tick of a run and every change
         self.rebuild_ticks = self.sched.change_ticks | {0}
+        # every stage the run will use is compiled here, at construction (setup), not at the
+        # tick a fault starts: no ~0.3 ms compile inside a real-time tick, and the tick loop
+        # only looks the stage up (build)
+        for k in sorted(self.rebuild_ticks):
+            self._stage_of(k)
 
     def __bool__(self):
         return bool(self.items)
@@ -463,6 +484,12 @@ class SensorFaults:
     def build(self, k: int) -> None:
         """Compile the stage of the faults active at tick k (at the first tick and where the
         active set changes: ``sched.change_ticks``)."""
+        self.fn, self.missing = self._stage_of(k)
+        self.meas = self.fn.meas
+
+    def _stage_of(self, k: int) -> tuple:
+        """(compiled stage, dropped topic keys) of the faults active at tick k, cached per
+        active set."""
         sched = self.sched
         act = tuple(j for j, it in enumerate(self.items) if sched.active(it[0], k))
         hit = self._cache.get(act)
@@ -473,8 +500,7 @@ class SensorFaults:
                 if it[1].kind == "dropout" and it[4] not in missing:
                     missing.append(it[4])
             hit = self._cache[act] = (self._compile([self.items[j] for j in act]), tuple(missing))
-        self.fn, self.missing = hit
-        self.meas = self.fn.meas
+        return hit
 
     def _compile(self, active):
         """One function (k, w, f, v, T, an, S, H) -> (w, f, v, T, an) for the active faults.
@@ -666,6 +692,12 @@ class PlantFaults:
         #: the ticks [lo, hi) between two changes that _cmd_act was selected for
         self._cmd_lo, self._cmd_hi = 0, -1
         self._changes = sorted(self.sched.change_ticks)
+        # the command stages of every span between changes, compiled at construction (setup)
+        # like the sensor stages (SensorFaults), not at the tick a fault starts
+        if self.has_cmd:
+            for k in [0, *self._changes]:
+                self._select_command(k)
+            self._cmd_lo, self._cmd_hi, self._cmd_act = 0, -1, False
 
     def __bool__(self):
         return bool(self.act or self.reel or self.cable)
