@@ -62,7 +62,7 @@ TESTS = {
                               "test_plant_components.py::test_plant_outputs_fields_match_the_state_and_the_python_formulas"],
     "tow_sim/core/config.py": ["test_scenario_config_checks.py", "test_config_errors.py",
                                "test_autopilot_config_checks.py"],
-    "tow_sim/core/trim.py": ["test_trim_contract.py"],
+    "tow_sim/core/trim.py": ["test_trim_contract.py", "test_trim_errors.py"],
     "tow_sim/core/plant.py": ["test_plant_contract.py", "test_cable_break.py", "test_plant_components.py"],
     "tow_sim/core/dynamics.py": ["test_wake_biot_savart.py", "test_plant_components.py::test_cable_coefficients_sec_iv",
                                  "test_plant_components.py::test_actuator_second_order_scale_error_and_limits",

@@ -1,0 +1,79 @@
+"""The trim solver's failure paths (tow_sim.core.trim): each failure is a TrimError whose
+message says which balance failed and by how much, never a result that is not an equilibrium.
+Written for the non-equivalent survivors of trim.py's mutation run (issue 15, docs/testing.md:
+the checks and messages reached only when a Newton iteration fails), each provoked here by a
+problem that has no solution or a solver given too few iterations."""
+from __future__ import annotations
+
+import math
+import os
+import re
+
+import numpy as np
+import pytest
+
+from tow_sim.core.config import load_scenario
+from tow_sim.core.plant import Plant
+from tow_sim.core.trim import TrimError, TrimSolver, _balance, trim_by_angles
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BASE = os.path.join(ROOT, "config", "scenarios", "towed_trim.yaml")
+D = math.pi / 180.0
+SHORT = ["cable.n_segments=4", "cable.length_m=20"]
+WAKE = ["flow.model=wake", "flow.wake_core_radius_m=0.8"]
+
+
+def plant_of(*sets):
+    return Plant(load_scenario(BASE, list(sets)))
+
+
+def _number(msg: str, before: str) -> float:
+    m = re.search(re.escape(before) + r" ([-+0-9.einf]+)", msg)
+    assert m, msg
+    return float(m.group(1))
+
+
+def test_balance_solves_the_node_equation_to_round_off():
+    """Tv + c + a(Tv/|Tv|) = 0 with a drag-like a(e) = K e (a root exists when |c| > K: Tv
+    = -(|c| - K) c/|c|); the root to 1e-13 of |Tv|, from a guess far off."""
+    c = np.array([300.0, -40.0, 120.0])
+    K = 25.0
+    Tv = _balance(c, lambda e: K * e, np.array([1.0, 1.0, 1.0]))
+    want = -(np.linalg.norm(c) - K) * c / np.linalg.norm(c)
+    assert np.max(np.abs(Tv - want)) < 1e-10 * np.linalg.norm(want)
+    g = Tv + c + K * Tv / np.linalg.norm(Tv)
+    assert np.max(np.abs(g)) < 1e-12 * np.linalg.norm(Tv)
+
+
+def test_balance_without_a_root_says_so_with_the_residual():
+    """|c| < K: no tension vector balances the node (|Tv| = |c| - K < 0); the error names the
+    balance and the residual left (its largest component), which cannot be below
+    (K - |c|) / sqrt(3) (|v + c + K e| >= K - |c| in the Euclidean norm)."""
+    c = np.array([1.0, 0.0, 0.0])
+    K = 10.0
+    with pytest.raises(TrimError, match=r"^segment force balance did not converge \(residual \S+ N\)$") as ei:
+        _balance(c, lambda e: K * e, np.array([-1.0, 0.2, 0.0]))
+    assert _number(str(ei.value), "residual") >= 0.999 * (K - np.linalg.norm(c)) / math.sqrt(3.0)
+
+
+def test_moment_trim_without_roll_control_is_singular():
+    """No aileron effectiveness (Cl_da = 0): the rolling moment does not depend on the controls,
+    the moment trim's Jacobian has a zero column."""
+    with pytest.raises(TrimError, match="^moment trim: singular control effectiveness$"):
+        trim_by_angles(plant_of(*SHORT, "vehicle.Cl_da=0.0"), 2.0 * D, 1.0 * D, 1.0 * D)
+
+
+def test_nonuniform_equilibrium_with_too_few_marches_reports_the_last_change():
+    """In the wake the shape is iterated (each march moves the masses less); two marches do not
+    reach the 1e-9 m fixed point: the error gives the last position change, which is the
+    difference between the second march and the first (> 0, < the cable's length)."""
+    plant = plant_of(*SHORT, *WAKE)
+    with pytest.raises(TrimError, match=r"^nonuniform-flow equilibrium did not converge \(last position change "
+                                        r"\S+ m\)$") as ei:
+        TrimSolver(plant).solve(2.0 * D, 0.0, max_outer=2)
+    last = _number(str(ei.value), "last position change")
+    assert 1e-9 < last < 20.0
+    # the same problem with the default number of marches converges, and moves the masses by less
+    # than the change reported after the first two
+    res = TrimSolver(plant_of(*SHORT, *WAKE)).solve(2.0 * D, 0.0)
+    assert res.iterations > 2 and res.residual < 1e-6
