@@ -194,7 +194,10 @@ def runs():
         bare["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
         localhost = dict(env, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
         cfgs += [{"name": "no_profile", "env": bare},
-                 {"name": "profile_localhost", "env": localhost}]
+                 {"name": "profile_localhost", "env": localhost},
+                 # --network (tow_msgs_py.dds.network_profile_text): only inside the namespace,
+                 # whose veth leads nowhere
+                 {"name": "network", "env": dds.ros_env(domain, network=True)}]
     return netns, _run(cfgs, netns)
 
 
@@ -229,6 +232,23 @@ def test_control_runs_detect_leaks(runs):
     assert lh["got"]
     socks = [s for role in ("pub", "sub") for s in lh["sockets"][role]]
     assert any(s[1] == "192.0.2.77" for s in socks) and any(_wildcard(s[1]) for s in socks), socks
+
+
+def test_network_mode_profile_is_accepted_and_reaches_off_loopback(runs):
+    """ros_env(network=True) in the private namespace: Fast DDS loads the derived profile (no
+    XML parser error: a file it cannot parse prints one; the two processes exchange), and the participant has its default
+    transports and discovery: wildcard sockets, multicast out of the (dead-end) veth - what
+    reaches a flight computer on another host."""
+    netns, res = runs
+    if not netns:
+        pytest.skip("needs a private network namespace (root + unshare): network mode sends discovery off loopback")
+    r = res["network"]
+    assert r["got"], r["stderr"]
+    for role, err in r["stderr"].items():
+        assert "XMLPARSER" not in err and "Error" not in err, (role, err)
+    socks = [s for role in ("pub", "sub") for s in r["sockets"][role]]
+    assert any(_wildcard(s[1]) for s in socks), socks
+    assert r["out_mcast"] > 0 and r["veth_tx"] > 0, r
 
 
 def test_profile_file_valid_and_shipped():
@@ -298,7 +318,7 @@ def test_ros_env_variables():
         assert k not in e
     assert base["ROS_LOCALHOST_ONLY"] == "1"              # base not modified
     n = dds.ros_env(7, network=True, base=dict(e))
-    assert "FASTDDS_DEFAULT_PROFILES_FILE" not in n and "FASTRTPS_DEFAULT_PROFILES_FILE" not in n
+    assert n["FASTDDS_DEFAULT_PROFILES_FILE"] == n["FASTRTPS_DEFAULT_PROFILES_FILE"] == dds.network_profile_path()
     assert n["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET" and n["ROS_DOMAIN_ID"] == "7"
     with pytest.raises(ValueError):
         dds.ros_env(300)
@@ -324,3 +344,33 @@ def test_allocate_domain_id_exclusive(tmp_path):
         assert again.domain_id == b.domain_id and int(again) == b.domain_id
     a.close(), c.close()
     assert dds.ros_env(c, base={})["ROS_DOMAIN_ID"] == str(c.domain_id)
+
+
+def test_network_profile_is_the_shipped_one_without_its_transports_and_participant():
+    """``ros_env(network=True)`` (a flight computer on another host): the participant gets Fast
+    DDS's defaults (builtin transports on every interface, multicast discovery: what reaches
+    another host), the data writers the shipped 50 ms heartbeat (the reliable repair of a
+    dropped sample, as on loopback).  Derived from the one shipped file: only the two sections
+    differ.  (Not run with DDS here: it would send discovery off loopback.)"""
+    import xml.etree.ElementTree as ET
+    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    shipped = pathlib.Path(dds.profile_path()).read_text()
+    path = dds.network_profile_path()
+    text = pathlib.Path(path).read_text()
+    assert text == dds.network_profile_text()
+    root = ET.fromstring(text)
+    assert root.find(".//f:participant", ns) is None and root.find(".//f:transport_descriptors", ns) is None
+    assert "interfaceWhiteList" not in text and "useBuiltinTransports" not in text and "127.0.0.1" not in text
+    assert text.startswith('<?xml version="1.0" encoding="UTF-8"?>\n<!--\n  tow-sil: Fast DDS profile of network-mode runs')
+    writer = root.find(".//f:data_writer", ns)
+    assert writer.get("is_default_profile") == "true"
+    hb = writer.find("f:times/f:heartbeatPeriod", ns)
+    assert int(hb.find("f:sec", ns).text) == 0 and int(hb.find("f:nanosec", ns).text) == 50_000_000
+    # the same writer section, byte for byte, and nothing else in the profiles
+    w0, w1 = shipped.index("<data_writer"), shipped.index("</data_writer>")
+    assert shipped[w0:w1] in text
+    assert [c.tag for c in root.find("f:profiles", ns)] == [f"{{{ns['f']}}}data_writer"]
+    xsd = pathlib.Path(sys.prefix) / "share" / "fastRTPS_profiles.xsd"
+    if shutil.which("xmllint") and xsd.exists():
+        r = subprocess.run(["xmllint", "--noout", "--schema", str(xsd), path], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr

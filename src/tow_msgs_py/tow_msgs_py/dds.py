@@ -28,8 +28,12 @@ reliable repair (heartbeat period in the profile) recovers every one of them;
 ``TOW_SIL_FAULT_DEFAULT_HEARTBEAT=1`` drops the profile's data-writer section (Fast DDS's default
 3 s heartbeat, the setting before the fix) so that ``bench/bench_dds_repair.py`` can compare.
 
-``network=True`` (real flight computer on another host): the profile variables are removed and
-``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``; Fast DDS then uses its default transports.
+``network=True`` (real flight computer on another host): ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``
+and the profile variables point at :func:`network_profile_path`: the shipped profile with its
+transports and participant profile removed (Fast DDS's default transports and multicast
+discovery, so that other hosts are reached) and its data-writer profile kept (the 50 ms
+reliable heartbeat: the recorder's repair of a dropped sample works as on loopback; with Fast
+DDS's 3 s default a stalled reader loses samples, ``bench/bench_dds_repair.py``).
 """
 from __future__ import annotations
 
@@ -39,8 +43,8 @@ import os
 import sys
 from collections.abc import Mapping
 
-__all__ = ["profile_path", "repo_profile_path", "ros_env", "allocate_domain_id", "DomainLease",
-           "DOMAIN_LOCK_DIR", "DOMAIN_ID_RANGE", "PROFILE_FILENAME"]
+__all__ = ["profile_path", "repo_profile_path", "network_profile_path", "network_profile_text", "ros_env",
+           "allocate_domain_id", "DomainLease", "DOMAIN_LOCK_DIR", "DOMAIN_ID_RANGE", "PROFILE_FILENAME"]
 
 PROFILE_FILENAME = "fastdds_loopback.xml"
 DOMAIN_LOCK_DIR = "/tmp/tow-sil-domains"
@@ -69,12 +73,51 @@ def repo_profile_path() -> str | None:
     return p if os.path.isfile(p) else None
 
 
+def _derived_profile(text: str, tag: str) -> str:
+    """Write ``text`` (a profile derived from the shipped one) once per user to the temp
+    directory, atomically, and return its path."""
+    import tempfile
+    path = os.path.join(tempfile.gettempdir(), f"tow-sil-fastdds-{tag}-{os.getuid()}.xml")
+    tmp = f"{path}.{os.getpid()}"
+    with open(tmp, "w") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+    return path
+
+
+def network_profile_text() -> str:
+    """The profile of ``ros_env(..., network=True)``: the shipped profile without its
+    ``transport_descriptors`` and ``participant`` sections (so the participant has Fast DDS's
+    default transports, UDPv4 on every interface + SHM, and multicast discovery), with its
+    data-writer profile (the heartbeat) as shipped."""
+    import re
+    with open(profile_path()) as fh:
+        text = fh.read()
+    for tag in ("transport_descriptors", "participant"):
+        text, count = re.subn(rf"\n *<{tag}[ >].*?</{tag}>", "", text, flags=re.S)
+        if count != 1:
+            raise RuntimeError(f"{profile_path()}: one <{tag}> section expected")
+    if "<data_writer" not in text:
+        raise RuntimeError(f"{profile_path()}: no <data_writer> profile")
+    head = ("<!--\n  tow-sil: Fast DDS profile of network-mode runs, written by tow_msgs_py.dds.network_profile_text\n"
+            "  from the shipped fastdds_loopback.xml: its data-writer profile only (every writer's reliable\n"
+            "  heartbeat every 50 ms); the participant keeps Fast DDS's default transports and discovery.\n-->\n")
+    text, count = re.subn(r"<!--.*?-->\n", lambda _m: head, text, count=1, flags=re.S)
+    if count != 1:
+        raise RuntimeError(f"{profile_path()}: the header comment expected")
+    return re.sub(r"\n\s*\n", "\n", text)
+
+
+def network_profile_path() -> str:
+    """Path of :func:`network_profile_text` written to the temp directory."""
+    return _derived_profile(network_profile_text(), "network")
+
+
 def _fault_profile(queue: str | None, default_heartbeat: bool) -> str:
     """The shipped profile with the SHM port queue set to ``queue`` messages (None: as shipped)
     and, with ``default_heartbeat``, without its data-writer profile (Fast DDS's 3 s heartbeat:
     the setting before the fix, for bench/bench_dds_repair.py).  Test hooks."""
     import re
-    import tempfile
     with open(profile_path()) as fh:
         text = fh.read()
     tag = []
@@ -95,12 +138,7 @@ def _fault_profile(queue: str | None, default_heartbeat: bool) -> str:
         if count != 1:
             raise RuntimeError(f"{profile_path()}: one data_writer profile expected")
         tag.append("default-heartbeat")
-    path = os.path.join(tempfile.gettempdir(), f"tow-sil-fastdds-{'-'.join(tag)}-{os.getuid()}.xml")
-    tmp = f"{path}.{os.getpid()}"
-    with open(tmp, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
-    return path
+    return _derived_profile(text, "-".join(tag))
 
 
 def ros_env(domain_id: int, network: bool = False,
@@ -118,8 +156,9 @@ def ros_env(domain_id: int, network: bool = False,
     for k in _REMOVE_ALWAYS:
         env.pop(k, None)
     if network:
+        path = network_profile_path()
         for k in _PROFILE_VARS:
-            env.pop(k, None)
+            env[k] = path
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
     else:
         path = profile_path()
