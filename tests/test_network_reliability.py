@@ -280,6 +280,48 @@ def test_a_run_leaves_none_of_its_shared_memory_behind(tmp_path):
     assert summary(out)["shm_files_removed"] >= len(seen)
 
 
+def test_a_sigkilled_launcher_leaves_shared_memory_the_next_run_sweeps(tmp_path):
+    """SIGKILL the launcher once its nodes are matched: its clean-up at the end never runs, and
+    the nodes (ended by parent-death SIGTERM, no DDS release) leave their Fast DDS files in
+    /dev/shm, owned by nobody.  The next run's start sweeps them (tow_sim.launch.remove_stale_shm:
+    no living owner, the lock file at least 10 s old), says so on the console and counts them
+    in summary.json."""
+    from tow_sim.launch import SHM_DIR, shm_files_of
+    out = tmp_path / "killed"
+    proc = start_tow_sil("run", TRIM, "--mode", "lockstep", "--out", out, "--set", "sim.duration_s=60",
+                         "--set", "network.composition=processes")
+    seen = set()
+    try:
+        end = time.monotonic() + 180
+        for line in proc.stderr:
+            if "all nodes matched" in line or time.monotonic() > end:
+                break
+        pids = node_pids(out, timeout=10)["nodes"]
+        for pid in pids.values():
+            seen |= shm_files_of(pid)
+        t_seen = time.time()
+        proc.kill()
+        proc.wait(timeout=10)
+        end = time.monotonic() + 30
+        while any(_alive(p) for p in pids.values()) and time.monotonic() < end:
+            time.sleep(0.1)
+        assert not any(_alive(p) for p in pids.values())
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    bases = {n[:-3] if n.endswith("_el") else n for n in seen}
+    left = {b for b in bases if os.path.exists(os.path.join(SHM_DIR, b)) and not _owned(b)}
+    assert len(left) >= 4, (len(bases), left)             # the leak: segments nobody owns
+    time.sleep(max(0.0, 10.5 - (time.time() - t_seen)))    # the sweep's age threshold
+    nxt = tmp_path / "next"
+    r = run_tow_sil("run", TRIM, "--mode", "lockstep", "--out", nxt, "--set", "sim.duration_s=1")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "stale Fast DDS shared-memory files" in r.stderr
+    still = sorted(b for b in left if os.path.exists(os.path.join(SHM_DIR, b)) and not _owned(b))
+    assert not still, still
+    assert summary(nxt)["shm_stale_files_removed"] >= 2 * len(left)      # each with its _el
+
+
 def test_summary_of_a_killed_plant_gives_the_simulated_time_reached(sigterm_runs):
     """SIGKILL to the plant: no 'done' from it, yet summary.json says how far the run got (the
     last /clock the recorder wrote; before: sim_time_s 0.0 while the bag reached 1.7 s)."""

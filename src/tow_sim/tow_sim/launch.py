@@ -449,6 +449,39 @@ def remove_zombie_shm(names) -> list:
     return removed
 
 
+def remove_stale_shm(min_age_s: float = 10.0) -> tuple[list, int]:
+    """Sweep /dev/shm: remove every Fast DDS shared-memory object no living process owns
+    (:func:`remove_zombie_shm`'s test, the one of Fast DDS's own ``fastdds shm clean``) whose
+    lock file is at least ``min_age_s`` old.  Those are what processes that died without
+    releasing DDS left behind, whichever they were: the nodes of a launcher that was SIGKILLed
+    (its own clean-up never ran), a killed test or tool process, any rclpy program of the
+    machine that ended with ``os._exit``.  Each segment is ~0.6 MB of RAM (/dev/shm is tmpfs);
+    2538 had accumulated on this machine in a day of tests (1.4 GB).  The age: a starting
+    process creates its lock file and takes the lock at once, so the sweep leaves files younger
+    than that alone (Fast DDS also re-checks after locking that its file still exists).
+    Returns (removed names, bytes freed)."""
+    now = time.time()
+    try:
+        names = os.listdir(SHM_DIR)
+    except OSError:
+        return [], 0
+    old, size = [], {}
+    for n in names:
+        if not (n.startswith(SHM_PREFIX) and n.endswith("_el")):
+            continue
+        base = n[:-3]
+        try:
+            if now - os.stat(os.path.join(SHM_DIR, n)).st_mtime < min_age_s:
+                continue
+            size[base] = os.stat(os.path.join(SHM_DIR, base)).st_size
+        except OSError:
+            size[base] = 0
+        old.append(n)
+    removed = remove_zombie_shm(old)
+    gone = set(removed)
+    return removed, sum(v for b, v in size.items() if b in gone)
+
+
 def _signame(sig: int) -> str:
     try:
         return signal.Signals(sig).name
@@ -549,6 +582,12 @@ def run_network(cfg, args) -> dict:
     if os.path.exists(bag):
         os.remove(bag)
     from tow_msgs_py import dds
+    # what earlier processes of this machine left in /dev/shm (a SIGKILLed run: its clean-up at
+    # the end of run_network never ran)
+    stale, stale_bytes = remove_stale_shm()
+    if stale:
+        say(f"removed {len(stale)} stale Fast DDS shared-memory files ({stale_bytes / 1e6:.1f} MB) left by "
+            f"processes that died without releasing DDS")
     lease = None
     if getattr(args, "domain_id", None) is not None:
         domain = int(args.domain_id)
@@ -619,7 +658,7 @@ def run_network(cfg, args) -> dict:
     roles = [r for r in ROLES if r in topo]
     events: queue.Queue = queue.Queue()
     procs: dict[str, NodeProc] = {}
-    status = {"error": None, "failed_node": None, "interrupted": False}
+    status = {"error": None, "failed_node": None, "interrupted": False, "shm_stale_removed": len(stale)}
     stop_flag = threading.Event()
     shm_seen: set = set()        # Fast DDS shared-memory files of this run's node processes
     old_handlers = {}
@@ -1035,6 +1074,7 @@ def _summary(cfg, args, mode, scenario, seed, domain, out_dir, bag, procs, roles
         "notes": list(status.get("notes") or []),
         "scheduling": status.get("scheduling"),
         "shm_files_removed": status.get("shm_removed"),
+        "shm_stale_files_removed": status.get("shm_stale_removed"),
         "published_rates_hz": published_rates(cfg, sensors),
         "nodes": nodes, "bag": bag, "logs": os.path.join(out_dir, "logs"),
     }
