@@ -77,3 +77,24 @@ def test_nonuniform_equilibrium_with_too_few_marches_reports_the_last_change():
     # than the change reported after the first two
     res = TrimSolver(plant_of(*SHORT, *WAKE)).solve(2.0 * D, 0.0)
     assert res.iterations > 2 and res.residual < 1e-6
+
+
+def test_no_equilibrium_while_the_reel_pays_out():
+    """A cable whose length changes has no equilibrium (the masses cannot all move with P): the
+    solver refuses a trim time inside the reel's profile, naming the rate, and trims at a time
+    the reel holds (after the profile's end: the length it reached)."""
+    pay = ["reel.profile=ramp", "reel.rate_max_mps=6.0", "reel.ramp_s=1.0", "reel.ramp_down_start_s=1.5",
+           "reel.end_s=2.5", "reel.max_length_m=60"]
+    p = plant_of(*SHORT, *pay)
+    L, Ld, _ = p.reel(1.2)
+    assert Ld > 1.0
+    with pytest.raises(TrimError, match=r"^equilibrium needs the reel holding the cable length at the trim time "
+                                        r"\(t = 1.2 s: rate 6 m/s, acceleration \S+ m/s\^2\)$"):
+        TrimSolver(p, 1.2)
+    with pytest.raises(TrimError, match=r"rate 3 m/s, acceleration \S+ m/s\^2\)$") as ei:
+        TrimSolver(p, 0.5)                    # mid-ramp: half the rate, accelerating
+    assert p.reel(0.5)[2] > 1.0 and _number(str(ei.value), "acceleration") == pytest.approx(p.reel(0.5)[2], rel=1e-3)
+    L3, Ld3, Ldd3 = p.reel(3.0)
+    assert Ld3 == 0.0 and Ldd3 == 0.0 and L3 > 20.0
+    res = TrimSolver(p, 3.0).solve(1.0 * D, 0.0)
+    assert res.residual < 1e-6 and abs(float(np.sum(p.seglen[:-1])) + p.r_top(3.0) - L3) < 1e-9

@@ -127,6 +127,11 @@ class TrimSolver:
         ts = plant.tug.raw(t)
         if np.linalg.norm(ts[6:9]) > 1e-9 or np.linalg.norm(ts[12:15]) > 1e-12:
             raise TrimError("equilibrium needs the tug in steady straight flight at the trim time")
+        if plant.attached and not plant.broken:
+            _L, Ld, Ldd = plant.reel(t)
+            if abs(Ld) > 1e-12 or abs(Ldd) > 1e-12:
+                raise TrimError(f"equilibrium needs the reel holding the cable length at the trim time "
+                                f"(t = {t:g} s: rate {Ld:.4g} m/s, acceleration {Ldd:.4g} m/s^2)")
         self.tug = ts
         self.P = ts[18:21].copy()
         self.vP = ts[21:24].copy()
