@@ -98,8 +98,8 @@ def kernel(p, t, y, cmd, aux=None, cablep=None, wk=None):
     dy = np.zeros_like(y)
     T = np.zeros(n)
     cp = p.cablep if cablep is None else cablep
-    if wk is None:
-        wk = np.zeros((n, dyn.WK_COLS_UNILATERAL if cp[dyn.C_TENSION] != 0.0 else dyn.WK_COLS))
+    if wk is None:     # NaN: deriv must not read a workspace entry it did not write
+        wk = np.full((n, dyn.WK_COLS_UNILATERAL if cp[dyn.C_TENSION] != 0.0 else dyn.WK_COLS), math.nan)
     dyn.deriv(float(t), y, n, p.seglen, p.tug.pieces, p.tug.scal, p.tug.glx, p.tug.glw, p.reel.params, p.flowp,
               p.vehp, cp, p.envp, p.actp, p.extm, np.asarray(cmd, float), dy,
               np.zeros(0) if aux is None else aux, T, wk)
@@ -332,6 +332,8 @@ CASES = {
     "midpoint lumping, paying out": ["cable.drag_lumping=midpoint", *PAYOUT],
     "node lumping, reeling in, turning and climbing": ["cable.drag_lumping=node", *REELIN, TURN, OFFSET],
     "wake, turning and climbing": [*WAKE, TURN, "cable.drag_lumping=node"],
+    "scale error, I_y != I_z, no cable aero": ["actuator.scale_error=0.07", "vehicle.inertia_kg_m2=[1.3, 9.0, 11.5]",
+                                               "cable.aerodynamics=false", OFFSET],
 }
 
 
@@ -344,6 +346,7 @@ def test_deriv_matches_the_dense_reference(case, n):
     for _ in range(2):
         t = float(rng.uniform(0.2, 0.8))
         y = chain_state(p, rng, t)
+        y[6 * n:6 * n + 4] *= 1.7                      # deriv normalises the quaternion
         cmd = rng.normal(0.0, 0.2, 3)                  # some beyond the limits
         dy, T = kernel(p, t, y, cmd)
         sysm = reference_system(p, t, y, cmd)
@@ -353,11 +356,12 @@ def test_deriv_matches_the_dense_reference(case, n):
         assert np.max(np.abs(resid)) < 1e-9 * (1.0 + np.abs(sysm["gamma"]).max())
 
 
-def test_deriv_with_turbulence_matches_the_reference_on_the_hand_field(monkeypatch):
+@pytest.mark.parametrize("lumping", ["midpoint", "paper", "node"])
+def test_deriv_with_turbulence_matches_the_reference_on_the_hand_field(monkeypatch, lumping):
     """The reference's air is the wake/wind; with the hand gust added to it (np.interp of the
     same samples) the dense solve must reproduce deriv's turbulent accelerations."""
     rng = np.random.default_rng(14)
-    p = plant_of(*WAKE, "flow.wind_ned_mps=[1.0, 2.0, 0.0]", "cable.drag_lumping=midpoint", n=3)
+    p = plant_of(*WAKE, "flow.wind_ned_mps=[1.0, 2.0, 0.0]", f"cable.drag_lumping={lumping}", n=3)
     tail, data = turb_tail(rng, xi0=-60.0, dxi=3.0)
     p.flowp = np.concatenate([p.flowp, tail])
     orig = dyn.air_velocity
@@ -428,6 +432,28 @@ def test_free_flight_has_no_tension_and_newtons_law():
     np.testing.assert_array_equal(dy[0:3], y[3:6])
 
 
+def test_free_flight_at_the_tow_point_and_a_short_top_segment():
+    """The free vehicle's attachment point exactly at P (a zero-length segment: any direction,
+    no tension) gives Newton's law; a 0.4 m top segment (the end of a retrieval) is an ordinary
+    constraint (the reference's accelerations)."""
+    p = plant_of("cable.attached=false", "trim.by=free_flight", n=1, L=5.0)
+    rng = np.random.default_rng(38)
+    t = 0.3
+    y = chain_state(p, rng, t)
+    y[0:3] = p.tug.raw(t)[18:21]
+    dy, T = kernel(p, t, y, np.zeros(3))
+    assert np.all(T == 0.0) and np.all(np.isfinite(dy))
+    R = quat_to_matrix(y[6:10])
+    fm, *_ = hand_vehicle_aero(p.cfg.vehicle, p.rho, R.T @ y[3:6], y[10:13], hand_deflections(p, y, np.zeros(3)))
+    np.testing.assert_allclose(dy[3:6], R @ fm[:3] / p.cfg.vehicle.mass_kg + [0.0, 0.0, G], rtol=1e-12)
+    p = plant_of("reel.min_length_m=0.1", n=2, L=4.4)
+    p.seglen[0] = 4.0                                   # top segment 0.4 m
+    y = chain_state(p, rng, t)
+    assert lengths(p, t)[1] == pytest.approx(0.4)
+    dy, T = kernel(p, t, y, np.zeros(3))
+    close(dy, reference_derivative(p, t, y, np.zeros(3)), 1e-9)
+
+
 def test_deriv_aux_fields_are_their_formulas():
     p = plant_of(*WAKE, "cable.drag_lumping=midpoint", OFFSET, *PAYOUT, TURN, n=3)
     rng = np.random.default_rng(17)
@@ -476,11 +502,12 @@ def test_deriv_aux_fields_are_their_formulas():
     assert np.all(short == 7.0)
 
 
-def test_wake_strips_are_the_hand_least_squares():
+@pytest.mark.parametrize("nst", [2, 5])
+def test_wake_strips_are_the_hand_least_squares(nst):
     """N spanwise stations y_i on the body y axis: the mean air replaces the c.g. air, and
     p_wash = -sum y_i w_i / sum y_i^2 (w_i: body-z air at station i) adds to p in C_l_p."""
     p = plant_of(*WAKE, "flow.wake_core_radius_m=0.6", "vehicle.wing_span_m=1.5", TURN,
-                 "flow.wind_ned_mps=[2.0, -1.0, 0.5]", "vehicle.wake_strip_points=5", n=2, L=8.0)
+                 "flow.wind_ned_mps=[2.0, -1.0, 0.5]", f"vehicle.wake_strip_points={nst}", n=2, L=8.0)
     rng = np.random.default_rng(18)
     tail, data = turb_tail(rng, t0=0.0, xi0=-80.0, dxi=2.0)
     p.flowp = np.concatenate([p.flowp, tail])
@@ -491,7 +518,7 @@ def test_wake_strips_are_the_hand_least_squares():
     y[3:6] = tug[18:21] + [-3.0, -3.0, 0.5]
     n = 2
     R = quat_to_matrix(y[12:16])
-    stations = [1.5 * ((i + 0.5) / 5 - 0.5) for i in range(5)]
+    stations = [1.5 * ((i + 0.5) / nst - 0.5) for i in range(nst)]
     airs = []
     for yi in stations:
         a = np.zeros(3)
