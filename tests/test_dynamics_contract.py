@@ -323,6 +323,24 @@ def test_wake_is_downwash_between_the_tips_and_upwash_outboard():
     assert dyn._air(p.flowp, tug, -10.0, -2 * half, 0.0)[2] < -0.5
 
 
+def test_wake_of_a_vertical_flight_path_is_the_rotated_level_one():
+    """Flying straight down the span direction is undefined: the model takes body y (east).
+    The field is then the level-flight field rotated by -90 deg about y (x -> z)."""
+    p = plant_of(*WAKE, n=2, L=8.0)
+    R = Rotation.from_euler("y", -90.0, degrees=True).as_matrix()
+    np.testing.assert_allclose(R @ [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], atol=1e-15)
+    level = np.zeros(31)
+    level[3] = 100.0
+    down = np.zeros(31)
+    down[5] = 100.0
+    rng = np.random.default_rng(39)
+    for _ in range(6):
+        x = rng.normal(0.0, 6.0, 3) - [10.0, 0.0, 0.0]
+        got = np.array(dyn._air(p.flowp, down, *(R @ x)))
+        np.testing.assert_allclose(got, R @ np.array(dyn._air(p.flowp, level, *x)), atol=1e-12)
+        assert np.linalg.norm(got) > 1e-3
+
+
 # ------------------------------------------------------------------------ deriv vs reference
 CASES = {
     "uniform wind": ["flow.wind_ned_mps=[3.0, -2.0, 1.0]"],
@@ -612,7 +630,7 @@ def test_unilateral_tensions_are_the_brute_force_lcp():
         _a2, _, T2_ref = brute_lcp(p, t, y, np.ones(n, bool), cmd)
         close(T2, T2_ref, 1e-9)
     assert min(seen.values()) >= 1, seen
-    with pytest.raises(ValueError, match="WK_COLS_UNILATERAL"):
+    with pytest.raises(ValueError, match=r"^unilateral tension model: deriv's workspace needs WK_COLS_UNILATERAL columns$"):
         kernel(p, t, y, cmd, wk=np.zeros((n, dyn.WK_COLS)))
 
 
@@ -657,7 +675,7 @@ def segment_rates(p, y, t):
 @pytest.mark.parametrize("inside", [True, False])
 def test_unilateral_classification_bands(inside):
     """A taut segment separates when d.d' - r r' < -SEP_TOL r (|v_lower| + |v_upper|) and is slack
-    when |d| < (1 - SLACK_TOL) r: states 0.1 % inside / outside the separation band on every
+    when |d| < (1 - SLACK_TOL) r: states 1e-5 inside / outside the separation band on every
     segment (offset attachment, rotating vehicle, turning tug, reel paying out), and 10 % inside /
     outside the slack band, read from deriv's classification wk[:, WK_TAUT]."""
     n = 3
@@ -666,14 +684,14 @@ def test_unilateral_classification_bands(inside):
     t = 0.6
     y = chain_state(p, rng, t)
     V = y[3 * n:6 * n].reshape(n, 3)
-    f = (1.0 - 1e-3) if inside else (1.0 + 1e-3)
+    f = (1.0 - 1e-5) if inside else (1.0 + 1e-5)
     for s in range(n - 1, -1, -1):
         for _ in range(4):
             c, vs, d = segment_rates(p, y, t)
             target = -f * dyn.SEP_TOL * lengths(p, t)[s] * vs[s]
             V[s] += (c[s] - target) / (d[s] @ d[s]) * d[s]
     c, vs, d = segment_rates(p, y, t)
-    np.testing.assert_allclose(c, -f * dyn.SEP_TOL * lengths(p, t) * vs, rtol=1e-5)
+    np.testing.assert_allclose(c, -f * dyn.SEP_TOL * lengths(p, t) * vs, rtol=1e-7)
     wk = np.zeros((n, dyn.WK_COLS_UNILATERAL))
     kernel(p, t, y, np.zeros(3), wk=wk)
     np.testing.assert_array_equal(wk[:, dyn.WK_TAUT], 1.0 if inside else 0.0)
@@ -738,6 +756,42 @@ def test_unilateral_projection_releases_a_segment_that_would_have_to_push(held0)
     imp = m1 * (y[9:12] - y0[9:12]) @ (-J[1, 3:6] / np.linalg.norm(J[1, 3:6]))
     if not held0:
         assert stats[5] == pytest.approx(imp, rel=1e-9)          # the snap impulse on mass 1 (N s)
+
+
+def collinear_pair(p, t, s1, s0):
+    """n = 2 trailing straight back from P: segment 1 stretched by s1, segment 0 by s0."""
+    tug = p.tug.raw(t)
+    r = lengths(p, t)
+    y = np.zeros(6 * 2 + 13)
+    y[3:6] = tug[18:21] - r[1] * (1.0 + s1) * np.array([1.0, 0.0, 0.0])
+    y[0:3] = y[3:6] - r[0] * (1.0 + s0) * np.array([1.0, 0.0, 0.0])
+    y[6:9] = y[9:12] = tug[21:24]
+    y[12] = 1.0
+    return y
+
+
+def test_unilateral_projection_takes_up_a_slack_segment_the_correction_stretches():
+    """Collinear chain, nothing held.  Positions: pulling the stretched segment 1 back drags
+    mass 1 toward P and stretches segment 0 (slack by 1e-8 before): in the same correction
+    segment 0 is pulled too (one iteration: both at r to second order).  Velocities: segment 1
+    lengthening, segment 0 separating (the vehicle closing at 0.1 m/s): the snap of segment 1
+    would leave segment 0 lengthening at 0.9 m/s, so it snaps too; both rates 0 afterwards."""
+    p = plant_of("cable.tension_model=unilateral", n=2, L=8.0)
+    t = 0.1
+    y = collinear_pair(p, t, 1e-4, -1e-8)
+    proj(p, t, y, iters=1, held=np.zeros(2), stats=np.zeros(6))
+    e, c, J = residuals(p, y, t, 2)
+    assert np.abs(e).max() < 1e-7, e
+    y = collinear_pair(p, t, 0.0, 0.0)
+    y[9:12] -= [1.0, 0.0, 0.0]
+    y[6:9] = y[9:12] + [0.1, 0.0, 0.0]
+    c0, _, _ = segment_rates(p, y, t)
+    assert c0[0] < 0.0 < c0[1]
+    stats = np.array([0.0, 0.0, 0.0, 0.0, 3.0, 0.0])
+    proj(p, t, y, held=np.zeros(2), stats=stats)
+    e, c, J = residuals(p, y, t, 2)
+    assert np.abs(c).max() < 1e-9 * lengths(p, t).max() * 200.0, c
+    assert stats[4] == 4.0 and stats[5] > 0.0
 
 
 # ------------------------------------------------------------------------ the solvers
@@ -808,6 +862,9 @@ def pivoting_passes(K, q, cand, act, tol, maxit):
 # seeds of 8 x 8 problems (spd_tridiag, q, half the indices active at the start) whose pivoting
 # reaches Murty's exchanges (found by a search with pivoting_passes; checked below)
 MURTY_SEEDS = (4563, 6696, 7509)
+# ... and whose pivoting stagnates with several infeasible indices (the backup passes and Murty's
+# single exchange then differ: 6 passes, 7 with one backup pass fewer)
+STAGNATION_SEEDS = (2221, 2583, 2687)
 
 
 def lcp_cases():
@@ -819,7 +876,7 @@ def lcp_cases():
         cand = (rng.random(n) < 0.85).astype(float)
         act = cand * (rng.random(n) < 0.5) if k % 2 else cand.copy()       # cold and warm starts
         yield dg, lo, up, K, q, cand, act
-    for seed in MURTY_SEEDS:
+    for seed in MURTY_SEEDS + STAGNATION_SEEDS:
         rng = np.random.default_rng(seed)
         dg, lo, up, K = spd_tridiag(rng, 8)
         q = rng.normal(size=8)
@@ -1197,6 +1254,15 @@ def test_unilateral_rk4_step_uses_stage_one_classification_and_held_segments():
         proj(p, t0 + h, free, held=np.zeros(n), stats=np.zeros(6))
         mattered[1] += int(np.abs(free - y1).max() > 1e-9)
     assert min(mattered.values()) >= 1, mattered
+    # a slack segment opening up within the step is snapped by the step's projection (counted)
+    q = plant_of("cable.tension_model=unilateral", n=2, L=8.0)
+    y = collinear_pair(q, 0.1, 0.0, -1e-7)
+    y[6:9] -= [1.0, 0.0, 0.0]                          # the vehicle falling back at 1 m/s
+    stats = np.zeros(6)
+    integ(q, 0.1, y, 1, 0.01, 0, True, stats=stats)
+    assert stats[3] == 1.0 and stats[4] == 1.0 and stats[5] > 0.0
+    e, c, J = residuals(q, y, 0.11, 2)
+    assert np.abs(e).max() < 1e-12
 
 
 def test_orders_of_convergence():
@@ -1235,7 +1301,7 @@ def test_integration_stops_when_the_top_segment_leaves_its_band():
     inner = p.seglen[:n - 1].sum()
     on = [reel_eval(p.reel.params, k * h)[0] - inner for k in (1, 2)]
     assert integ(p, 0.0, y.copy(), 2, h, 1, False, r_lo=on[0], r_hi=r0 + 1.0)[0] == 2
-    assert integ(p, 0.0, y.copy(), 2, h, 1, False, r_lo=r0 - 1.0, r_hi=on[1])[0] == 2
+    assert integ(p, 0.0, y.copy(), 2, h, 1, False, r_lo=r0 - 1.0, r_hi=on[0])[0] == 2
 
 
 # ------------------------------------------------------------------------ outputs
