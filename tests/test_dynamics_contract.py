@@ -1265,6 +1265,48 @@ def test_unilateral_rk4_step_uses_stage_one_classification_and_held_segments():
     assert np.abs(e).max() < 1e-12
 
 
+def test_unilateral_step_holds_a_segment_however_small_its_tension():
+    """held = T > 0, not above some threshold: a broken cable's trailing chain moving slowly
+    through the air (tensions of a fraction of a newton, from its rotation) still has its
+    taut segments held by the step's projection (RK4 and Euler)."""
+    n = 3
+    p = plant_of("cable.tension_model=unilateral", n=n, L=12.0)
+    p.cablep[dyn.C_BROKEN] = 1.0
+    small = {0: 0, 1: 0}
+    for seed in range(8):
+        rng = np.random.default_rng(400 + seed)
+        t0, h = 0.2, 0.05
+        y = chain_state(p, rng, t0, shrink=[1.0, 1.0, 0.5], vdev=2.0)
+        V = y[3 * n:6 * n].reshape(n, 3)
+        V[:] -= p.tug.raw(t0)[21:24]                   # slow: a few m/s through still air
+        y[6 * n + 4:6 * n + 7] = 0.0
+        for s_ in (1, 0):
+            c, vs, d = segment_rates(p, y, t0)
+            V[s_] += c[s_] / (d[s_] @ d[s_]) * d[s_]
+        for method in (0, 1):
+            ya = y.copy()
+            integ(p, t0, ya, 1, h, method, True)
+            if method == 0:
+                cp2 = p.cablep.copy()
+                cp2[dyn.C_TENSION] = 2.0
+                wk = np.zeros((n, dyn.WK_COLS_UNILATERAL))
+                k1, T = kernel(p, t0, y, p.cmd, wk=wk)
+                k2, _ = kernel(p, t0 + h / 2, y + h / 2 * k1, p.cmd, cablep=cp2, wk=wk)
+                k3, _ = kernel(p, t0 + h / 2, y + h / 2 * k2, p.cmd, cablep=cp2, wk=wk)
+                k4, T = kernel(p, t0 + h, y + h * k3, p.cmd, cablep=cp2, wk=wk)
+                yh = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            else:
+                k1, T = kernel(p, t0, y, p.cmd)
+                yh = y + h * k1
+            alt = yh.copy()
+            proj(p, t0 + h, yh, held=(T > 0).astype(float), stats=np.zeros(6))
+            np.testing.assert_allclose(ya, yh, rtol=1e-12, atol=1e-12)
+            proj(p, t0 + h, alt, held=(T > 1.0).astype(float), stats=np.zeros(6))
+            if (T[:n - 1] > 0).any() and T.max() < 1.0 and np.abs(alt - yh).max() > 1e-9:
+                small[method] += 1
+    assert min(small.values()) >= 1, small
+
+
 def test_orders_of_convergence():
     """Euler first order, RK4 fourth: the error at 0.02 s from a fine RK4 solution halves /
     drops 16-fold when h halves."""
