@@ -863,8 +863,9 @@ def pivoting_passes(K, q, cand, act, tol, maxit):
 # reaches Murty's exchanges (found by a search with pivoting_passes; checked below)
 MURTY_SEEDS = (4563, 6696, 7509)
 # ... and whose pivoting stagnates with several infeasible indices (the backup passes and Murty's
-# single exchange then differ: 6 passes, 7 with one backup pass fewer)
-STAGNATION_SEEDS = (2221, 2583, 2687)
+# single exchange then differ: 6 passes, 7 with one backup pass fewer; 2176: the count of
+# infeasible indices decides between the two)
+STAGNATION_SEEDS = (2221, 2583, 2687, 2176)
 
 
 def lcp_cases():
