@@ -137,17 +137,27 @@ def test_trim_in_the_wake_iterates_the_shape_to_an_equilibrium(lumping):
 
 
 def test_the_reported_residual_is_that_of_the_equations_of_motion():
-    """TrimResult.residual is the largest acceleration of the kernel's EOM at the trim state.
-    Here the wake with the cable attached 0.3 m from the c.g.: the moment trim takes segment 0's
-    aerodynamic share with the air at the c.g. while the march takes it at the attachment point
-    (ASSUMPTION in TrimSolver._vehicle_share), which leaves ~1e-4 m/s^2 (docs/testing.md)."""
+    """TrimResult.residual is the largest acceleration of the kernel's EOM at the trim state."""
     plant = plant_of(*SHORT, "flow.model=wake", "flow.wake_core_radius_m=0.8",
                      "vehicle.attach_point_body_m=[0.3, 0.02, -0.05]")
     res = trim_by_angles(plant, 1.0 * D, 0.5 * D)
     n = plant.n
     acc = plant.derivative(plant.t, plant.y)[3 * n:6 * n]
     assert res.residual == pytest.approx(float(np.max(np.abs(acc))), rel=1e-9, abs=1e-15)
-    assert res.residual < 1e-3
+
+
+@pytest.mark.parametrize("lumping", ["paper", "midpoint", "node"])
+def test_trim_in_the_wake_with_an_offset_attachment_is_an_equilibrium(lumping):
+    """The wake with the cable attached 0.3 m from the c.g.: the moment trim (the tension's
+    moment about the c.g.) and the march balance segment 0's aerodynamic share with the air
+    where the lumping puts it, from the attachment point; the state is an equilibrium of the
+    reference EOM.  (Before session 7 the moment trim took the air at the c.g.: 1.7e-4 m/s^2
+    and 4e-4 rad/s^2 remained.)"""
+    plant = plant_of(*SHORT, "flow.model=wake", "flow.wake_core_radius_m=0.8", f"cable.drag_lumping={lumping}",
+                     "vehicle.attach_point_body_m=[0.3, 0.02, -0.05]")
+    res = trim_by_angles(plant, 1.0 * D, 0.5 * D)
+    assert res.iterations > 2 and res.residual < 1e-8
+    check_equilibrium(plant, res, 1.0 * D, 0.5 * D, 0.0)
 
 
 def test_trim_with_wake_strips_rolls_to_an_equilibrium():
