@@ -110,3 +110,22 @@ def test_set_list_element_errors(override, text):
         load_scenario(BASE, [override])
     msg = str(ei.value)
     assert msg.startswith("--set: " + override.split("=")[0]) and text in msg, msg
+
+
+def test_an_error_inside_a_list_given_by_set_names_set_and_one_from_the_file_names_the_file(tmp_path):
+    """A --set value replaces the whole subtree: an error in one of its list elements names
+    --set, not the scenario file whose list it replaced; an element left as the file has it
+    (the file's list, one field changed by --set) still names the file for its other fields."""
+    case1 = "config/scenarios/case1_lateral_maneuver.yaml"
+    with pytest.raises(ConfigError) as ei:
+        load_scenario(case1, ["expect=[{id: a, signal: tension_tug_N, test: max, bound: 1}]"])
+    assert str(ei.value).startswith("--set: expect[0].test: unknown key"), str(ei.value)
+    # a file whose own list element is wrong: the file is named
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(f"include: {os.path.abspath(case1)}\nexpect:\n  - {{id: a, signal: tension_tug_N, bogus: 1}}\n")
+    with pytest.raises(ConfigError) as ei:
+        load_scenario(str(bad), [])
+    assert str(ei.value).startswith(f"{bad}: expect[0].bogus: unknown key"), str(ei.value)
+    with pytest.raises(ConfigError) as ei:
+        load_scenario(str(bad), ["expect[0].id=b"])
+    assert str(ei.value).startswith(f"{bad}: expect[0].bogus: unknown key"), str(ei.value)

@@ -95,12 +95,14 @@ class Tree:
         self.root_file = root_file
 
     def origin(self, key: str) -> str:
-        parts = key.split(".")
-        while parts:
-            k = ".".join(parts)
+        """The file (or ``--set``) the value at dotted ``key`` came from: the key's own entry or
+        that of the nearest enclosing section or list (``a.b[2].c`` -> ``a.b[2]`` -> ``a.b``
+        -> ``a``)."""
+        k = key
+        while k:
             if k in self.origins:
                 return self.origins[k]
-            parts.pop()
+            k = re.sub(r"(\.[^.\[\]]*|\[\d+\])$", "", k) if re.search(r"(\.|\[\d+\])", k) else ""
         return self.root_file
 
 
@@ -264,6 +266,10 @@ def apply_overrides(tree: Tree, overrides: list[str] | None) -> Tree:
             if not isinstance(node, dict):
                 raise ConfigError("--set", key, "not a section")
             node[last] = value
+        # the value replaces the whole subtree: its keys come from --set now, not from the file
+        # that held the old subtree (an error inside an overridden list names --set)
+        for k in [k for k in tree.origins if k.startswith((key + ".", key + "["))]:
+            del tree.origins[k]
         tree.origins[key] = "--set"
     return tree
 
