@@ -140,7 +140,11 @@ def build_tree(module: str, work: Path) -> None:
         "also_copy =\n    config\n    docs\n"
         f"pytest_add_cli_args_test_selection ={tests}\n"
         "pytest_add_cli_args =\n    -p\n    no:cacheprovider\n    -m\n    not network\n"
-        "use_git_change_detection = false\n")
+        "use_git_change_detection = false\n"
+        # a mutant that loops forever (trim's _balance with lam = 0.5: endless backtracking) is
+        # a timeout after 2 x 5 x (its tests' CPU time + 1 s) of CPU time (mutmut's default 15:
+        # one such mutant held a run for 20 min)
+        "timeout_multiplier = 5.0\n")
     return jit
 
 
