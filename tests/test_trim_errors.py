@@ -75,8 +75,11 @@ def test_nonuniform_equilibrium_with_too_few_marches_reports_the_last_change():
     assert 1e-9 < last < 20.0
     # the same problem with the default number of marches converges, and moves the masses by less
     # than the change reported after the first two
-    res = TrimSolver(plant_of(*SHORT, *WAKE)).solve(2.0 * D, 0.0)
+    plant = plant_of(*SHORT, *WAKE)
+    res = TrimSolver(plant).solve(2.0 * D, 0.0)
     assert res.iterations > 2 and res.residual < 1e-6
+    # the defaults: the trim time 0 (the plant's state is set there) and wings level
+    assert plant.t == 0.0 and res.roll == 0.0 and res.euler[0] == 0.0
 
 
 def test_no_equilibrium_while_the_reel_pays_out():
@@ -98,3 +101,40 @@ def test_no_equilibrium_while_the_reel_pays_out():
     assert Ld3 == 0.0 and Ldd3 == 0.0 and L3 > 20.0
     res = TrimSolver(p, 3.0).solve(1.0 * D, 0.0)
     assert res.residual < 1e-6 and abs(float(np.sum(p.seglen[:-1])) + p.r_top(3.0) - L3) < 1e-9
+
+
+def test_a_slow_pay_out_is_refused_too():
+    """0.5 m/s at a constant rate (no acceleration): still no equilibrium."""
+    p = plant_of(*SHORT, "reel.profile=ramp", "reel.rate_max_mps=0.5", "reel.ramp_s=0.5",
+                 "reel.ramp_down_start_s=3.0", "reel.end_s=3.5", "reel.max_length_m=60")
+    assert p.reel(2.0)[1:] == (0.5, 0.0)
+    with pytest.raises(TrimError, match=r"\(t = 2 s: rate 0\.5 m/s, acceleration 0 m/s\^2\)$"):
+        TrimSolver(p, 2.0)
+
+
+def test_the_deflection_limit_message_gives_degrees_to_two_decimals():
+    """The message a user reads: the trim deflections and the limits in degrees, 2 decimals
+    (0.002 rad = 0.11 deg; the aileron has its own limit, actuator.limits_rad)."""
+    with pytest.raises(TrimError) as ei:
+        trim_by_angles(plant_of(*SHORT, "actuator.max_deflection_rad=0.002"), 5.0 * D, 0.0)
+    m = re.fullmatch(r"trim deflections \[(.*)\] deg exceed the actuator limits \[\d+\.\d{1,2}, 0\.11, 0\.11\] deg",
+                     str(ei.value))
+    assert m, str(ei.value)
+    vals = [float(v) for v in m.group(1).split(", ")]
+    assert len(vals) == 3 and max(abs(v) for v in vals) > 0.11
+    assert all(re.fullmatch(r"-?\d+(\.\d{1,2})?", v) for v in m.group(1).split(", ")), m.group(1)
+
+
+def test_two_wake_strip_points_are_strips_too():
+    """vehicle.wake_strip_points = 2 (the wing tips) is the smallest strip model: the trim uses
+    it (the state is an equilibrium of the kernel, which has it) and it differs from the
+    single-point air at the c.g. (the spanwise upwash gradient needs aileron)."""
+    sets = (*SHORT, "flow.model=wake", "flow.wake_core_radius_m=0.5", "vehicle.wing_span_m=0.6")
+    from tow_sim.core.trim import trim_for_cable_angles
+    plant = plant_of(*sets, "vehicle.wake_strip_points=2")
+    res = trim_for_cable_angles(plant, 90.0 * D, 35.0 * D)
+    n = plant.n
+    dy = plant.derivative(plant.t, plant.y)
+    assert np.max(np.abs(dy[3 * n:6 * n])) < 1e-6 and np.max(np.abs(dy[6 * n + 4:6 * n + 7])) < 1e-6
+    one = trim_for_cable_angles(plant_of(*sets, "vehicle.wake_strip_points=1"), 90.0 * D, 35.0 * D)
+    assert abs(res.deflections[0] - one.deflections[0]) > 1e-4
