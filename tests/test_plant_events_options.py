@@ -170,25 +170,25 @@ def test_split_of_a_slack_unilateral_top_segment_divides_its_slack():
 
 
 # --------------------------------------------------------------------------- merge
-RETRIEVE = ["cable.length_m=3.0", "cable.n_segments=3", "reel.profile=constant_rate", "reel.rate_max_mps=-2.0",
-            "reel.end_s=1.2", "reel.min_length_m=0.5"]
+RETRIEVE = ["cable.length_m=6.0", "cable.n_segments=3", "reel.profile=constant_rate", "reel.rate_max_mps=-4.0",
+            "reel.end_s=1.35", "reel.min_length_m=0.5"]        # l = 2 m; 6 m -> 0.6 m
 
 
 def _retrieving(project=True):
     p = plant_of(*RETRIEVE, f"sim.project_constraints={'true' if project else 'false'}")
-    X, V = chain(p, 0.0, [1.0, 1.0], 1.0, DIRS[:3], rates=[0.0, 0.0, -2.0])[:2]
-    p.set_state(X, V, euler_to_quat(0.0, 2.0 * D, 0.0), np.zeros(3), seglen=[1.0, 1.0, 0.0])
+    X, V = chain(p, 0.0, [2.0, 2.0], 2.0, DIRS[:3], rates=[0.0, 0.0, -4.0])[:2]
+    p.set_state(X, V, euler_to_quat(0.0, 2.0 * D, 0.0), np.zeros(3), seglen=[2.0, 2.0, 0.0])
     return p
 
 
 def test_merges_at_the_threshold_down_to_one_mass_and_step_n_is_n_single_steps():
-    """Reeling in 3 m of cable (3 segments of 1 m) at 2 m/s to 0.6 m: the top segment merges
-    into the next at the first step at which it is shorter than merge_fraction x l = 0.25 m
+    """Reeling in 6 m of cable (3 segments of 2 m) at 4 m/s to 0.6 m: the top segment merges
+    into the next at the first step at which it is shorter than merge_fraction x l = 0.5 m
     (never later), down to one mass.  A single ``step(N)`` takes the same events at the same
     times and ends in the same state as N single steps."""
     a, b = _retrieving(), _retrieving()
     lo = a.cfg.cable.merge_fraction * a.l_nom
-    assert lo == 0.25
+    assert lo == 0.5
     h = a.h
     nsteps = 600
     for _ in range(nsteps):
@@ -203,42 +203,42 @@ def test_merges_at_the_threshold_down_to_one_mass_and_step_n_is_n_single_steps()
     for e in a.events:
         k = round(e.t / h)
         L_k, L_prev = a.reel(k * h)[0], a.reel((k - 1) * h)[0]
-        inner_before = e.n_after              # the inner segments (1 m each) before this merge
+        inner_before = 2.0 * e.n_after        # the inner segments (2 m each) before this merge
         assert L_k - inner_before < lo <= L_prev - inner_before
     assert a.max_projection_residual < 1e-8 and isinstance(a.max_projection_residual, float)
 
 
 def test_merge_event_reports_its_time_and_the_momentum_change_of_the_carried_masses():
     """Projection off: the merge removes the mass next to P, its segment joins the top one
-    (r_top + 1 m), and the event carries the time and |change of sum m_i v_i|."""
+    (r_top + 2 m), and the event carries the time and |change of sum m_i v_i|."""
     p = _retrieving(project=False)
-    t = 0.40                                              # L = 2.2 m: r_top = 0.2 m < 0.25 m
-    X, V = chain(p, t, [1.0, 1.0], p.reel(t)[0] - 2.0, DIRS[:3], rates=[0.0, 0.0, -2.0],
+    t = 0.40                                              # L = 4.4 m: r_top = 0.4 m < 0.5 m
+    X, V = chain(p, t, [2.0, 2.0], p.reel(t)[0] - 4.0, DIRS[:3], rates=[0.0, 0.0, -4.0],
                  perp=np.random.default_rng(3).normal(0, 2.0, (3, 3)))[:2]
-    p.set_state(X, V, euler_to_quat(0.0, 2.0 * D, 0.0), np.zeros(3), seglen=[1.0, 1.0, 0.0], t=t)
+    p.set_state(X, V, euler_to_quat(0.0, 2.0 * D, 0.0), np.zeros(3), seglen=[2.0, 2.0, 0.0], t=t)
     p0 = carried_momentum(p)
     p._handle_events()
     assert p.n == 2 and [(e.kind, e.n_after, e.t) for e in p.events] == [("merge", 2, t)]
     np.testing.assert_array_equal(p.X, X[:2])
     np.testing.assert_array_equal(p.V, V[:2])
-    assert p.r_top() == pytest.approx(1.2, rel=1e-12)
+    assert p.r_top() == pytest.approx(2.4, rel=1e-12)
     assert p.events[0].momentum_change_Ns == pytest.approx(np.linalg.norm(carried_momentum(p) - p0), rel=1e-12)
     # dominated by the mu l / 2 of cable that leaves the carried masses for the tug's share at ~v_P
     vP = np.linalg.norm(p.tug.raw(t)[21:24])
-    assert p.events[0].momentum_change_Ns == pytest.approx(0.5 * p.mu * 1.0 * vP, rel=0.1)
+    assert p.events[0].momentum_change_Ns == pytest.approx(0.5 * p.mu * 2.0 * vP, rel=0.1)
 
 
 def test_no_merge_just_above_the_threshold():
-    for t, merged in ((0.37, False), (0.38, True)):       # r_top = 0.26 m, 0.24 m
+    for t, merged in ((0.37, False), (0.38, True)):       # r_top = 0.52 m, 0.48 m
         q = _retrieving(project=False)
-        X, V = chain(q, t, [1.0, 1.0], q.reel(t)[0] - 2.0, DIRS[:3])[:2]
-        q.set_state(X, V, euler_to_quat(0.0, 2.0 * D, 0.0), np.zeros(3), seglen=[1.0, 1.0, 0.0], t=t)
+        X, V = chain(q, t, [2.0, 2.0], q.reel(t)[0] - 4.0, DIRS[:3])[:2]
+        q.set_state(X, V, euler_to_quat(0.0, 2.0 * D, 0.0), np.zeros(3), seglen=[2.0, 2.0, 0.0], t=t)
         q._handle_events()
         assert (q.n == 2) == merged, t
 
 
 # --------------------------------------------------------------------------- break
-@pytest.mark.parametrize("n", [1, 3])
+@pytest.mark.parametrize("n", [1, 2, 3])
 def test_break_with_the_reel_running_frees_the_end_at_the_cable_material_velocity(n):
     """Paying out at 2 m/s, a bent chain whose velocities meet the constraints (the top segment
     grows at dL/dt, the others keep their lengths): at the break the new free end at P moves
@@ -531,16 +531,28 @@ def test_set_state_keeps_the_segments_and_names_the_missing_seglen():
 
 def test_unilateral_projection_holds_every_segment_in_tension_however_small():
     """A taut unilateral chain whose tensions are all below 1 N (g = 0.01 m/s^2, no aerodynamics,
-    every mass at P's velocity), one segment stretched by 1e-4: the projection holds every
-    segment with T > 0 and puts it back at its length."""
+    every mass at P's velocity), one segment stretched by 1e-4: the projection puts it back at
+    its length.  Then segment 1 shortening at 1e-7 m/s, within the separation test's band
+    (SEP_TOL r (|v_b| + |v_u|) ~ 4e-7 m/s here), so still taut and in tension: the projection
+    holds every segment with T > 0 both ways and sets its length rate to zero (a segment not
+    held could only be pulled, and would be left shortening)."""
     p = plant_of("cable.length_m=6", "cable.n_segments=3", "cable.tension_model=unilateral",
                  "cable.aerodynamics=false", g=0.01)
     p.vehp[dyn.V_S] = 0.0
-    X, V, q = chain(p, 0.0, [2.0, 2.0], 2.0, [[0.3, 0.0, -1.0]] * 3)
-    X[0] -= 2e-4 * unit([0.3, 0.0, -1.0])                # segment 0 stretched by 1e-4
+    e = unit([0.3, 0.0, -1.0])
+    X, V, q = chain(p, 0.0, [2.0, 2.0], 2.0, [e] * 3)
+    X[0] -= 2e-4 * e                                      # segment 0 stretched by 1e-4
     p.set_state(X, V, q, np.zeros(3), seglen=[2.0, 2.0, 0.0])
     assert p.segment_length_errors()[0] == pytest.approx(1e-4, rel=1e-6)
     T = p.tensions()
     assert T.min() > 0.0 and T.max() < 1.0
     p._project()
     assert np.abs(p.segment_length_errors()).max() < 1e-9
+    p.V[1] += 1e-7 * e                                    # mass 1 (and the vehicle) towards mass 2
+    p.V[0] += 1e-7 * e
+    T = p.tensions()
+    assert T.min() > 0.0 and T.max() < 1.0
+    assert (p.V[2] - p.V[1]) @ e == pytest.approx(-1e-7, rel=1e-6)
+    p._project()
+    for j in range(2):
+        assert abs((p.V[j + 1] - p.V[j]) @ e) < 1e-12
