@@ -556,3 +556,17 @@ def test_unilateral_projection_holds_every_segment_in_tension_however_small():
     p._project()
     for j in range(2):
         assert abs((p.V[j + 1] - p.V[j]) @ e) < 1e-12
+
+
+def test_a_new_plant_is_a_valid_state_at_t_0():
+    """Before any set_state (trim): t = 0, n = n_segments masses, the state of dynamics' layout
+    (6 n + 13) with a unit quaternion, 3 surface commands at zero, not broken, no events; the
+    unilateral cable's 6 LCP statistics start at zero."""
+    for model in ("bilateral", "unilateral"):
+        p = plant_of("cable.n_segments=5", f"cable.tension_model={model}")
+        assert p.t == 0.0 and p.step_index == 0 and p.n == 5 and p.y.shape == (6 * 5 + 13,)
+        assert np.linalg.norm(p.quat) == 1.0 and np.all(np.isfinite(p.y))
+        assert p.cmd.shape == (3,) and not p.cmd.any()
+        assert p.broken is False and p.events == [] and p.max_projection_residual == 0.0
+        assert p.lcp_stats.shape == (6,) and not p.lcp_stats.any()
+        assert p.outputs().t == 0.0

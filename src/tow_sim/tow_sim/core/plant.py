@@ -225,8 +225,6 @@ class Plant:
         # at a step start, [4] steps ending with a snap, [5] largest snap impulse (N s)
         self.lcp_stats = np.zeros(6)
         self._wk_cols = dyn.WK_COLS_UNILATERAL if self.unilateral else dyn.WK_COLS
-        self._aux = np.zeros(dyn.AUX_FIXED)
-        self._gvec = np.array([0.0, 0.0, self.g])
         #: the cable parted at P (break_cable): mass n-1 is the free end, n-1 constrained segments
         self.broken = False
 
