@@ -520,10 +520,14 @@ def test_outputs_object_contract():
 
 
 def test_set_state_keeps_the_segments_and_names_the_missing_seglen():
-    p = plant_of("cable.length_m=6", "cable.n_segments=3")
-    X, V = set_chain(p, 0.0, [1.5, 2.5], 2.0, DIRS[:3])
+    p = plant_of("cable.length_m=6.5", "cable.n_segments=3")
+    X, V = set_chain(p, 0.0, [1.5, 2.5], 2.5, DIRS[:3])
     p.set_state(X, V, p.quat, np.zeros(3))
     assert list(p.seglen) == [1.5, 2.5, 0.0]
+    p.set_state(X, V, [1, 0, 0, 0], [0, 0, 0], seglen=[1, 3, 0])   # integers: taken as floats
+    assert p.seglen.dtype == np.float64 and p.r_top() == pytest.approx(2.5, rel=1e-14)
+    assert p.node_masses()[2] == pytest.approx(0.5 * p.mu * (3.0 + 2.5), rel=1e-14)   # top: 2.5 m, not int(2.5)
+    p.set_state(X, V, p.quat, np.zeros(3), seglen=[1.5, 2.5, 0.0])
     with pytest.raises(ValueError, match=r"^set_state with a different number of masses needs seglen$"):
         p.set_state(X[:2], V[:2], p.quat, np.zeros(3))
     assert Plant(p.cfg).max_projection_residual == 0.0
