@@ -11,7 +11,10 @@ variable number of masses during deployment and retrieval:
   the mass next to P is removed; the segment below it becomes the top segment with the sum
   of the two lengths (L(t) stays continuous); the removed mass's cable is re-lumped to its
   neighbour and to P, then the state is projected.
-The momentum change at an event is reported (``events``): it is of order mu l |dv|, small.
+The change of the carried masses' momentum at an event is reported (``events``): for a split
+or a merge it is about mu l |v_P| / 2, the cable that passes between the chain and the tug's
+share of the top segment (mu r_top / 2, carried at v_P); with that share counted, a split
+conserves the momentum exactly before the projection (tests/test_plant_events_options.py).
 """
 from __future__ import annotations
 
