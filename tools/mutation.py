@@ -63,7 +63,8 @@ TESTS = {
     "tow_sim/core/config.py": ["test_scenario_config_checks.py", "test_config_errors.py",
                                "test_autopilot_config_checks.py"],
     "tow_sim/core/trim.py": ["test_trim_contract.py", "test_trim_errors.py"],
-    "tow_sim/core/plant.py": ["test_plant_contract.py", "test_cable_break.py", "test_plant_components.py"],
+    "tow_sim/core/plant.py": ["test_plant_contract.py", "test_cable_break.py", "test_plant_components.py",
+                              "test_plant_events_options.py"],
     "tow_sim/core/dynamics.py": ["test_dynamics_contract.py", "test_wake_biot_savart.py",
                                  "test_plant_components.py::test_cable_coefficients_sec_iv",
                                  "test_plant_components.py::test_actuator_second_order_scale_error_and_limits",
@@ -141,7 +142,11 @@ def build_tree(module: str, work: Path) -> None:
         "also_copy =\n    config\n    docs\n"
         f"pytest_add_cli_args_test_selection ={tests}\n"
         "pytest_add_cli_args =\n    -p\n    no:cacheprovider\n    -m\n    not network\n"
-        "use_git_change_detection = false\n")
+        "use_git_change_detection = false\n"
+        # a mutant that loops forever (trim's _balance with lam = 0.5: endless backtracking) is
+        # a timeout after 2 x 5 x (its tests' CPU time + 1 s) of CPU time (mutmut's default 15:
+        # one such mutant held a run for 20 min)
+        "timeout_multiplier = 5.0\n")
     return jit
 
 
