@@ -294,7 +294,12 @@ def test_the_measurements_end_equals_the_tuples_end(case):
         assert m.missing == miss and m.tension_body_N.dtype == np.float64
 
 
-def test_every_stage_and_status_set_is_built_at_setup_not_in_the_tick_loop(monkeypatch):
+@pytest.mark.parametrize("first", [
+    # a command fault active from tick 0 that ends at tick 1: the span [0, 1) has its own stage
+    ["id=h,target=actuators.rudder,kind=bias,value=0.001,start_s=0.0,end_s=0.01"],
+    # nothing at tick 0, a fault from tick 1: tick 0's status set (all scheduled) is its own
+    ["id=g,target=sensors.tension,kind=scale,factor=1.1,start_s=0.01"]])
+def test_every_stage_and_status_set_is_built_at_setup_not_in_the_tick_loop(monkeypatch, first):
     """The compiled sensor stages, the command stages and the /tow/faults status sets of every
     span between fault changes are made when the loop is constructed (setup): a headless run
     compiles nothing and builds no status set once ticking (no ~0.3 ms compile inside a real-time
@@ -308,7 +313,7 @@ def test_every_stage_and_status_set_is_built_at_setup_not_in_the_tick_loop(monke
           "id=n,target=sensors.imu.accel,kind=noise,sigma=0.1,start_s=0.05,end_s=0.25",
           "id=a,target=actuators.aileron,kind=bias,value=0.01,start_s=0.1,end_s=0.2",
           "id=e,target=actuators.elevator,kind=hardover,direction=1,start_s=0.2"]
-    cfg = load_scenario("config/scenarios/case1_lateral_maneuver.yaml", ["sim.duration_s=0.3"], fl)
+    cfg = load_scenario("config/scenarios/case1_lateral_maneuver.yaml", ["sim.duration_s=0.3"], fl + first)
     loop = ClosedLoop(cfg)
     calls = []
     for cls, name in ((FM.SensorFaults, "_compile"), (FM.PlantFaults, "_compile_command")):
@@ -322,7 +327,7 @@ def test_every_stage_and_status_set_is_built_at_setup_not_in_the_tick_loop(monke
         cmd, _ = loop.control(meas)
         st = loop.fault_statuses()
         if st is not None:
-            seen.append(tuple(s["level"] for s in st))
+            seen.append(tuple(s["level"] for s in st)[:5])
         loop.advance(cmd)
         cmds.append(loop.plant.cmd.copy())
     assert calls == [] and len(loop.faults._status_lists) == n_sets
@@ -345,3 +350,6 @@ def test_a_deep_copy_of_the_loop_shares_the_status_sets_and_keeps_its_own_state(
     c.faults.note(7)
     assert loop.faults.last_tick is None and c.faults.last_tick == 7
     assert c.faults._status_lists is not loop.faults._status_lists
+    # deepcopy's memo: two references to one schedule stay one copy
+    a, b = copy.deepcopy([loop.faults, loop.faults])
+    assert a is b and a is not loop.faults and a.statuses(20) is loop.faults.statuses(20)
