@@ -559,14 +559,14 @@ def test_wake_strips_are_the_hand_least_squares(nst):
 
 
 # ------------------------------------------------------------------------ unilateral tensions
-def taut_candidates(p, y, t, rs):
-    """The classification, written again: taut = |d| >= (1 - 1e-9) r and not separating
-    (d.d' - r r' >= -1e-9 r (|v_lower| + |v_upper|))."""
+def segment_rates(p, y, t, rs=None):
+    """c_s = d_s . d_s' - r_s r_s' and vs = |v_lower| + |v_upper| of every segment, and d_s
+    (r_s: the segment lengths, ``lengths(p, t)`` unless given)."""
     n = p.n
     tug = p.tug.raw(t)
     X = y[:3 * n].reshape(n, 3).copy()
     V = y[3 * n:6 * n].reshape(n, 3).copy()
-    R = quat_to_matrix(y[6 * n:6 * n + 4])
+    R = quat_to_matrix(y[6 * n:6 * n + 4] / np.linalg.norm(y[6 * n:6 * n + 4]))
     rho = p.vehp[dyn.V_RHOX:dyn.V_RHOZ + 1]
     X[0] += R @ rho
     V[0] += R @ np.cross(y[6 * n + 4:6 * n + 7], rho)
@@ -575,8 +575,14 @@ def taut_candidates(p, y, t, rs):
     rd = np.zeros(n)
     rd[n - 1] = p.reel(t)[1]
     d = np.diff(pts, axis=0)
-    c = (d * np.diff(vel, axis=0)).sum(axis=1) - rs * rd
-    vs = np.linalg.norm(vel[:-1], axis=1) + np.linalg.norm(vel[1:], axis=1)
+    c = (d * np.diff(vel, axis=0)).sum(axis=1) - (lengths(p, t) if rs is None else rs) * rd
+    return c, np.linalg.norm(vel[:-1], axis=1) + np.linalg.norm(vel[1:], axis=1), d
+
+
+def taut_candidates(p, y, t, rs):
+    """The classification, written again: taut = |d| >= (1 - 1e-9) r and not separating
+    (d.d' - r r' >= -1e-9 r (|v_lower| + |v_upper|))."""
+    c, vs, d = segment_rates(p, y, t, rs)
     return (np.linalg.norm(d, axis=1) >= rs * (1 - 1e-9)) & (c >= -1e-9 * rs * vs)
 
 
@@ -651,25 +657,6 @@ def test_unilateral_broken_cable_top_tension_zero():
     a, dy_ref, T_ref = brute_lcp(p, t, y, cand, np.zeros(3))
     close(T, T_ref, 1e-9)
     close(dy, dy_ref, 1e-8)
-
-
-def segment_rates(p, y, t):
-    """c_s = d_s . d_s' - r_s r_s' and vs = |v_lower| + |v_upper| of every segment."""
-    n = p.n
-    tug = p.tug.raw(t)
-    X = y[:3 * n].reshape(n, 3).copy()
-    V = y[3 * n:6 * n].reshape(n, 3).copy()
-    R = quat_to_matrix(y[6 * n:6 * n + 4] / np.linalg.norm(y[6 * n:6 * n + 4]))
-    rho = p.vehp[dyn.V_RHOX:dyn.V_RHOZ + 1]
-    X[0] += R @ rho
-    V[0] += R @ np.cross(y[6 * n + 4:6 * n + 7], rho)
-    pts = np.vstack([X, tug[18:21]])
-    vel = np.vstack([V, tug[21:24]])
-    rd = np.zeros(n)
-    rd[n - 1] = p.reel(t)[1]
-    d = np.diff(pts, axis=0)
-    c = (d * np.diff(vel, axis=0)).sum(axis=1) - lengths(p, t) * rd
-    return c, np.linalg.norm(vel[:-1], axis=1) + np.linalg.norm(vel[1:], axis=1), d
 
 
 @pytest.mark.parametrize("inside", [True, False])
