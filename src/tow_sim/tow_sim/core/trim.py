@@ -166,14 +166,6 @@ class TrimSolver:
             return self._seg_aero(e, lower, length)
         return self._seg_aero(e, lower, 0.5 * length)
 
-    def _vehicle_share(self, e0, x_att) -> np.ndarray:
-        """Segment 0's share on the vehicle in the moment trim: the march's own lower-end share
-        (``_lower_share``) of the segment from the attachment point ``x_att``, so that the
-        moment trim and the march balance the same force.  (Before session 7 the flow was
-        evaluated at the c.g. here: in the wake with the cable attached away from the c.g.
-        the trim state kept 1.7e-4 m/s^2 and 4e-4 rad/s^2.)"""
-        return self._lower_share(e0, x_att, self.r[0])
-
     def _upper_share(self, e, lower, length) -> np.ndarray:
         """... and on its upper end (zero in the paper's lumping)."""
         lump = self.p.cablep[dyn.C_LUMP]
@@ -228,15 +220,19 @@ class TrimSolver:
         # (through its aerodynamic share on the vehicle): T solved exactly by _balance at each
         # evaluation, so that the residual and the Jacobian are of the same function.
         offset = bool(np.any(rho != 0.0))
+        # segment 0's share on the vehicle: the march's own lower-end share from the attachment
+        # point, so that the moment trim and the march balance the same force (before session 7
+        # the air at the c.g.: 1.7e-4 m/s^2 and 4e-4 rad/s^2 were left in the wake with an offset)
         x_att = x_cg + R @ rho
+        r0 = self.r[0]
 
         def residual(defl):
             A, M = forces(defl)
             const = A + m0 * g
             if offset:
-                Tvec = _balance(const, lambda e: self._vehicle_share(e, x_att), -const)
+                Tvec = _balance(const, lambda e: self._lower_share(e, x_att, r0), -const)
                 return M + np.cross(rho, R.T @ Tvec), Tvec
-            return M, -(const + self._vehicle_share(np.array([-1.0, 0.0, 0.0]), x_att))
+            return M, -(const + self._lower_share(np.array([-1.0, 0.0, 0.0]), x_att, r0))
 
         defl = np.zeros(3)
         for _ in range(50):
