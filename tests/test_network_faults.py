@@ -181,13 +181,17 @@ def test_stalled_recorder_holds_the_plant_back_and_misses_nothing(faults):
     assert s["timing"]["recorder_gave_up"] == 0
     # held back: normally by the progress reports (recorder_waits); once in ~10 runs the plant
     # instead waited ~2 s for its command/trajectory (presumably the tick chain's writers blocked
-    # on the stopped recorder's shared-memory port): either way the plant makes (almost) no
-    # progress for about the 2 s stop, and nothing is lost
+    # on the stopped recorder's shared-memory port): either way the plant runs slower than real
+    # time for about the 2 s stop (it runs 5-10x real time otherwise; without the back-pressure
+    # it would keep that pace through the stop), and nothing is lost.  The plant reports every
+    # 0.5 s of wall time while it runs, so the stop is one long gap between two reports, which
+    # may include the ticks it ran before it was held (seen in CI: 1.16 s simulated in a 2.14 s
+    # gap)
     prog = [json.loads(ln[len("@towsil "):]) for ln in
             (Path(r["dir"]) / "logs" / "plant.log").read_text().splitlines()
             if ln.startswith("@towsil ") and '"progress"' in ln]
-    held = max((b["wall"] - a["wall"] for a, b in zip(prog, prog[1:]) if b["t"] - a["t"] < 0.5),
-               default=0.0)
+    held = max((b["wall"] - a["wall"] for a, b in zip(prog, prog[1:])
+                if b["t"] - a["t"] < 0.75 * (b["wall"] - a["wall"])), default=0.0)
     assert s["timing"]["recorder_wait_s"] > 1.0 or held > 1.5, (s["timing"], prog)
     assert s["messages"][TP.CLOCK] == 3001 and s["messages"][TP.SURFACE_CMD] == 3000
 
